@@ -1,0 +1,189 @@
+//! Exact collision checks of the disc agent against box obstacles and walls (parry).
+
+use crate::parry::math::{Pose, Vector};
+use crate::parry::query::{self, PointQuery};
+use crate::parry::shape::{Capsule, Cuboid};
+
+use super::{BoxObstacle, NavigationConfig};
+
+/// The static geometry of one scene, for point and swept-disc queries.
+///
+/// Obstacles come first (indices `0..n`), then the four walls, so that a contact mask names
+/// which body the agent touched.
+#[derive(Debug, Clone)]
+pub struct CollisionChecker {
+    shapes: Vec<(Pose, Cuboid)>,
+    num_obstacles: usize,
+    agent_radius: f32,
+    tolerance: f32,
+}
+
+impl CollisionChecker {
+    /// The checker for these obstacles inside the configured arena.
+    pub fn new(config: &NavigationConfig, obstacles: &[BoxObstacle]) -> Self {
+        let mut shapes: Vec<(Pose, Cuboid)> = obstacles
+            .iter()
+            .map(|o| {
+                let pose = Pose::new(Vector::new(o.center[0], o.center[1]), o.yaw);
+                (pose, Cuboid::new(Vector::splat(o.side / 2.0)))
+            })
+            .collect();
+        shapes.extend(wall_boxes(config).into_iter().map(|(center, half)| {
+            (
+                Pose::from_translation(Vector::new(center[0], center[1])),
+                Cuboid::new(Vector::new(half[0], half[1])),
+            )
+        }));
+        assert!(shapes.len() <= 64, "contact masks hold at most 64 bodies");
+        CollisionChecker {
+            shapes,
+            num_obstacles: obstacles.len(),
+            agent_radius: config.agent_radius,
+            tolerance: config.contact_tolerance,
+        }
+    }
+
+    /// Number of bodies checked (obstacles, then four walls).
+    pub fn num_bodies(&self) -> usize {
+        self.shapes.len()
+    }
+
+    /// Number of obstacles (the first bodies).
+    pub fn num_obstacles(&self) -> usize {
+        self.num_obstacles
+    }
+
+    /// Gap between the agent disc at `p` and the nearest body, in metres; negative when the
+    /// disc overlaps a body (by at least the returned depth).
+    pub fn clearance(&self, p: [f32; 2]) -> f32 {
+        let point = Vector::new(p[0], p[1]);
+        self.shapes
+            .iter()
+            .map(|(pose, cuboid)| cuboid.distance_to_point(pose, point, true))
+            .fold(f32::INFINITY, f32::min)
+            - self.agent_radius
+    }
+
+    /// Bit `i` is set when the agent disc at `p` touches body `i` (gap ≤ tolerance).
+    pub fn contact_mask(&self, p: [f32; 2]) -> u64 {
+        let point = Vector::new(p[0], p[1]);
+        let limit = self.agent_radius + self.tolerance;
+        self.shapes
+            .iter()
+            .enumerate()
+            .filter(|(_, (pose, cuboid))| cuboid.distance_to_point(pose, point, true) <= limit)
+            .fold(0, |mask, (i, _)| mask | (1 << i))
+    }
+
+    /// Whether the agent disc at `p` touches no body.
+    pub fn is_free(&self, p: [f32; 2]) -> bool {
+        self.clearance(p) > self.tolerance
+    }
+
+    /// Whether the disc swept along the segment `a → b` (a capsule) touches no body.
+    pub fn is_segment_free(&self, a: [f32; 2], b: [f32; 2]) -> bool {
+        let capsule = Capsule::new(
+            Vector::new(a[0], a[1]),
+            Vector::new(b[0], b[1]),
+            self.agent_radius,
+        );
+        self.shapes.iter().all(|(pose, cuboid)| {
+            query::distance(&Pose::IDENTITY, &capsule, pose, cuboid)
+                .map(|d| d.distance > self.tolerance)
+                .unwrap_or(false)
+        })
+    }
+
+    /// Distance from the disc at `p` to each body (gap, metres), with the closest point on
+    /// that body, for potential-field style planners.
+    pub fn nearest_points(&self, p: [f32; 2]) -> impl Iterator<Item = (f32, [f32; 2])> + '_ {
+        let point = Vector::new(p[0], p[1]);
+        self.shapes.iter().map(move |(pose, cuboid)| {
+            let proj = cuboid.project_point(pose, point, true);
+            let gap = (proj.point - point).length() - self.agent_radius;
+            (gap, [proj.point.x, proj.point.y])
+        })
+    }
+}
+
+/// The four wall boxes outside the arena, as `(centre, half-extents)` in metres.
+pub fn wall_boxes(config: &NavigationConfig) -> [([f32; 2], [f32; 2]); 4] {
+    let h = config.arena_half_extent;
+    let t = config.wall_half_thickness;
+    let long = h + 2.0 * t;
+    [
+        ([h + t, 0.0], [t, long]),
+        ([-(h + t), 0.0], [t, long]),
+        ([0.0, h + t], [long, t]),
+        ([0.0, -(h + t)], [long, t]),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config() -> NavigationConfig {
+        NavigationConfig::default()
+    }
+
+    /// A box rotated by 45°: its corner points along +x at `center + side/√2`.
+    fn diamond() -> BoxObstacle {
+        BoxObstacle {
+            center: [0.0, 0.0],
+            yaw: std::f32::consts::FRAC_PI_4,
+            side: 0.04,
+        }
+    }
+
+    #[test]
+    fn disc_just_touching_and_just_clear_of_a_rotated_box() {
+        let cfg = config();
+        let checker = CollisionChecker::new(&cfg, &[diamond()]);
+        let corner = 0.04 / std::f32::consts::SQRT_2;
+        let touching = corner + cfg.agent_radius + 0.5 * cfg.contact_tolerance;
+        let clear = corner + cfg.agent_radius + 2.0 * cfg.contact_tolerance;
+        assert!(!checker.is_free([touching, 0.0]));
+        assert_eq!(checker.contact_mask([touching, 0.0]), 0b1);
+        assert!(checker.is_free([clear, 0.0]));
+        assert_eq!(checker.contact_mask([clear, 0.0]), 0);
+        let gap = checker.clearance([clear, 0.0]);
+        assert!((gap - 2.0 * cfg.contact_tolerance).abs() < 1e-6, "{gap}");
+        // Along the diagonal the rotated box reaches only side/2 (a face, not a corner).
+        let face = 0.02 + cfg.agent_radius + 2.0 * cfg.contact_tolerance;
+        let d = face / std::f32::consts::SQRT_2;
+        assert!(checker.is_free([d + 1e-4, d + 1e-4]));
+        assert!(!checker.is_free([d - 1e-3, d - 1e-3]));
+    }
+
+    #[test]
+    fn disc_just_touching_and_just_clear_of_a_wall() {
+        let cfg = config();
+        let checker = CollisionChecker::new(&cfg, &[]);
+        let limit = cfg.arena_half_extent - cfg.agent_radius;
+        let touching = limit - 0.5 * cfg.contact_tolerance;
+        let clear = limit - 2.0 * cfg.contact_tolerance;
+        assert!(!checker.is_free([touching, 0.0]));
+        // Body order: obstacles, then walls +x, -x, +y, -y.
+        assert_eq!(checker.contact_mask([touching, 0.0]), 0b0001);
+        assert_eq!(checker.contact_mask([0.0, -touching]), 0b1000);
+        assert_eq!(checker.contact_mask([touching, touching]), 0b0101);
+        assert!(checker.is_free([clear, 0.0]));
+        assert!(checker.is_free([0.0, 0.0]));
+        assert!(!checker.is_free([0.2, 0.0]), "outside the arena");
+    }
+
+    #[test]
+    fn swept_disc_is_a_capsule() {
+        let cfg = config();
+        let checker = CollisionChecker::new(&cfg, &[diamond()]);
+        let corner = 0.04 / std::f32::consts::SQRT_2;
+        let y_clear = corner + cfg.agent_radius + 2.0 * cfg.contact_tolerance;
+        // Passing above the corner, clear by 2 tolerances; both end points are free.
+        assert!(checker.is_segment_free([-0.08, y_clear], [0.08, y_clear]));
+        // Passing through the box: the end points are free, the segment is not.
+        let y_hit = 0.01;
+        assert!(checker.is_free([-0.08, y_hit]) && checker.is_free([0.08, y_hit]));
+        assert!(!checker.is_segment_free([-0.08, y_hit], [0.08, y_hit]));
+    }
+}

@@ -1,0 +1,159 @@
+//! The constants of the Navigation and Tracking tasks, each with its source.
+//!
+//! Values marked *A.1* are the paper's (App. A.1); values marked *ours* are our choice where
+//! the paper is silent, with the reason beside them.
+
+use crate::{SimError, SimResult};
+
+/// Physical and task constants of Navigation and Tracking.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NavigationConfig {
+    /// Half the side of the square arena, in metres. A.1: "a 0.25 m × 0.25 m area".
+    pub arena_half_extent: f32,
+    /// Half-thickness of the four wall boxes outside the arena, in metres (ours; any value
+    /// well above a step length keeps the agent from tunnelling).
+    pub wall_half_thickness: f32,
+    /// Radius of the disc agent, in metres. A.1: 0.015 m.
+    pub agent_radius: f32,
+    /// Number of box obstacles. A.1: four.
+    pub num_obstacles: usize,
+    /// Smallest side of a (square) box obstacle, in metres (ours). With the range below the
+    /// boxes, inflated by the agent radius, block about 40 % of the space an agent centre can
+    /// take, and gaps narrower than the agent's diameter occur between neighbouring boxes.
+    pub obstacle_side_min: f32,
+    /// Largest side of a box obstacle, in metres (ours; see `obstacle_side_min`).
+    pub obstacle_side_max: f32,
+    /// Friction coefficient of the agent and the obstacles. A.1: 10 ("to penalise the
+    /// collision"). Coefficients multiply, as in PyBullet, which the paper used.
+    pub friction: f32,
+    /// Friction of the walls. A.1: "absolutely smooth planes", so 0.
+    pub wall_friction: f32,
+    /// Duration of one environment step, in seconds (ours: EbOR's 0.02 s, see
+    /// `shared/notes/reference-environments.md` §1).
+    pub dt: f32,
+    /// Physics sub-steps per environment step (ours, as EbOR: 4); collisions are checked
+    /// after each one.
+    pub substeps: usize,
+    /// Speed limit `v_max`, in m/s (ours). One step moves at most `v_max·dt` = 6 mm, so 50
+    /// steps (half the horizon) cover 0.30 m, about the 0.31 m diagonal that the agent
+    /// centre can span.
+    pub v_max: f32,
+    /// Episode length. A.1: 100.
+    pub horizon: usize,
+    /// Standard deviation of the target distribution `N(g, σ² I)` around the goal, in
+    /// normalised units. A.1: 0.1.
+    pub target_std: f32,
+    /// Width of the reward `r = exp(-‖x - g‖² / (2 w²))`, normalised units. The paper does
+    /// not define the reward; we read it as the unnormalised target density, so `w` =
+    /// `target_std`.
+    pub reward_width: f32,
+    /// In Tracking, the goal is re-drawn once the agent centre is this close to it, in
+    /// metres (ours: one agent radius, so the disc covers the goal point).
+    pub goal_reach_radius: f32,
+    /// The agent touches an obstacle or a wall when the gap between them is at most this,
+    /// in metres (ours). rapier stops the agent at up to its prediction distance
+    /// (`0.02·length_unit` = 0.2 mm) from a surface, so resting contact counts.
+    pub contact_tolerance: f32,
+    /// rapier's `length_unit` (ours): the typical object size, so that its tolerances
+    /// (prediction distance, allowed penetration) fit centimetre bodies.
+    pub length_unit: f32,
+    /// Seed of the one fixed layout of `navigation-static` (ours).
+    pub static_layout_seed: u64,
+    /// Rejection sampling gives up after this many tries for one point (ours; it is reached
+    /// only when the free space is (nearly) empty).
+    pub max_rejection_tries: usize,
+}
+
+impl Default for NavigationConfig {
+    fn default() -> Self {
+        NavigationConfig {
+            arena_half_extent: 0.125,
+            wall_half_thickness: 0.05,
+            agent_radius: 0.015,
+            num_obstacles: 4,
+            obstacle_side_min: 0.02,
+            obstacle_side_max: 0.06,
+            friction: 10.0,
+            wall_friction: 0.0,
+            dt: 0.02,
+            substeps: 4,
+            v_max: 0.3,
+            horizon: 100,
+            target_std: 0.1,
+            reward_width: 0.1,
+            goal_reach_radius: 0.015,
+            contact_tolerance: 5e-4,
+            length_unit: 0.01,
+            static_layout_seed: 0,
+            max_rejection_tries: 100_000,
+        }
+    }
+}
+
+impl NavigationConfig {
+    /// Metres per normalised unit of position: the agent centre's reachable half-range,
+    /// so that agent positions fill `[-1, 1]` (as EbOR normalises ball positions).
+    pub fn position_scale(&self) -> f32 {
+        self.arena_half_extent - self.agent_radius
+    }
+
+    /// The planner's step `ε = v_max·Δt`, in normalised units (Eq. 12).
+    pub fn step_epsilon(&self) -> f32 {
+        self.v_max * self.dt / self.position_scale()
+    }
+
+    /// Checks that the constants describe a world that can be built.
+    pub fn validate(&self) -> SimResult<()> {
+        let positive = [
+            ("arena_half_extent", self.arena_half_extent),
+            ("wall_half_thickness", self.wall_half_thickness),
+            ("agent_radius", self.agent_radius),
+            ("obstacle_side_min", self.obstacle_side_min),
+            ("dt", self.dt),
+            ("v_max", self.v_max),
+            ("target_std", self.target_std),
+            ("reward_width", self.reward_width),
+            ("length_unit", self.length_unit),
+        ];
+        for (name, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(SimError::out_of_range(name, "finite and > 0", value));
+            }
+        }
+        let non_negative = [
+            ("friction", self.friction),
+            ("wall_friction", self.wall_friction),
+            ("goal_reach_radius", self.goal_reach_radius),
+            ("contact_tolerance", self.contact_tolerance),
+        ];
+        for (name, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(SimError::out_of_range(name, "finite and >= 0", value));
+            }
+        }
+        if self.obstacle_side_max < self.obstacle_side_min {
+            return Err(SimError::out_of_range(
+                "obstacle_side_max",
+                "at least obstacle_side_min",
+                self.obstacle_side_max,
+            ));
+        }
+        if self.agent_radius >= self.arena_half_extent {
+            return Err(SimError::out_of_range(
+                "agent_radius",
+                "smaller than arena_half_extent",
+                self.agent_radius,
+            ));
+        }
+        for (name, value) in [
+            ("substeps", self.substeps),
+            ("horizon", self.horizon),
+            ("max_rejection_tries", self.max_rejection_tries),
+        ] {
+            if value == 0 {
+                return Err(SimError::out_of_range(name, ">= 1", value));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,238 @@
+//! The episode logic of Navigation and Tracking.
+
+use std::sync::Arc;
+
+use rand::SeedableRng;
+
+use super::scene::{distance, sample_free_point, sample_goal, sample_obstacles};
+use super::{BoxObstacle, CollisionChecker, NavigationConfig, NavigationTask, encoding};
+use super::{NavigationWorld, Scene};
+use crate::seeding::{self, Rng};
+use crate::{Environment, SimResult, StateLayout, Transition};
+
+/// One Navigation / Tracking environment.
+///
+/// A reset draws the obstacles (or takes the fixed layout of `navigation-static`), then a
+/// collision-free agent, then a collision-free goal (A.1). A step moves the agent with the
+/// commanded velocity, counts the bodies it touched, and returns the reward of the state
+/// reached; in Tracking, a reached goal is then re-drawn.
+pub struct NavigationEnv {
+    config: Arc<NavigationConfig>,
+    task: NavigationTask,
+    layout: StateLayout,
+    rng: Rng,
+    scene: Scene,
+    world: NavigationWorld,
+    elapsed: usize,
+}
+
+impl NavigationEnv {
+    /// A new environment, reset with `seed`.
+    pub fn new(config: Arc<NavigationConfig>, task: NavigationTask, seed: u64) -> SimResult<Self> {
+        config.validate()?;
+        let mut rng = Rng::seed_from_u64(seed);
+        let scene = draw_scene(&config, task, &mut rng)?;
+        let world = NavigationWorld::new(&config, &scene.obstacles, scene.agent);
+        Ok(NavigationEnv {
+            layout: encoding::layout(&config),
+            config,
+            task,
+            rng,
+            scene,
+            world,
+            elapsed: 0,
+        })
+    }
+
+    /// The task variant.
+    pub fn task(&self) -> NavigationTask {
+        self.task
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &NavigationConfig {
+        &self.config
+    }
+
+    /// The current scene, with the agent where it is now.
+    pub fn scene(&self) -> Scene {
+        Scene {
+            agent: self.world.agent_position(),
+            ..self.scene.clone()
+        }
+    }
+
+    /// The collision checker of the current scene.
+    pub fn checker(&self) -> &CollisionChecker {
+        self.world.checker()
+    }
+
+    /// Starts an episode in a given scene (validated first). Goals that Tracking re-draws
+    /// come from the environment's stream, re-seeded with `seed` when given.
+    pub fn reset_to_scene(&mut self, scene: Scene, seed: Option<u64>) -> SimResult<()> {
+        scene.validate(&self.config)?;
+        if let Some(seed) = seed {
+            self.rng = Rng::seed_from_u64(seed);
+        }
+        self.start(scene);
+        Ok(())
+    }
+
+    fn start(&mut self, scene: Scene) {
+        self.world = NavigationWorld::new(&self.config, &scene.obstacles, scene.agent);
+        self.scene = scene;
+        self.elapsed = 0;
+    }
+
+    /// The task reward `r = exp(-‖x - g‖² / (2 w²))` in normalised coordinates.
+    fn reward(&self, agent: [f32; 2]) -> f32 {
+        let scale = self.config.position_scale();
+        let d = distance(agent, self.scene.goal) / scale;
+        let w = self.config.reward_width;
+        (-d * d / (2.0 * w * w)).exp()
+    }
+}
+
+/// The one layout of `navigation-static`, drawn from the configured seed.
+pub fn static_obstacles(config: &NavigationConfig) -> Vec<BoxObstacle> {
+    let mut rng = seeding::stream(config.static_layout_seed, seeding::salt::STATIC_LAYOUT, 0);
+    sample_obstacles(config, &mut rng)
+}
+
+/// Draws an initial scene of `task`: obstacles, then a free agent, then a free goal.
+pub fn draw_scene(
+    config: &NavigationConfig,
+    task: NavigationTask,
+    rng: &mut Rng,
+) -> SimResult<Scene> {
+    let obstacles = if task.redraws_obstacles() {
+        sample_obstacles(config, rng)
+    } else {
+        static_obstacles(config)
+    };
+    let checker = CollisionChecker::new(config, &obstacles);
+    let agent = sample_free_point(config, &checker, rng)?;
+    let goal = sample_goal(config, &checker, agent, rng)?;
+    Ok(Scene {
+        obstacles,
+        goal,
+        agent,
+    })
+}
+
+impl Environment for NavigationEnv {
+    fn layout(&self) -> &StateLayout {
+        &self.layout
+    }
+
+    fn action_dim(&self) -> usize {
+        encoding::AGENT_DIM
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> SimResult<()> {
+        if let Some(seed) = seed {
+            self.rng = Rng::seed_from_u64(seed);
+        }
+        let scene = draw_scene(&self.config, self.task, &mut self.rng)?;
+        self.start(scene);
+        Ok(())
+    }
+
+    fn observe(&self, out: &mut [f32]) {
+        encoding::encode(&self.config, &self.scene, self.world.agent_position(), out);
+    }
+
+    fn step(&mut self, action: &[f32]) -> Transition {
+        let touched = self.world.step([action[0], action[1]]);
+        self.elapsed += 1;
+        let agent = self.world.agent_position();
+        let reward = self.reward(agent);
+        if self.task.moves_goal()
+            && distance(agent, self.scene.goal) <= self.config.goal_reach_radius
+        {
+            // The free space always holds the agent itself, so a new goal exists unless
+            // the agent's reach covers all of it; then the goal stays.
+            if let Ok(goal) = sample_goal(&self.config, self.world.checker(), agent, &mut self.rng)
+            {
+                self.scene.goal = goal;
+            }
+        }
+        Transition {
+            reward,
+            collisions: touched.count_ones(),
+            terminated: false,
+            truncated: self.elapsed >= self.config.horizon,
+        }
+    }
+
+    fn elapsed(&self) -> usize {
+        self.elapsed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env(task: NavigationTask, seed: u64) -> NavigationEnv {
+        NavigationEnv::new(Arc::new(NavigationConfig::default()), task, seed).unwrap()
+    }
+
+    #[test]
+    fn same_seed_same_episode() {
+        let run = |seed| {
+            let mut e = env(NavigationTask::NavigationDynamic, seed);
+            let mut states = Vec::new();
+            for k in 0..30 {
+                let a = [(k as f32 * 0.7).sin() * 0.3, (k as f32 * 0.3).cos() * 0.3];
+                e.step(&a);
+                let mut s = vec![0.0; 24];
+                e.observe(&mut s);
+                states.extend(s);
+            }
+            states
+        };
+        assert_eq!(run(3), run(3));
+        assert_ne!(run(3), run(4));
+    }
+
+    #[test]
+    fn static_task_keeps_its_layout_dynamic_task_redraws_it() {
+        let mut s = env(NavigationTask::NavigationStatic, 1);
+        let first = s.scene().obstacles;
+        s.reset(Some(99)).unwrap();
+        assert_eq!(s.scene().obstacles, first);
+        let mut d = env(NavigationTask::NavigationDynamic, 1);
+        let first = d.scene().obstacles;
+        d.reset(None).unwrap();
+        assert_ne!(d.scene().obstacles, first);
+    }
+
+    #[test]
+    fn tracking_redraws_a_reached_goal_and_horizon_truncates() {
+        let cfg = NavigationConfig::default();
+        let mut e = env(NavigationTask::Tracking, 5);
+        let scene = Scene {
+            obstacles: vec![
+                BoxObstacle {
+                    center: [0.1, 0.1],
+                    yaw: 0.0,
+                    side: 0.02
+                };
+                4
+            ],
+            goal: [0.004, 0.0],
+            agent: [0.0, 0.0],
+        };
+        e.reset_to_scene(scene, None).unwrap();
+        let t = e.step(&[0.2, 0.0]);
+        assert!(t.reward > 0.99, "reached: {}", t.reward);
+        assert_ne!(e.scene().goal, [0.004, 0.0], "goal re-drawn");
+        let mut last = t;
+        for _ in 1..cfg.horizon {
+            last = e.step(&[0.0, 0.0]);
+        }
+        assert!(last.truncated && !last.terminated);
+        assert_eq!(e.elapsed(), cfg.horizon);
+    }
+}

@@ -1,0 +1,156 @@
+//! The rapier2d world of one navigation scene: a velocity-driven disc among fixed boxes.
+
+use rapier2d::prelude::*;
+
+use super::collision::wall_boxes;
+use super::{BoxObstacle, CollisionChecker, NavigationConfig};
+
+/// The physics of one scene.
+///
+/// The agent is a dynamic disc (rotation locked: it is a particle) whose velocity is set once
+/// per environment step, as PyBullet's `resetBaseVelocity` is in the authors' environments;
+/// obstacles and walls are fixed cuboids. Gravity is zero: the scene is a top-down view of
+/// smooth planes (A.1).
+pub struct NavigationWorld {
+    world: PhysicsWorld,
+    agent: RigidBodyHandle,
+    checker: CollisionChecker,
+    v_max: f32,
+    substeps: usize,
+}
+
+impl NavigationWorld {
+    /// Builds the world with the agent at `agent` (metres).
+    ///
+    /// A fresh world per episode keeps rapier's internal state (handles, warm-start
+    /// impulses) identical for identical scenes, so episodes are reproducible.
+    pub fn new(config: &NavigationConfig, obstacles: &[BoxObstacle], agent: [f32; 2]) -> Self {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::ZERO;
+        world.integration_parameters.length_unit = config.length_unit;
+        world.integration_parameters.dt = config.dt / config.substeps as f32;
+
+        let (agent_handle, _) = world.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(agent[0], agent[1]))
+                .lock_rotations()
+                .can_sleep(false)
+                .ccd_enabled(true),
+            ColliderBuilder::ball(config.agent_radius)
+                .friction(config.friction)
+                .friction_combine_rule(CoefficientCombineRule::Multiply)
+                .restitution(0.0),
+        );
+        for o in obstacles {
+            world.insert_collider(
+                ColliderBuilder::cuboid(o.side / 2.0, o.side / 2.0)
+                    .translation(Vector::new(o.center[0], o.center[1]))
+                    .rotation(o.yaw)
+                    .friction(config.friction)
+                    .friction_combine_rule(CoefficientCombineRule::Multiply),
+                None,
+            );
+        }
+        for (center, half) in wall_boxes(config) {
+            world.insert_collider(
+                ColliderBuilder::cuboid(half[0], half[1])
+                    .translation(Vector::new(center[0], center[1]))
+                    .friction(config.wall_friction)
+                    .friction_combine_rule(CoefficientCombineRule::Multiply),
+                None,
+            );
+        }
+        NavigationWorld {
+            world,
+            agent: agent_handle,
+            checker: CollisionChecker::new(config, obstacles),
+            v_max: config.v_max,
+            substeps: config.substeps,
+        }
+    }
+
+    /// The agent's centre, in metres.
+    pub fn agent_position(&self) -> [f32; 2] {
+        let t = self.world.bodies[self.agent].translation();
+        [t.x, t.y]
+    }
+
+    /// The collision checker of this scene.
+    pub fn checker(&self) -> &CollisionChecker {
+        &self.checker
+    }
+
+    /// Sets the agent velocity (m/s, scaled down to `‖v‖ ≤ v_max`), runs the sub-steps of one
+    /// environment step, and returns the mask of bodies the agent touched in any sub-step.
+    pub fn step(&mut self, velocity: [f32; 2]) -> u64 {
+        let v = clip_norm(velocity, self.v_max);
+        self.world.bodies[self.agent].set_linvel(Vector::new(v[0], v[1]), true);
+        let mut touched = 0;
+        for _ in 0..self.substeps {
+            self.world.step();
+            touched |= self.checker.contact_mask(self.agent_position());
+        }
+        touched
+    }
+}
+
+/// Scales `v` down so that `‖v‖ ≤ limit` (direction kept).
+pub fn clip_norm(v: [f32; 2], limit: f32) -> [f32; 2] {
+    let norm = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    if norm > limit {
+        [v[0] * limit / norm, v[1] * limit / norm]
+    } else {
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn free_motion_follows_the_command_and_walls_stop_the_agent() {
+        let cfg = NavigationConfig::default();
+        let mut world = NavigationWorld::new(&cfg, &[], [0.0, 0.0]);
+        let touched = world.step([0.1, 0.0]);
+        assert_eq!(touched, 0);
+        let p = world.agent_position();
+        assert!((p[0] - 0.1 * cfg.dt).abs() < 1e-5, "{p:?}");
+        assert!(p[1].abs() < 1e-6);
+        // Speed above v_max is clipped.
+        let mut world = NavigationWorld::new(&cfg, &[], [0.0, 0.0]);
+        world.step([0.0, 10.0]);
+        assert!((world.agent_position()[1] - cfg.v_max * cfg.dt).abs() < 1e-5);
+        // Drive into the +x wall: the agent stops at it and the contact is counted.
+        let mut touched = 0;
+        for _ in 0..40 {
+            touched |= world.step([cfg.v_max, 0.0]);
+        }
+        let x = world.agent_position()[0];
+        let limit = cfg.arena_half_extent - cfg.agent_radius;
+        assert!(x <= limit + 1e-4 && x > limit - 1e-3, "{x} vs {limit}");
+        assert_eq!(touched, 0b0001, "only the +x wall");
+    }
+
+    #[test]
+    fn an_obstacle_blocks_the_agent() {
+        let cfg = NavigationConfig::default();
+        let obstacle = BoxObstacle {
+            center: [0.05, 0.0],
+            yaw: 0.0,
+            side: 0.04,
+        };
+        let mut world = NavigationWorld::new(&cfg, &[obstacle], [-0.05, 0.0]);
+        let mut touched = 0;
+        for _ in 0..40 {
+            touched |= world.step([cfg.v_max, 0.0]);
+        }
+        let x = world.agent_position()[0];
+        let face = 0.05 - 0.02 - cfg.agent_radius;
+        assert!(
+            (x - face).abs() < 1e-3,
+            "stopped at the face: {x} vs {face}"
+        );
+        assert_eq!(touched, 0b1, "the obstacle is body 0");
+    }
+}
