@@ -3,7 +3,7 @@
 use rayon::prelude::*;
 
 use crate::error::check_finite;
-use crate::{Environment, SimError, SimResult, StateLayout};
+use crate::{Environment, SimError, SimResult, StateLayout, Transition};
 
 /// Below this many environments per thread, rayon's overhead outweighs the gain.
 const MIN_ENVS_PER_TASK: usize = 16;
@@ -123,6 +123,16 @@ impl<E: Environment> VecEnv<E> {
 
     /// Steps every environment with its row of `actions` (`B × action_dim`, finite).
     pub fn step(&mut self, actions: &[f32]) -> SimResult<BatchTransition> {
+        self.step_where(actions, None)
+    }
+
+    /// Steps the environments where `active` is true (all when `None`); the others keep
+    /// their state and report a zero transition (Gymnasium's next-step autoreset needs this).
+    pub fn step_where(
+        &mut self,
+        actions: &[f32],
+        active: Option<&[bool]>,
+    ) -> SimResult<BatchTransition> {
         let (b, a) = (self.num_envs(), self.action_dim);
         if actions.len() != b * a {
             return Err(SimError::shape(
@@ -131,13 +141,29 @@ impl<E: Environment> VecEnv<E> {
                 format!("{} values", actions.len()),
             ));
         }
+        if let Some(active) = active
+            && active.len() != b
+        {
+            return Err(SimError::shape(
+                "active",
+                format!("({b},)"),
+                format!("({},)", active.len()),
+            ));
+        }
         check_finite("actions", actions)?;
         let transitions: Vec<_> = self
             .envs
             .par_iter_mut()
             .with_min_len(MIN_ENVS_PER_TASK)
             .zip(actions.par_chunks_exact(a))
-            .map(|(env, action)| env.step(action))
+            .enumerate()
+            .map(|(i, (env, action))| {
+                if active.is_none_or(|m| m[i]) {
+                    env.step(action)
+                } else {
+                    Transition::default()
+                }
+            })
             .collect();
         Ok(BatchTransition {
             states: self.states(),
@@ -192,5 +218,19 @@ mod tests {
         ));
         assert!(env.reset(Some(&[true]), None).is_err());
         assert!(VecEnv::<NavigationEnv>::new(vec![]).is_err());
+        assert!(env.step_where(&[0.0; 6], Some(&[true])).is_err());
+    }
+
+    #[test]
+    fn inactive_environments_do_not_move() {
+        let mut env = batch(2, 0);
+        let before = env.states();
+        let out = env
+            .step_where(&[0.3, 0.0, 0.3, 0.0], Some(&[false, true]))
+            .unwrap();
+        assert_eq!(&out.states[..24], &before[..24]);
+        assert_ne!(&out.states[24..], &before[24..]);
+        assert_eq!(env.envs()[0].elapsed(), 0);
+        assert_eq!(env.envs()[1].elapsed(), 1);
     }
 }

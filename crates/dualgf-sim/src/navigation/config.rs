@@ -102,6 +102,33 @@ impl NavigationConfig {
         self.v_max * self.dt / self.position_scale()
     }
 
+    /// Every constant as `(name, value)`, for metadata stored with examples and fields.
+    pub fn entries(&self) -> Vec<(&'static str, f64)> {
+        vec![
+            ("arena_half_extent", self.arena_half_extent.into()),
+            ("wall_half_thickness", self.wall_half_thickness.into()),
+            ("agent_radius", self.agent_radius.into()),
+            ("num_obstacles", self.num_obstacles as f64),
+            ("obstacle_side_min", self.obstacle_side_min.into()),
+            ("obstacle_side_max", self.obstacle_side_max.into()),
+            ("friction", self.friction.into()),
+            ("wall_friction", self.wall_friction.into()),
+            ("dt", self.dt.into()),
+            ("substeps", self.substeps as f64),
+            ("v_max", self.v_max.into()),
+            ("horizon", self.horizon as f64),
+            ("target_std", self.target_std.into()),
+            ("reward_width", self.reward_width.into()),
+            ("goal_reach_radius", self.goal_reach_radius.into()),
+            ("contact_tolerance", self.contact_tolerance.into()),
+            ("length_unit", self.length_unit.into()),
+            ("static_layout_seed", self.static_layout_seed as f64),
+            ("max_rejection_tries", self.max_rejection_tries as f64),
+            ("position_scale", self.position_scale().into()),
+            ("step_epsilon", self.step_epsilon().into()),
+        ]
+    }
+
     /// Checks that the constants describe a world that can be built.
     pub fn validate(&self) -> SimResult<()> {
         let positive = [

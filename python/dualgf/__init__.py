@@ -1,0 +1,35 @@
+"""dualgf: example-based planning with dual gradient fields.
+
+A Rust core (simulation, collision checks, samplers, planner loop, baselines) with a Python
+face (tasks, examples, Gymnasium environments, score fields, plots). See the README.
+"""
+
+from dualgf import errors
+from dualgf._core import __version__
+from dualgf.envs import NavigationEnv, NavigationVectorEnv
+from dualgf.errors import DualGFError
+from dualgf.examples import (
+    Examples,
+    load_examples,
+    sample_initial_states,
+    sample_support_examples,
+    sample_target_examples,
+)
+from dualgf.tasks import TASKS, StateLayout, TaskInfo, get_task
+
+__all__ = [
+    "TASKS",
+    "DualGFError",
+    "Examples",
+    "NavigationEnv",
+    "NavigationVectorEnv",
+    "StateLayout",
+    "TaskInfo",
+    "__version__",
+    "errors",
+    "get_task",
+    "load_examples",
+    "sample_initial_states",
+    "sample_support_examples",
+    "sample_target_examples",
+]

@@ -1,0 +1,7 @@
+"""``python -m dualgf``."""
+
+import sys
+
+from dualgf.cli import main
+
+sys.exit(main())

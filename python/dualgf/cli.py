@@ -1,0 +1,74 @@
+"""The ``dualgf`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+
+from dualgf.errors import DualGFError
+from dualgf.tasks import TASKS
+
+
+def _demo(args: argparse.Namespace) -> None:
+    from dualgf.demo import run_demo
+
+    result = run_demo(args.out, task=args.task, seed=args.seed)
+    print(
+        f"wrote {result.path}: {len(result.trajectory) - 1} steps, return "
+        f"{result.total_reward:.2f}, {int((result.collisions > 0).sum())} colliding steps"
+    )
+
+
+def _sample(args: argparse.Namespace) -> None:
+    from dualgf import examples
+
+    start = time.perf_counter()
+    if args.kind == "target":
+        ex = examples.sample_target_examples(args.task, args.count, args.seed)
+    elif args.kind == "support":
+        ex = examples.sample_support_examples(args.task, args.layouts, args.per_layout, args.seed)
+    else:
+        ex = examples.sample_initial_states(args.task, args.count, args.seed)
+    elapsed = time.perf_counter() - start
+    path = ex.save(args.out)
+    print(f"wrote {len(ex)} {args.kind} examples of {args.task} to {path} ({elapsed:.2f} s)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``dualgf`` command."""
+    parser = argparse.ArgumentParser(prog="dualgf", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    demo = sub.add_parser("demo", help="sample examples, roll out a policy, write a PNG")
+    demo.add_argument("--task", choices=TASKS, default="navigation-dynamic")
+    demo.add_argument("--seed", type=int, default=0)
+    demo.add_argument("--out", default="out/navigation.png")
+    demo.set_defaults(run=_demo)
+
+    sample = sub.add_parser("sample", help="sample examples into an .npz file")
+    sample.add_argument("kind", choices=["target", "support", "initial"])
+    sample.add_argument("--task", choices=TASKS, default="navigation-dynamic")
+    sample.add_argument("--count", type=int, default=100_000, help="target / initial count")
+    sample.add_argument("--layouts", type=int, default=200, help="support: layouts")
+    sample.add_argument("--per-layout", type=int, default=1000, help="support: agents each")
+    sample.add_argument("--seed", type=int, default=0)
+    sample.add_argument("--out", required=True)
+    sample.set_defaults(run=_sample)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Runs the command line; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    try:
+        args.run(args)
+    except DualGFError as err:
+        print(f"dualgf: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,193 @@
+"""Gymnasium environments over the Rust simulation.
+
+:class:`NavigationEnv` is one environment; :class:`NavigationVectorEnv` steps ``num_envs``
+of them in one Rust call (GIL released, no per-environment Python work). Environment ``i``
+of a vector env reset with ``seed=s`` behaves exactly as a single env reset with ``s + i``.
+
+Observations are the normalised states of App. A.1 (float32, in ``[-1, 1]``); actions are
+agent velocities in m/s, scaled down to ``‖v‖ ≤ v_max``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from dualgf import _core
+from dualgf._validation import as_float32, check_count, check_seed
+from dualgf.errors import InvalidInputError, ShapeError
+from dualgf.tasks import TaskInfo, get_task
+
+__all__ = ["NavigationEnv", "NavigationVectorEnv"]
+
+_SEED_RANGE = 2**63
+
+
+def _spaces(info: TaskInfo) -> tuple[spaces.Box, spaces.Box]:
+    obs = spaces.Box(-1.0, 1.0, shape=(info.layout.dim,), dtype=np.float32)
+    act = spaces.Box(-info.v_max, info.v_max, shape=(info.layout.agent_dim,), dtype=np.float32)
+    return obs, act
+
+
+def _scene_arrays(scene: Any, num_envs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(agents, goals, obstacles)`` arrays from a scene mapping (one scene or a batch)."""
+    try:
+        agent, goal, obstacles = scene["agent"], scene["goal"], scene["obstacles"]
+    except (KeyError, TypeError) as err:
+        raise InvalidInputError(
+            "a scene is a mapping with 'agent' (2,), 'goal' (2,) and 'obstacles' (n, 4) "
+            "rows [x, y, yaw, side], in metres"
+        ) from err
+    agent = np.asarray(agent)
+    batched = agent.ndim == 2
+    lead = (num_envs,) if batched else ()
+    agents = as_float32(agent, "scene['agent']", (*lead, 2))
+    goals = as_float32(goal, "scene['goal']", (*lead, 2))
+    obs = as_float32(obstacles, "scene['obstacles']", (*lead, None, 4))
+    if not batched:
+        agents, goals, obs = agents[None], goals[None], obs[None]
+    return agents, goals, obs
+
+
+class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):
+    """One Navigation or Tracking environment (App. A.1).
+
+    Args:
+        task: ``"navigation-static"``, ``"navigation-dynamic"`` or ``"tracking"``.
+        render_mode: ``None`` or ``"rgb_array"``.
+
+    ``reset(options={"scene": {...}})`` starts from a given scene (``agent``, ``goal``,
+    ``obstacles`` rows ``[x, y, yaw, side]``, metres). ``info`` carries ``collisions`` (bodies
+    touched during the step) and ``elapsed`` (steps in the episode).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(self, task: str = "navigation-dynamic", render_mode: str | None = None) -> None:
+        self.task_info = get_task(task)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise InvalidInputError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, "
+                f"got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        self.observation_space, self.action_space = _spaces(self.task_info)
+        self._core = _core.NavigationVecEnv(task, 1, 0)
+        self._seeded = False
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is not None:
+            seed = check_seed(seed)
+        super().reset(seed=seed)
+        if seed is None and not self._seeded:
+            # Gymnasium's convention: an unseeded first reset draws fresh entropy.
+            seed = int(self.np_random.integers(_SEED_RANGE))
+        self._seeded = True
+        seeds = None if seed is None else [seed]
+        if options and "scene" in options:
+            agents, goals, obstacles = _scene_arrays(options["scene"], 1)
+            states = self._core.reset_to_scenes(agents, goals, obstacles, seeds)
+        else:
+            states = self._core.reset(seeds)
+        return states[0], {"elapsed": 0}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        actions = as_float32(action, "action", (self.task_info.layout.agent_dim,))[None]
+        states, rewards, collisions, terminated, truncated = self._core.step(actions)
+        info = {"collisions": int(collisions[0]), "elapsed": int(self._core.elapsed[0])}
+        return states[0], float(rewards[0]), bool(terminated[0]), bool(truncated[0]), info
+
+    def scene(self) -> dict[str, np.ndarray]:
+        """The current scene in metres: ``agent``, ``goal``, ``obstacles`` (n, 4)."""
+        batch = self._core.scenes()
+        return {"agent": batch["agents"][0], "goal": batch["goals"][0], "obstacles": batch["obstacles"][0]}
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        from dualgf.plotting import render_scene_rgb
+
+        return render_scene_rgb(self.scene(), self.task_info)
+
+
+class NavigationVectorEnv(VectorEnv):
+    """``num_envs`` Navigation or Tracking environments stepped together in Rust.
+
+    Follows Gymnasium's next-step autoreset: after an episode ends, the next ``step`` resets
+    that environment (its action is ignored) and returns the first state of the new
+    episode with reward 0.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(self, task: str = "navigation-dynamic", num_envs: int = 1) -> None:
+        self.task_info = get_task(task)
+        self.num_envs = check_count(num_envs, "num_envs")
+        self.single_observation_space, self.single_action_space = _spaces(self.task_info)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._core = _core.NavigationVecEnv(task, self.num_envs, 0)
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._seeded = False
+
+    def _seeds(self, seed: int | Sequence[int] | None) -> list[int] | None:
+        if seed is None:
+            if self._seeded:
+                return None
+            base = int(self.np_random.integers(_SEED_RANGE))
+            return [base + i for i in range(self.num_envs)]
+        if isinstance(seed, Sequence) and not isinstance(seed, str):
+            if len(seed) != self.num_envs:
+                raise ShapeError(f"seed: expected {self.num_envs} seeds, got {len(seed)}")
+            return [check_seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
+        base = check_seed(seed)
+        return [check_seed(base + i, "seed + num_envs - 1") for i in range(self.num_envs)]
+
+    def reset(
+        self,
+        *,
+        seed: int | Sequence[int] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        seeds = self._seeds(seed)
+        if seeds is not None:
+            self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seeds[0])
+        self._seeded = True
+        if options and "scene" in options:
+            agents, goals, obstacles = _scene_arrays(options["scene"], self.num_envs)
+            if agents.shape[0] != self.num_envs:
+                agents, goals, obstacles = (
+                    np.repeat(a, self.num_envs, axis=0) for a in (agents, goals, obstacles)
+                )
+            states = self._core.reset_to_scenes(agents, goals, obstacles, seeds)
+        else:
+            states = self._core.reset(seeds)
+        self._autoreset[:] = False
+        return states, {}
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        shape = (self.num_envs, self.task_info.layout.agent_dim)
+        actions = as_float32(actions, "actions", shape)
+        resetting = self._autoreset.copy()
+        if resetting.any():
+            self._core.reset(None, resetting.tolist())
+        active = None if not resetting.any() else (~resetting).tolist()
+        states, rewards, collisions, terminated, truncated = self._core.step(actions, active)
+        self._autoreset = terminated | truncated
+        info = {"collisions": collisions, "elapsed": self._core.elapsed}
+        return states, rewards.astype(np.float64), terminated, truncated, info
+
+    def scenes(self) -> dict[str, np.ndarray]:
+        """The current scenes in metres: ``agents`` (B, 2), ``goals`` (B, 2), ``obstacles``
+        (B, n, 4)."""
+        return self._core.scenes()

@@ -1,0 +1,78 @@
+"""Pictures of scenes, examples and trajectories (matplotlib, no display needed)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
+
+from dualgf.tasks import TaskInfo  # noqa: E402
+
+__all__ = ["draw_scene", "render_scene_rgb", "save_figure"]
+
+OBSTACLE_COLOR = "#5a6270"
+GOAL_COLOR = "#d62728"
+AGENT_COLOR = "#1f77b4"
+
+
+def _box_corners(x: float, y: float, yaw: float, side: float) -> np.ndarray:
+    half = side / 2.0
+    local = np.array([[-half, -half], [half, -half], [half, half], [-half, half]])
+    c, s = np.cos(yaw), np.sin(yaw)
+    return local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+
+
+def draw_scene(
+    ax: Axes,
+    scene: Mapping[str, np.ndarray],
+    info: TaskInfo,
+    *,
+    show_agent: bool = True,
+    show_goal: bool = True,
+) -> None:
+    """Draws the arena, the boxes, the goal and the agent disc of a scene (metres)."""
+    half = info.config["arena_half_extent"]
+    ax.add_patch(Rectangle((-half, -half), 2 * half, 2 * half, fill=False, lw=2, color="k"))
+    for x, y, yaw, side in np.asarray(scene["obstacles"]):
+        ax.add_patch(Polygon(_box_corners(x, y, yaw, side), closed=True, color=OBSTACLE_COLOR))
+    if show_goal:
+        gx, gy = scene["goal"]
+        ax.plot(gx, gy, marker="*", ms=14, color=GOAL_COLOR, mec="k", zorder=5)
+    if show_agent:
+        ax.add_patch(
+            Circle(tuple(scene["agent"]), info.config["agent_radius"], color=AGENT_COLOR, zorder=4)
+        )
+    margin = 0.01
+    ax.set_xlim(-half - margin, half + margin)
+    ax.set_ylim(-half - margin, half + margin)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def render_scene_rgb(scene: Mapping[str, np.ndarray], info: TaskInfo, size: int = 256) -> np.ndarray:
+    """The scene as an ``(size, size, 3)`` uint8 image."""
+    fig = plt.figure(figsize=(size / 100, size / 100), dpi=100)
+    ax = fig.add_axes((0, 0, 1, 1))
+    draw_scene(ax, scene, info)
+    fig.canvas.draw()
+    image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    plt.close(fig)
+    return image
+
+
+def save_figure(fig: plt.Figure, path: str | os.PathLike[str]) -> Path:
+    """Saves ``fig`` as a PNG (creating the folder) and closes it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path

@@ -1,0 +1,19 @@
+//! `dualgf._core`: the thin PyO3 layer over `dualgf-sim` and `dualgf-core`.
+//!
+//! Only conversions live here: numpy arrays in and out without copies where the layout
+//! allows, the GIL released during pure Rust work, and Rust errors mapped onto the Python
+//! exception hierarchy of `dualgf.errors`.
+
+use pyo3::prelude::*;
+
+mod arrays;
+mod errors;
+mod navigation;
+
+/// The compiled core of dualgf.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    navigation::register(m)?;
+    Ok(())
+}
