@@ -42,7 +42,9 @@ def as_float32(array: object, name: str, shape: Sequence[int | None]) -> np.ndar
     if not (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)):
         raise DTypeError(f"{name} must be a numeric array, got dtype {arr.dtype}")
     expected = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
-    if arr.ndim != len(shape) or any(s is not None and s != d for s, d in zip(shape, arr.shape)):
+    if arr.ndim != len(shape) or any(
+        s is not None and s != d for s, d in zip(shape, arr.shape, strict=False)
+    ):
         raise ShapeError(f"{name} must have shape {expected}, got {arr.shape}")
     arr = np.ascontiguousarray(arr, dtype=np.float32)
     if not np.isfinite(arr).all():

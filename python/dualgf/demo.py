@@ -73,7 +73,11 @@ def run_demo(
     from dualgf import _core
 
     layout = _core.decode_states(support.states[:1])
-    support_scene = {"agent": layout["agents"][0], "goal": layout["goals"][0], "obstacles": layout["obstacles"][0]}
+    support_scene = {
+        "agent": layout["agents"][0],
+        "goal": layout["goals"][0],
+        "obstacles": layout["obstacles"][0],
+    }
     draw_scene(axes[0], support_scene, info, show_agent=False, show_goal=False)
     axes[0].scatter(*(support.states[:, :2] * scale).T, s=3, c="tab:green", alpha=0.6)
     axes[0].set_title(f"Support examples\n{len(support)} agents in one layout")

@@ -11,7 +11,7 @@ agent velocities in m/s, scaled down to ``‖v‖ ≤ v_max``.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -24,7 +24,7 @@ from dualgf._validation import as_float32, check_count, check_seed
 from dualgf.errors import InvalidInputError, ShapeError
 from dualgf.tasks import TaskInfo, get_task
 
-__all__ = ["NavigationEnv", "NavigationVectorEnv"]
+__all__ = ["GYM_IDS", "NavigationEnv", "NavigationVectorEnv"]
 
 _SEED_RANGE = 2**63
 
@@ -67,7 +67,7 @@ class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):
     touched during the step) and ``elapsed`` (steps in the episode).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     def __init__(self, task: str = "navigation-dynamic", render_mode: str | None = None) -> None:
         self.task_info = get_task(task)
@@ -108,7 +108,11 @@ class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):
     def scene(self) -> dict[str, np.ndarray]:
         """The current scene in metres: ``agent``, ``goal``, ``obstacles`` (n, 4)."""
         batch = self._core.scenes()
-        return {"agent": batch["agents"][0], "goal": batch["goals"][0], "obstacles": batch["obstacles"][0]}
+        return {
+            "agent": batch["agents"][0],
+            "goal": batch["goals"][0],
+            "obstacles": batch["obstacles"][0],
+        }
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
@@ -126,7 +130,10 @@ class NavigationVectorEnv(VectorEnv):
     episode with reward 0.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata: ClassVar[dict[str, Any]] = {
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": [],
+    }
 
     def __init__(self, task: str = "navigation-dynamic", num_envs: int = 1) -> None:
         self.task_info = get_task(task)
@@ -191,3 +198,20 @@ class NavigationVectorEnv(VectorEnv):
         """The current scenes in metres: ``agents`` (B, 2), ``goals`` (B, 2), ``obstacles``
         (B, n, 4)."""
         return self._core.scenes()
+
+
+#: Gymnasium ids of the tasks, for ``gymnasium.make`` (registered on import).
+GYM_IDS: dict[str, str] = {
+    "navigation-static": "dualgf/NavigationStatic-v0",
+    "navigation-dynamic": "dualgf/NavigationDynamic-v0",
+    "tracking": "dualgf/Tracking-v0",
+}
+
+for _task, _id in GYM_IDS.items():
+    if _id not in gym.registry:
+        gym.register(
+            id=_id,
+            entry_point="dualgf.envs:NavigationEnv",
+            vector_entry_point="dualgf.envs:NavigationVectorEnv",
+            kwargs={"task": _task},
+        )

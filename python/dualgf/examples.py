@@ -97,9 +97,13 @@ def load_examples(path: str | os.PathLike[str]) -> Examples:
             raise
         raise InvalidInputError(f"{path} is not a dualgf examples file: {err}") from err
     if meta.get("format") != _FORMAT:
-        raise InvalidInputError(f"{path} is not a dualgf examples file (format {meta.get('format')!r})")
+        raise InvalidInputError(
+            f"{path} is not a dualgf examples file (format {meta.get('format')!r})"
+        )
     if states.ndim != 2 or states.shape[1] != meta["dim"]:
-        raise InvalidInputError(f"{path}: states of shape {states.shape} do not match dim {meta['dim']}")
+        raise InvalidInputError(
+            f"{path}: states of shape {states.shape} do not match dim {meta['dim']}"
+        )
     return Examples(
         states=states,
         task=meta["task"],
@@ -150,9 +154,7 @@ def sample_support_examples(
     per_layout = check_count(per_layout, "per_layout")
     seed = check_seed(seed)
     states = _core.sample_support_examples(num_layouts, per_layout, seed)
-    return _make(
-        task, "support", states, num_layouts=num_layouts, per_layout=per_layout, seed=seed
-    )
+    return _make(task, "support", states, num_layouts=num_layouts, per_layout=per_layout, seed=seed)
 
 
 def sample_initial_states(task: str, count: int, seed: int = 0) -> Examples:

@@ -9,12 +9,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.patches import Circle, Polygon, Rectangle  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.patches import Circle, Polygon, Rectangle
 
-from dualgf.tasks import TaskInfo  # noqa: E402
+from dualgf.tasks import TaskInfo
 
 __all__ = ["draw_scene", "render_scene_rgb", "save_figure"]
 
@@ -58,7 +58,9 @@ def draw_scene(
     ax.set_yticks([])
 
 
-def render_scene_rgb(scene: Mapping[str, np.ndarray], info: TaskInfo, size: int = 256) -> np.ndarray:
+def render_scene_rgb(
+    scene: Mapping[str, np.ndarray], info: TaskInfo, size: int = 256
+) -> np.ndarray:
     """The scene as an ``(size, size, 3)`` uint8 image."""
     fig = plt.figure(figsize=(size / 100, size / 100), dpi=100)
     ax = fig.add_axes((0, 0, 1, 1))
