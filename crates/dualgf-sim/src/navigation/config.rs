@@ -31,9 +31,14 @@ pub struct NavigationConfig {
     /// Duration of one environment step, in seconds (ours: EbOR's 0.02 s, see
     /// `shared/notes/reference-environments.md` §1).
     pub dt: f32,
-    /// Physics sub-steps per environment step (ours, as EbOR: 4); collisions are checked
-    /// after each one.
+    /// rapier steps per environment step; collisions are checked after each one (ours: 1).
+    /// EbOR runs 4 PyBullet steps per 0.02 s; here rapier's own solver sub-steps
+    /// (`solver_iterations`) resolve contacts within the step, and one rapier step costs
+    /// about 10 µs whatever the scene, so 1 keeps batched stepping cheap.
     pub substeps: usize,
+    /// rapier's `num_solver_iterations` (its solver sub-steps per rapier step; rapier's
+    /// default 4).
+    pub solver_iterations: usize,
     /// Speed limit `v_max`, in m/s (ours). One step moves at most `v_max·dt` = 6 mm, so 50
     /// steps (half the horizon) cover 0.30 m, about the 0.31 m diagonal that the agent
     /// centre can span.
@@ -76,7 +81,8 @@ impl Default for NavigationConfig {
             friction: 10.0,
             wall_friction: 0.0,
             dt: 0.02,
-            substeps: 4,
+            substeps: 1,
+            solver_iterations: 4,
             v_max: 0.3,
             horizon: 100,
             target_std: 0.1,
@@ -115,6 +121,7 @@ impl NavigationConfig {
             ("wall_friction", self.wall_friction.into()),
             ("dt", self.dt.into()),
             ("substeps", self.substeps as f64),
+            ("solver_iterations", self.solver_iterations as f64),
             ("v_max", self.v_max.into()),
             ("horizon", self.horizon as f64),
             ("target_std", self.target_std.into()),
@@ -174,6 +181,7 @@ impl NavigationConfig {
         }
         for (name, value) in [
             ("substeps", self.substeps),
+            ("solver_iterations", self.solver_iterations),
             ("horizon", self.horizon),
             ("max_rejection_tries", self.max_rejection_tries),
         ] {

@@ -28,6 +28,7 @@ impl NavigationWorld {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
         world.integration_parameters.length_unit = config.length_unit;
+        world.integration_parameters.num_solver_iterations = config.solver_iterations;
         world.integration_parameters.dt = config.dt / config.substeps as f32;
 
         let (agent_handle, _) = world.insert(
