@@ -1,1 +1,20 @@
-pub fn x() {}
+//! # dualgf-core
+//!
+//! The DualGF planner loop ([`dualgf`], [`rollout`]), the planning baselines
+//! ([`baselines`]: PRM, potential field) and the evaluation metrics ([`metrics`]).
+//! Batched over environments; knows nothing of Python: the score networks come in through
+//! the [`FieldPair`] trait.
+
+#![warn(missing_docs)]
+
+pub mod baselines;
+pub mod dualgf;
+pub mod error;
+pub mod field;
+pub mod metrics;
+pub mod rollout;
+
+pub use dualgf::{DualGfConfig, DualGfState, LambdaRule};
+pub use error::PlanError;
+pub use field::{FieldPair, FnFields};
+pub use rollout::{EnvPolicy, RolloutRecord, StepTimes, run_dualgf, run_policies};

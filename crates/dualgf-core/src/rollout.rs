@@ -1,0 +1,333 @@
+//! Batched rollouts: the planner loop that drives a [`VecEnv`] for a number of steps.
+
+use std::time::Instant;
+
+use dualgf_sim::{Environment, VecEnv};
+
+use crate::dualgf::{DualGfConfig, DualGfState};
+use crate::{FieldPair, PlanError};
+
+/// Wall time spent per step, in seconds, split by where it went.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StepTimes {
+    /// Evaluating the policy: the fields for DualGF (the callbacks included), planning for
+    /// the baselines.
+    pub policy: Vec<f64>,
+    /// Stepping the simulation.
+    pub simulation: Vec<f64>,
+}
+
+/// Everything a rollout of `steps` steps over `batch` environments recorded.
+///
+/// Arrays are flat and row-major with the step index first.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RolloutRecord {
+    /// Number of environments `B`.
+    pub batch: usize,
+    /// State dimension `d`.
+    pub dim: usize,
+    /// Action dimension.
+    pub action_dim: usize,
+    /// Steps taken `T`.
+    pub steps: usize,
+    /// States, `(T + 1) × B × d`: the start, then after each step.
+    pub states: Vec<f32>,
+    /// Actions applied, `T × B × action_dim`.
+    pub actions: Vec<f32>,
+    /// Rewards, `T × B`.
+    pub rewards: Vec<f32>,
+    /// Collision pairs, `T × B`.
+    pub collisions: Vec<u32>,
+    /// Mixing rate λ used at each step, `T × B` (empty for baselines).
+    pub lambdas: Vec<f32>,
+    /// Time per step.
+    pub times: StepTimes,
+}
+
+impl RolloutRecord {
+    fn new<E: Environment>(env: &VecEnv<E>, steps: usize) -> Self {
+        let (b, d, a) = (env.num_envs(), env.layout().dim(), env.action_dim());
+        let mut states = Vec::with_capacity((steps + 1) * b * d);
+        states.extend(env.states());
+        RolloutRecord {
+            batch: b,
+            dim: d,
+            action_dim: a,
+            steps: 0,
+            states,
+            actions: Vec::with_capacity(steps * b * a),
+            rewards: Vec::with_capacity(steps * b),
+            collisions: Vec::with_capacity(steps * b),
+            lambdas: Vec::new(),
+            times: StepTimes::default(),
+        }
+    }
+
+    fn push_step<E: Environment>(
+        &mut self,
+        env: &mut VecEnv<E>,
+        actions: &[f32],
+        policy_seconds: f64,
+    ) -> Result<(), dualgf_sim::SimError> {
+        let start = Instant::now();
+        let out = env.step(actions)?;
+        self.times.simulation.push(start.elapsed().as_secs_f64());
+        self.times.policy.push(policy_seconds);
+        self.actions.extend_from_slice(actions);
+        self.states.extend(out.states);
+        self.rewards.extend(out.rewards);
+        self.collisions.extend(out.collisions);
+        self.steps += 1;
+        Ok(())
+    }
+
+    /// The states after step `t` (`t = 0` is the start), `B × d`.
+    pub fn states_at(&self, t: usize) -> &[f32] {
+        let n = self.batch * self.dim;
+        &self.states[t * n..(t + 1) * n]
+    }
+}
+
+/// Checks a field's output: finite everywhere.
+fn check_output<E>(
+    which: &'static str,
+    values: &[f32],
+    agent_dim: usize,
+) -> Result<(), PlanError<E>> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(PlanError::BadFieldOutput {
+            which,
+            problem: format!(
+                "a non-finite value ({}) for environment {} (entry {})",
+                values[i],
+                i / agent_dim,
+                i % agent_dim
+            ),
+        }),
+    }
+}
+
+/// Runs the DualGF planner (Eq. 12) for `steps` steps from the environments' current
+/// states, calling the fields once per step on the whole batch.
+///
+/// The agent part of the state must be the first `d_a` entries, and the action is its
+/// velocity (the holonomic case of §4.3).
+pub fn run_dualgf<E: Environment, F: FieldPair>(
+    env: &mut VecEnv<E>,
+    fields: &mut F,
+    config: &DualGfConfig,
+    steps: usize,
+) -> Result<RolloutRecord, PlanError<F::Error>> {
+    config.validate().map_err(PlanError::Config)?;
+    let (b, d, da) = (env.num_envs(), env.layout().dim(), env.layout().agent_dim);
+    if env.action_dim() != da {
+        return Err(PlanError::Config(format!(
+            "DualGF needs velocity actions of the agent part: action_dim {} != agent_dim {da}",
+            env.action_dim()
+        )));
+    }
+    let mut record = RolloutRecord::new(env, steps);
+    record.lambdas.reserve(steps * b);
+    let mut state = DualGfState::new(config, b);
+    let mut g_tar = vec![0.0; b * da];
+    let mut g_sup = vec![0.0; b * da];
+    let mut actions = vec![0.0; b * da];
+    let agent_part = |states: &[f32]| -> Vec<f32> {
+        states
+            .chunks_exact(d)
+            .flat_map(|row| row[..da].iter().copied())
+            .collect()
+    };
+    let mut before = agent_part(record.states_at(0));
+    let support_needed = config.uses_support();
+    for t in 0..steps {
+        let start = Instant::now();
+        let sup = support_needed.then_some(g_sup.as_mut_slice());
+        fields
+            .evaluate(record.states_at(t), b, &mut g_tar, sup)
+            .map_err(|source| PlanError::Field {
+                which: "fields",
+                source,
+            })?;
+        check_output("target", &g_tar, da)?;
+        let g_sup_used = support_needed.then_some(g_sup.as_slice());
+        if let Some(g) = g_sup_used {
+            check_output("support", g, da)?;
+        }
+        state.plan(config, &g_tar, g_sup_used, &mut actions);
+        record.lambdas.extend_from_slice(&state.lambda);
+        let policy_seconds = start.elapsed().as_secs_f64();
+        record.push_step(env, &actions, policy_seconds)?;
+        let after = agent_part(record.states_at(t + 1));
+        state.update(config, g_sup_used, &before, &after);
+        before = after;
+    }
+    Ok(record)
+}
+
+/// A planner that picks each environment's action from the environment itself (the
+/// planning baselines, which see the true geometry).
+pub trait EnvPolicy<E>: Send {
+    /// The action for `env`'s current state, written into `action`.
+    fn act(&mut self, env: &E, action: &mut [f32]);
+}
+
+/// Runs one policy per environment for `steps` steps; policies run in parallel.
+pub fn run_policies<E: Environment, P: EnvPolicy<E>>(
+    env: &mut VecEnv<E>,
+    policies: &mut [P],
+    steps: usize,
+) -> Result<RolloutRecord, dualgf_sim::SimError> {
+    use rayon::prelude::*;
+    let b = env.num_envs();
+    if policies.len() != b {
+        return Err(dualgf_sim::SimError::shape("policies", b, policies.len()));
+    }
+    let a = env.action_dim();
+    let mut record = RolloutRecord::new(env, steps);
+    let mut actions = vec![0.0; b * a];
+    for _ in 0..steps {
+        let start = Instant::now();
+        actions
+            .par_chunks_exact_mut(a)
+            .zip(policies.par_iter_mut())
+            .zip(env.envs().par_iter())
+            .for_each(|((action, policy), e)| policy.act(e, action));
+        let policy_seconds = start.elapsed().as_secs_f64();
+        record.push_step(env, &actions, policy_seconds)?;
+    }
+    Ok(record)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use dualgf_sim::navigation::{NavigationConfig, NavigationEnv, NavigationTask};
+
+    use super::*;
+    use crate::FnFields;
+    use crate::dualgf::LambdaRule;
+
+    fn batch(b: usize) -> VecEnv<NavigationEnv> {
+        let cfg = Arc::new(NavigationConfig::default());
+        let envs = (0..b as u64)
+            .map(|i| NavigationEnv::new(cfg.clone(), NavigationTask::NavigationDynamic, i).unwrap())
+            .collect();
+        VecEnv::new(envs).unwrap()
+    }
+
+    fn config(cfg: &NavigationConfig, rule: LambdaRule) -> DualGfConfig {
+        DualGfConfig {
+            epsilon: cfg.step_epsilon(),
+            v_max: cfg.v_max,
+            state_scale: cfg.position_scale(),
+            lambda0: 1.0,
+            mu_lambda: 0.01,
+            c_prime: 1.0,
+            lambda_grad_clip: 10.0,
+            rule,
+        }
+    }
+
+    /// The exact score of the target distribution N(g, 0.1²): (g − x) / 0.1².
+    fn goal_score(states: &[f32], _b: usize, out: &mut [f32]) -> Result<(), String> {
+        for (row, o) in states.chunks_exact(24).zip(out.chunks_exact_mut(2)) {
+            o[0] = (row[2] - row[0]) / 0.01;
+            o[1] = (row[3] - row[1]) / 0.01;
+        }
+        Ok(())
+    }
+
+    fn no_support(_: &[f32], _: usize, out: &mut [f32]) -> Result<(), String> {
+        out.fill(0.0);
+        Ok(())
+    }
+
+    #[test]
+    fn an_analytic_target_field_drives_agents_to_their_goals() {
+        let nav = NavigationConfig::default();
+        let mut env = batch(8);
+        let mut fields = FnFields {
+            target: goal_score,
+            support: no_support,
+        };
+        let record =
+            run_dualgf(&mut env, &mut fields, &config(&nav, LambdaRule::Zero), 100).unwrap();
+        assert_eq!(record.steps, 100);
+        assert_eq!(record.states.len(), 101 * 8 * 24);
+        assert!(record.lambdas.iter().all(|l| *l == 0.0));
+        // Agents that did not get stuck on an obstacle end at their goal.
+        let last = record.states_at(100);
+        let reached = last
+            .chunks_exact(24)
+            .filter(|s| ((s[0] - s[2]).powi(2) + (s[1] - s[3]).powi(2)).sqrt() < 0.06)
+            .count();
+        assert!(reached >= 4, "{reached} of 8");
+        // Speed never exceeds v_max.
+        for a in record.actions.chunks_exact(2) {
+            assert!((a[0] * a[0] + a[1] * a[1]).sqrt() <= nav.v_max * 1.0001);
+        }
+    }
+
+    #[test]
+    fn same_seed_same_trajectory() {
+        let nav = NavigationConfig::default();
+        let run = || {
+            let mut env = batch(4);
+            let mut fields = FnFields {
+                target: goal_score,
+                support: goal_score,
+            };
+            run_dualgf(
+                &mut env,
+                &mut fields,
+                &config(&nav, LambdaRule::Adaptive),
+                30,
+            )
+            .unwrap()
+        };
+        let (a, b) = (run(), run());
+        assert_eq!(a.states, b.states);
+        assert_eq!(a.lambdas, b.lambdas);
+    }
+
+    #[test]
+    fn field_errors_and_nan_outputs_stop_the_loop() {
+        let nav = NavigationConfig::default();
+        let mut env = batch(2);
+        let mut calls = 0;
+        let mut failing = FnFields {
+            target: |_: &[f32], _: usize, out: &mut [f32]| -> Result<(), String> {
+                calls += 1;
+                if calls == 3 {
+                    return Err("boom".to_string());
+                }
+                out.fill(1.0);
+                Ok(())
+            },
+            support: no_support,
+        };
+        let err = run_dualgf(
+            &mut env,
+            &mut failing,
+            &config(&nav, LambdaRule::Adaptive),
+            10,
+        )
+        .unwrap_err();
+        assert!(matches!(err, PlanError::Field { source, .. } if source == "boom"));
+        let mut nan = FnFields {
+            target: goal_score,
+            support: |_: &[f32], _: usize, out: &mut [f32]| -> Result<(), String> {
+                out.fill(f32::NAN);
+                Ok(())
+            },
+        };
+        let err =
+            run_dualgf(&mut env, &mut nan, &config(&nav, LambdaRule::Adaptive), 10).unwrap_err();
+        assert!(err.to_string().contains("support"), "{err}");
+        // wo Sup never calls the support field, so its NaN does not matter.
+        assert!(run_dualgf(&mut env, &mut nan, &config(&nav, LambdaRule::Zero), 5).is_ok());
+    }
+}

@@ -1,0 +1,135 @@
+"""``ScoreField``: a loaded gradient field, callable on a batch of states."""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import numpy as np
+import torch
+
+from dualgf.errors import DTypeError, InvalidInputError, ShapeError
+
+__all__ = ["ScoreField"]
+
+
+class ScoreField:
+    """A score network ∇_{s_a} log p_t(s) frozen at one noise level t, plus its metadata.
+
+    Calling it maps a batch of states to the agent part of the score::
+
+        field = load_field("target.pt", task="navigation", kind="target")
+        grads = field(states)          # float32 (B, d) -> float32 (B, d_a)
+
+    The planner calls this once per step on the whole batch, so ``__call__`` does only
+    cheap type/shape checks (no finiteness check) and no copies of the input.
+
+    Evaluation runs under ``torch.inference_mode()``.  ``load_field`` freezes the
+    module's parameters (``requires_grad=False``) so that this is always valid; if you
+    build a ``ScoreField`` yourself from a scripted module whose type has been run with
+    autograd on in this process, freeze its parameters too (TorchScript shares execution
+    plans between modules of one scripted type).
+
+    Args:
+        module: a TorchScript (or eager) module ``(states [B, d], t [B]) -> [B, d_a]``.
+        metadata: the field's metadata (see ``export_field``); must contain ``task``,
+            ``kind``, ``t``, ``agent_dim``, ``dim`` and ``layout``.
+    """
+
+    __slots__ = ("_agent_dim", "_dim", "_metadata", "_module", "_t", "_t_scalar")
+
+    def __init__(self, module: torch.nn.Module, metadata: dict[str, Any]) -> None:
+        self._module = module
+        self._metadata = copy.deepcopy(metadata)
+        self._t = float(metadata["t"])
+        self._dim = int(metadata["dim"])
+        self._agent_dim = int(metadata["agent_dim"])
+        # A one-element tensor that ``expand`` turns into a [B] view without allocating.
+        self._t_scalar = torch.tensor([self._t], dtype=torch.float32)
+
+    # -- evaluation ---------------------------------------------------------------
+    def __call__(self, states: np.ndarray) -> np.ndarray:
+        """Score at the recorded t: float32 C-contiguous (B, d) -> new float32 (B, d_a)."""
+        return self.evaluate(states)
+
+    def evaluate(self, states: np.ndarray, t: float | None = None) -> np.ndarray:
+        """Like ``__call__``, but optionally at another noise level ``t`` in (0, 1]."""
+        if type(states) is not np.ndarray:
+            raise DTypeError(f"states must be a numpy.ndarray, got {type(states).__name__}")
+        if states.dtype != np.float32:
+            raise DTypeError(f"states must have dtype float32, got {states.dtype}")
+        if states.ndim != 2 or states.shape[1] != self._dim:
+            raise ShapeError(f"states must have shape (B, {self._dim}), got {states.shape}")
+        if not states.flags.c_contiguous:
+            raise InvalidInputError("states must be C-contiguous (use np.ascontiguousarray)")
+        if t is None:
+            t_vec = self._t_scalar.expand(states.shape[0])
+        else:
+            if not 0.0 < t <= 1.0:
+                raise InvalidInputError(f"t must be in (0, 1], got {t}")
+            t_vec = torch.full((states.shape[0],), float(t), dtype=torch.float32)
+        with torch.inference_mode():
+            out = self._module(torch.from_numpy(states), t_vec)
+        return out.numpy()
+
+    def warm_up(self, batch_size: int = 1, calls: int = 3) -> None:
+        """Run a few calls on a zero batch of ``batch_size`` states.
+
+        TorchScript's profiling executor profiles and optimises a module on its first
+        calls (tens to hundreds of ms each); do this before timing-sensitive loops.
+        """
+        states = np.zeros((batch_size, self._dim), dtype=np.float32)
+        for _ in range(calls):
+            self(states)
+
+    # -- metadata -------------------------------------------------------------------
+    @property
+    def module(self) -> torch.nn.Module:
+        """The underlying (TorchScript) module."""
+        return self._module
+
+    @property
+    def task(self) -> str:
+        """Task the field was trained for, e.g. ``'navigation'``."""
+        return str(self._metadata["task"])
+
+    @property
+    def kind(self) -> str:
+        """``'target'`` or ``'support'``."""
+        return str(self._metadata["kind"])
+
+    @property
+    def t(self) -> float:
+        """Noise level at which ``__call__`` evaluates the network."""
+        return self._t
+
+    @property
+    def sigma(self) -> float:
+        """σ of the VE-SDE the network was trained with."""
+        return float(self._metadata["sigma"])
+
+    @property
+    def agent_dim(self) -> int:
+        """Width d_a of the output (the agent part of the state)."""
+        return self._agent_dim
+
+    @property
+    def dim(self) -> int:
+        """Width d of the input state."""
+        return self._dim
+
+    @property
+    def layout(self) -> str:
+        """State-layout signature, e.g. ``'agent:2,goal:2,obstacle0:5,...'``."""
+        return str(self._metadata["layout"])
+
+    @property
+    def metadata(self) -> dict[str, Any]:
+        """A copy of the full metadata dict (as stored in the field file)."""
+        return copy.deepcopy(self._metadata)
+
+    def __repr__(self) -> str:
+        return (
+            f"ScoreField(task={self.task!r}, kind={self.kind!r}, t={self._t}, "
+            f"dim={self._dim}, agent_dim={self._agent_dim}, layout={self.layout!r})"
+        )

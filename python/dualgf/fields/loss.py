@@ -1,0 +1,80 @@
+"""Multi-noise denoising score-matching loss (paper Eq. 14 and 16, App. C.1).
+
+Only the agent part ``s_a`` of a state ``s = [s_a, s_c]`` is perturbed; the condition
+``s_c`` (goal, obstacles) stays clean (Eq. 14).  With one t ~ U(ε, 1) and
+z ~ N(0, I) per sample, ``s̃_a = s_a + σ(t) z`` and the target score is
+``−z / σ(t)``.  Weighting by λ(t) = σ(t)² (as in the reference code) gives
+
+    loss = mean_b ‖σ(t_b) · Φ(s̃_b, t_b) + z_b‖²   (sum over the agent dimensions).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+from torch import Tensor
+
+from .constants import SIGMA, T_EPS
+from .sde import marginal_std_tensor
+
+__all__ = ["ScoreFn", "dsm_loss", "dsm_loss_with_noise", "sample_noise"]
+
+#: A score network: ``(states [B, d], t [B]) -> scores [B, d_a]``.
+ScoreFn = Callable[[Tensor, Tensor], Tensor]
+
+
+def sample_noise(
+    batch: int,
+    agent_dim: int,
+    generator: torch.Generator,
+    *,
+    t_eps: float = T_EPS,
+    t_max: float = 1.0,
+    dtype: torch.dtype = torch.float32,
+) -> tuple[Tensor, Tensor]:
+    """Draw ``t ~ U(t_eps, t_max)`` [batch] and ``z ~ N(0, I)`` [batch, agent_dim].
+
+    The paper and reference code use ``t_max = 1``.
+    """
+    t = torch.rand(batch, generator=generator, dtype=dtype) * (t_max - t_eps) + t_eps
+    z = torch.randn(batch, agent_dim, generator=generator, dtype=dtype)
+    return t, z
+
+
+def dsm_loss_with_noise(
+    score_fn: ScoreFn,
+    states: Tensor,
+    t: Tensor,
+    z: Tensor,
+    *,
+    sigma: float = SIGMA,
+) -> Tensor:
+    """The σ²-weighted DSM loss for given times ``t`` [B] and agent noise ``z`` [B, d_a].
+
+    ``states`` [B, d] are clean examples whose first ``z.shape[1]`` columns are the agent
+    part.  Returns a scalar: the batch mean of the per-sample squared error.
+    """
+    agent_dim = z.shape[1]
+    std = marginal_std_tensor(t, sigma)[:, None]
+    perturbed = torch.cat([states[:, :agent_dim] + std * z, states[:, agent_dim:]], dim=1)
+    score = score_fn(perturbed, t)
+    return torch.sum((score * std + z) ** 2, dim=1).mean()
+
+
+def dsm_loss(
+    score_fn: ScoreFn,
+    states: Tensor,
+    agent_dim: int,
+    generator: torch.Generator,
+    *,
+    sigma: float = SIGMA,
+    t_eps: float = T_EPS,
+    t_max: float = 1.0,
+) -> Tensor:
+    """The DSM loss of Eq. 16 on a batch, with ``t ~ U(t_eps, t_max)`` and ``z`` drawn
+    from ``generator``."""
+    t, z = sample_noise(
+        states.shape[0], agent_dim, generator, t_eps=t_eps, t_max=t_max, dtype=states.dtype
+    )
+    return dsm_loss_with_noise(score_fn, states, t, z, sigma=sigma)

@@ -1,0 +1,246 @@
+"""Score network for Navigation and Tracking (paper App. C.1), TorchScript-able.
+
+Our reading of App. C.1
+-----------------------
+The paper encodes the agent position ``s_a`` and the noise level t into ``f_a`` and
+``f_t``, encodes each obstacle ``o_i`` with one shared layer into ``f_{o_i}``, pools
+them into ``f_o``, adds a goal feature ``f_g`` in the target network only, and fuses
+the concatenation with "a linear fusion layer".  Taken literally, that network is
+additive in the agent and obstacle features, ``Φ = A f_a(s_a, t) + B f_o(o) + ...``,
+so the part of the output that depends on the agent cannot depend on where the
+obstacles are: it cannot represent "move away from the obstacle next to me", which
+is what the support field must express.  We therefore
+
+* give the shared obstacle encoder the obstacle state *together with* the agent's
+  position relative to that obstacle (world frame, obstacle frame when the obstacle
+  block carries ``sin yaw, cos yaw`` after its position, and the centre distance) and
+  the noise feature ``f_t``, so interactions are formed before pooling;
+* pool with sum and max (both permutation invariant) -- the log-density of the free
+  space is roughly a sum of per-obstacle terms, while max keeps the nearest
+  obstacle's signal undiluted;
+* make the fusion a small MLP instead of a single linear layer;
+* feed the goal encoder ``[g, g − s_a]`` (when the goal has the agent's width), the
+  natural coordinates of ``N(g, 0.1² I)``'s score.
+
+As in the reference code the time feature is Gaussian Fourier features of t with
+fixed frequencies W ~ N(0, 30²), and the output is divided by σ(t).  We use SiLU
+rather than the reference's ReLU so that the field the planner follows is smooth.
+"""
+
+import math
+import re
+from typing import Final
+
+import torch
+from torch import Tensor, nn
+
+from dualgf.errors import InvalidInputError
+
+from ._layout import ParsedLayout
+from .constants import FOURIER_DIM, FOURIER_SCALE, HIDDEN_DIM, KINDS, SIGMA, STD_EPS
+from .sde import marginal_std_tensor
+
+__all__ = ["GaussianFourierProjection", "NavigationScoreNet"]
+
+_OBSTACLE = re.compile(r"^obstacle([0-9]+)$")
+
+
+class GaussianFourierProjection(nn.Module):
+    """``t -> [sin(2π t W), cos(2π t W)]`` with fixed W ~ N(0, scale²) (reference code)."""
+
+    def __init__(self, embed_dim: int = FOURIER_DIM, scale: float = FOURIER_SCALE) -> None:
+        super().__init__()
+        if embed_dim < 2 or embed_dim % 2:
+            raise InvalidInputError(f"embed_dim must be even and >= 2, got {embed_dim}")
+        # A buffer, not a parameter: the frequencies are never trained.
+        self.register_buffer("W", torch.randn(embed_dim // 2) * scale)
+
+    def forward(self, t: Tensor) -> Tensor:
+        """``t`` [B] -> features [B, embed_dim]."""
+        proj = t[:, None] * self.W[None, :] * (2.0 * math.pi)
+        return torch.cat([torch.sin(proj), torch.cos(proj)], dim=-1)
+
+
+def _mlp(in_dim: int, hidden: int, out_dim: int) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(in_dim, hidden), nn.SiLU(), nn.Linear(hidden, out_dim))
+
+
+class NavigationScoreNet(nn.Module):
+    """Conditional score network ``Φ(s, t) -> ∇_{s_a} log p_t(s)`` (paper App. C.1).
+
+    Input ``states`` [B, d] laid out as ``[agent (d_a) | goal (d_g, optional) |
+    obstacle_0 .. obstacle_{N-1} (w each)]`` and ``t`` [B]; output [B, d_a].  Each
+    obstacle block starts with the obstacle's position (``d_a`` values); when
+    ``d_a == 2`` and ``w >= 4`` the next two values are read as ``sin yaw, cos yaw``
+    (paper App. A.1) to express the agent's position in the obstacle's frame.
+
+    Args:
+        agent_dim: d_a.
+        goal_dim: d_g; 0 if the layout has no goal.
+        num_obstacles: N (may be 0).
+        obstacle_dim: w, width of one obstacle block.
+        kind: ``'target'`` (encodes the goal) or ``'support'`` (ignores it).
+        hidden_dim: width of all hidden layers.
+        fourier_dim: width of the Gaussian Fourier time features.
+        fourier_scale: std of their fixed frequencies.
+        sigma: σ of the VE-SDE, for the output scaling 1 / σ(t).
+    """
+
+    agent_dim: Final[int]
+    goal_start: Final[int]
+    goal_dim: Final[int]
+    obstacle_start: Final[int]
+    num_obstacles: Final[int]
+    obstacle_dim: Final[int]
+    goal_relative: Final[bool]
+    obstacle_frame: Final[bool]
+    sigma: Final[float]
+    std_eps: Final[float]
+
+    def __init__(
+        self,
+        agent_dim: int,
+        goal_dim: int,
+        num_obstacles: int,
+        obstacle_dim: int,
+        kind: str,
+        *,
+        hidden_dim: int = HIDDEN_DIM,
+        fourier_dim: int = FOURIER_DIM,
+        fourier_scale: float = FOURIER_SCALE,
+        sigma: float = SIGMA,
+    ) -> None:
+        super().__init__()
+        if kind not in KINDS:
+            raise InvalidInputError(f"kind must be one of {KINDS}, got {kind!r}")
+        for name, value, low in (
+            ("agent_dim", agent_dim, 1),
+            ("goal_dim", goal_dim, 0),
+            ("num_obstacles", num_obstacles, 0),
+            ("hidden_dim", hidden_dim, 1),
+        ):
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise InvalidInputError(f"{name} must be an int >= {low}, got {value!r}")
+        if num_obstacles > 0 and obstacle_dim < agent_dim:
+            raise InvalidInputError(
+                f"obstacle_dim ({obstacle_dim}) must be >= agent_dim ({agent_dim}): "
+                "each obstacle block starts with the obstacle position"
+            )
+        self.kind = kind
+        self.agent_dim = agent_dim
+        self.goal_start = agent_dim
+        self.goal_dim = goal_dim
+        self.obstacle_start = agent_dim + goal_dim
+        self.num_obstacles = num_obstacles
+        self.obstacle_dim = obstacle_dim if num_obstacles > 0 else 0
+        self.sigma = float(sigma)
+        self.std_eps = STD_EPS
+        self.goal_relative = goal_dim == agent_dim
+        self.obstacle_frame = num_obstacles > 0 and agent_dim == 2 and obstacle_dim >= 4
+        self.dim = self.obstacle_start + num_obstacles * self.obstacle_dim
+        self.hidden_dim = hidden_dim
+
+        self.time_embed = nn.Sequential(
+            GaussianFourierProjection(fourier_dim, fourier_scale),
+            nn.Linear(fourier_dim, fourier_dim),
+            nn.SiLU(),
+        )
+        self.agent_encoder = _mlp(agent_dim, hidden_dim, hidden_dim)
+        fused = hidden_dim + fourier_dim
+
+        # None (not an empty module) when absent: TorchScript then drops the branch.
+        self.goal_encoder = None
+        if kind == "target" and goal_dim > 0:
+            goal_in = goal_dim * 2 if self.goal_relative else goal_dim
+            self.goal_encoder = _mlp(goal_in, hidden_dim, hidden_dim)
+            fused += hidden_dim
+
+        self.obstacle_encoder = None
+        if num_obstacles > 0:
+            # obstacle state, agent − obstacle position, its norm, [obstacle frame], f_t
+            obs_in = obstacle_dim + agent_dim + 1 + (2 if self.obstacle_frame else 0) + fourier_dim
+            self.obstacle_encoder = nn.Sequential(
+                nn.Linear(obs_in, hidden_dim),
+                nn.SiLU(),
+                nn.Linear(hidden_dim, hidden_dim),
+                nn.SiLU(),
+                nn.Linear(hidden_dim, hidden_dim),
+            )
+            fused += 2 * hidden_dim  # sum- and max-pooled
+
+        self.fusion = nn.Sequential(
+            nn.Linear(fused, hidden_dim),
+            nn.SiLU(),
+            nn.Linear(hidden_dim, hidden_dim),
+            nn.SiLU(),
+            nn.Linear(hidden_dim, agent_dim),
+        )
+
+    @classmethod
+    def from_layout(
+        cls,
+        layout: str | ParsedLayout,
+        kind: str,
+        **kwargs: object,
+    ) -> "NavigationScoreNet":
+        """Build the network for a layout ``agent:d_a[,goal:d_g],obstacle0:w,...``.
+
+        Keyword arguments are passed to the constructor (``hidden_dim`` etc.).
+        """
+        parsed = layout if isinstance(layout, ParsedLayout) else ParsedLayout.parse(layout)
+        rest = list(parsed.segments[1:])
+        goal_dim = 0
+        if rest and rest[0][0] == "goal":
+            goal_dim = rest.pop(0)[1]
+        widths = set()
+        for i, (name, width) in enumerate(rest):
+            match = _OBSTACLE.match(name)
+            if match is None or int(match.group(1)) != i:
+                raise InvalidInputError(
+                    f"NavigationScoreNet expects layout 'agent:n[,goal:n],obstacle0:n,"
+                    f"obstacle1:n,...'; segment {name!r} of {parsed.signature!r} does not fit"
+                )
+            widths.add(width)
+        if len(widths) > 1:
+            raise InvalidInputError(
+                f"all obstacle segments must have the same width, got {sorted(widths)} "
+                f"in {parsed.signature!r}"
+            )
+        obstacle_dim = widths.pop() if widths else 0
+        return cls(parsed.agent_dim, goal_dim, len(rest), obstacle_dim, kind, **kwargs)  # type: ignore[arg-type]
+
+    def forward(self, states: Tensor, t: Tensor) -> Tensor:
+        """``states`` [B, d], ``t`` [B] -> score of the agent part [B, d_a]."""
+        batch = states.shape[0]
+        agent = states[:, : self.agent_dim]
+        f_t = self.time_embed(t)
+        feats = [self.agent_encoder(agent), f_t]
+
+        goal_encoder = self.goal_encoder
+        if goal_encoder is not None:
+            goal = states[:, self.goal_start : self.goal_start + self.goal_dim]
+            if self.goal_relative:
+                goal = torch.cat([goal, goal - agent], dim=1)
+            feats.append(goal_encoder(goal))
+
+        obstacle_encoder = self.obstacle_encoder
+        if obstacle_encoder is not None:
+            end = self.obstacle_start + self.num_obstacles * self.obstacle_dim
+            obs = states[:, self.obstacle_start : end].reshape(
+                batch, self.num_obstacles, self.obstacle_dim
+            )
+            rel = agent[:, None, :] - obs[:, :, : self.agent_dim]
+            parts = [obs, rel, torch.linalg.vector_norm(rel, dim=-1, keepdim=True)]
+            if self.obstacle_frame:
+                sin = obs[:, :, 2:3]
+                cos = obs[:, :, 3:4]
+                rx = rel[:, :, 0:1]
+                ry = rel[:, :, 1:2]
+                parts.append(torch.cat([cos * rx + sin * ry, cos * ry - sin * rx], dim=-1))
+            parts.append(f_t[:, None, :].expand(batch, self.num_obstacles, f_t.shape[1]))
+            h = obstacle_encoder(torch.cat(parts, dim=-1))
+            feats.append(h.sum(dim=1))
+            feats.append(h.amax(dim=1))
+
+        out = self.fusion(torch.cat(feats, dim=1))
+        return out / (marginal_std_tensor(t, self.sigma) + self.std_eps)[:, None]

@@ -1,0 +1,474 @@
+"""Training a target or support score network with the DSM loss (paper §4.4, App. C.1).
+
+``train_field`` takes plain arrays and strings; ``train_field_from_examples`` accepts
+any object with ``states``, ``agent_dim``, ``task``, ``kind`` and ``layout``
+attributes (such as ``dualgf.examples.Examples``).
+
+Reproducibility: every random stream (network initialisation, held-out split, batch
+order, training noise, held-out noise) is a separate ``torch.Generator`` seeded from
+``seed`` via ``numpy.random.SeedSequence``; the global torch RNG is not touched.  A
+checkpoint stores the model, the optimiser, the step, the generator states and the
+current epoch permutation, so resuming gives the same weights and losses as an
+uninterrupted run (on the same machine and thread count).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from dualgf.errors import DTypeError, DualGFError, InvalidInputError
+
+from . import _validate as v
+from .constants import (
+    ADAM_BETAS,
+    BATCH_SIZE,
+    CHECKPOINT_FORMAT,
+    CHECKPOINT_FORMAT_VERSION,
+    EVAL_CHUNK,
+    EVAL_EVERY,
+    FIELD_T,
+    HELD_OUT_FRACTION,
+    HIDDEN_DIM,
+    LEARNING_RATE,
+    SIGMA,
+    T_EPS,
+)
+from .export import export_field
+from .loss import dsm_loss, dsm_loss_with_noise, sample_noise
+from .networks import NavigationScoreNet
+
+__all__ = ["TrainResult", "train_field", "train_field_from_examples"]
+
+# Indices of the random streams drawn from SeedSequence(seed).spawn(...).
+_STREAMS = ("init", "split", "data", "noise", "held_out")
+
+
+@dataclass
+class TrainResult:
+    """Outcome of ``train_field``.
+
+    Attributes:
+        model: the trained network (eager, in eval mode; export it with ``export``).
+        train_losses: DSM loss of every training step, from step 1.
+        held_out_losses: ``(step, loss)`` pairs of the held-out DSM loss, evaluated with
+            fixed t and z so that values are comparable across evaluations.
+        steps_done: number of optimiser steps in the model.
+        wall_time_s: wall time of this call.
+        total_wall_time_s: wall time summed over all resumed sessions.
+        config: the training configuration (seed, sizes, optimiser, data hash, ...).
+    """
+
+    model: NavigationScoreNet
+    train_losses: list[float]
+    held_out_losses: list[tuple[int, float]]
+    steps_done: int
+    wall_time_s: float
+    total_wall_time_s: float
+    config: dict[str, Any] = field(default_factory=dict)
+
+    def training_info(self) -> dict[str, Any]:
+        """JSON-serialisable summary recorded in exported field files."""
+        tail = self.train_losses[-100:]
+        return {
+            **self.config,
+            "steps": self.steps_done,
+            "final_train_loss": float(np.mean(tail)) if tail else None,
+            "final_held_out_loss": self.held_out_losses[-1][1] if self.held_out_losses else None,
+            "wall_time_s": self.total_wall_time_s,
+        }
+
+    def export(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        t: float = FIELD_T,
+        extra: dict[str, Any] | None = None,
+    ) -> Path:
+        """Write the model as a field file (``export_field``) with the training info."""
+        cfg = self.config
+        return export_field(
+            self.model,
+            path,
+            task=cfg["task"],
+            kind=cfg["kind"],
+            layout=cfg["layout"],
+            agent_dim=cfg["agent_dim"],
+            dim=cfg["dim"],
+            t=t,
+            sigma=cfg["sigma"],
+            extra={"training": self.training_info(), **(extra or {})},
+        )
+
+
+def _seeds(seed: int) -> dict[str, int]:
+    children = np.random.SeedSequence(seed).spawn(len(_STREAMS))
+    return {
+        name: int(child.generate_state(1, dtype=np.uint64)[0])
+        for name, child in zip(_STREAMS, children, strict=True)
+    }
+
+
+def _generator(seed: int) -> torch.Generator:
+    return torch.Generator().manual_seed(seed)
+
+
+class _Batches:
+    """Epoch-wise shuffled batches (the last incomplete batch of an epoch is dropped)."""
+
+    def __init__(self, n: int, batch_size: int, generator: torch.Generator) -> None:
+        self.n = n
+        self.batch_size = min(batch_size, n)
+        self.generator = generator
+        self.perm = torch.empty(0, dtype=torch.long)
+        self.cursor = 0
+
+    def next(self) -> torch.Tensor:
+        if self.cursor + self.batch_size > self.perm.numel():
+            self.perm = torch.randperm(self.n, generator=self.generator)
+            self.cursor = 0
+        idx = self.perm[self.cursor : self.cursor + self.batch_size]
+        self.cursor += self.batch_size
+        return idx
+
+
+def _held_out_loss(
+    model: torch.nn.Module, states: torch.Tensor, t: torch.Tensor, z: torch.Tensor
+) -> float:
+    total = 0.0
+    with torch.no_grad():
+        for start in range(0, states.shape[0], EVAL_CHUNK):
+            sl = slice(start, start + EVAL_CHUNK)
+            loss = dsm_loss_with_noise(model, states[sl], t[sl], z[sl], sigma=SIGMA)
+            total += loss.item() * (min(states.shape[0], start + EVAL_CHUNK) - start)
+    return total / states.shape[0]
+
+
+def _save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        torch.save(payload, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _load_checkpoint(path: Path, config: dict[str, Any]) -> dict[str, Any]:
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise InvalidInputError(f"cannot read training checkpoint {str(path)!r}: {exc}") from exc
+    if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
+        raise InvalidInputError(f"{str(path)!r} is not a dualgf training checkpoint")
+    if ckpt.get("format_version") != CHECKPOINT_FORMAT_VERSION:
+        raise InvalidInputError(
+            f"{str(path)!r} has checkpoint format version {ckpt.get('format_version')!r}, "
+            f"expected {CHECKPOINT_FORMAT_VERSION}"
+        )
+    saved = ckpt["config"]
+    diffs = [
+        f"{k}: checkpoint {saved.get(k)!r} vs requested {config[k]!r}"
+        for k in config
+        if saved.get(k) != config[k]
+    ]
+    if diffs:
+        raise InvalidInputError(
+            f"checkpoint {str(path)!r} was made with another configuration: " + "; ".join(diffs)
+        )
+    return ckpt
+
+
+def train_field(
+    states: np.ndarray,
+    *,
+    agent_dim: int,
+    task: str,
+    kind: str,
+    layout: str,
+    seed: int,
+    steps: int,
+    batch_size: int = BATCH_SIZE,
+    lr: float = LEARNING_RATE,
+    betas: tuple[float, float] = ADAM_BETAS,
+    held_out_fraction: float = HELD_OUT_FRACTION,
+    eval_every: int = EVAL_EVERY,
+    checkpoint_path: str | os.PathLike[str] | None = None,
+    checkpoint_every: int | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    num_threads: int | None = None,
+    hidden_dim: int = HIDDEN_DIM,
+    t_max: float = 1.0,
+) -> TrainResult:
+    """Train a ``NavigationScoreNet`` on examples ``states`` with the DSM loss of Eq. 16.
+
+    Args:
+        states: (N, d) float array of examples; columns follow ``layout``.
+        agent_dim: width d_a of the agent part (must match ``layout``).
+        task: task name recorded in the result (e.g. ``'navigation'``).
+        kind: ``'target'`` or ``'support'``.
+        layout: state-layout signature, e.g. ``'agent:2,goal:2,obstacle0:5,...'``.
+        seed: non-negative int; fixes initialisation, split, batches and noise.
+        steps: total number of optimiser steps (counting those in a resumed checkpoint).
+        batch_size: examples per step (capped at the training-set size).
+        lr, betas: Adam hyper-parameters (reference code: 2e-4, (0.5, 0.999)).
+        held_out_fraction: fraction in [0, 0.5] of the examples kept out of training to
+            monitor the DSM loss (at least one example if > 0).
+        eval_every: steps between held-out evaluations (also at the last step).
+        checkpoint_path: where to write checkpoints (atomically); ``None`` for none.
+        checkpoint_every: steps between checkpoints; defaults to ``eval_every``.  A
+            checkpoint is also written at the last step.
+        resume: continue from ``checkpoint_path`` if that file exists (its
+            configuration must match); otherwise start afresh.
+        progress: show a tqdm progress bar with the loss.
+        num_threads: torch intra-op threads during training (restored afterwards).
+        hidden_dim: hidden width of the network.
+        t_max: upper end of the training times t ~ U(T_EPS, t_max).  The paper (Eq. 16)
+            and the reference code use 1; a smaller value (e.g. 0.2) spends the training
+            budget near the read-out level FIELD_T = 0.01 at the cost of the fields at
+            large t, which the planner does not use.  An option of ours, off by default.
+
+    Raises:
+        DTypeError, ShapeError, NonFiniteError, InvalidInputError: on invalid arguments.
+        DualGFError: if the training loss becomes non-finite.
+    """
+    arr = v.check_states(states)
+    task = v.check_task(task)
+    kind = v.check_kind(kind)
+    n, dim = arr.shape
+    agent_dim = v.check_int("agent_dim", agent_dim, minimum=1)
+    if agent_dim >= dim:
+        raise InvalidInputError(
+            f"agent_dim must be in [1, {dim - 1}] for d = {dim}, got {agent_dim}"
+        )
+    parsed = v.check_layout(layout, agent_dim=agent_dim, dim=dim)
+    seed = v.check_seed(seed)
+    steps = v.check_int("steps", steps, minimum=1)
+    batch_size = v.check_int("batch_size", batch_size, minimum=1)
+    eval_every = v.check_int("eval_every", eval_every, minimum=1)
+    checkpoint_every = (
+        eval_every
+        if checkpoint_every is None
+        else v.check_int("checkpoint_every", checkpoint_every, minimum=1)
+    )
+    hidden_dim = v.check_int("hidden_dim", hidden_dim, minimum=1)
+    t_max = v.check_float("t_max", t_max, low=T_EPS, high=1.0, low_open=True, high_open=False)
+    lr = v.check_float("lr", lr, low=0.0, high=float("inf"), low_open=True, high_open=True)
+    if not isinstance(betas, tuple | list) or len(betas) != 2:
+        raise DTypeError(f"betas must be a pair of floats, got {betas!r}")
+    beta_pair = tuple(
+        v.check_float(f"betas[{i}]", b, low=0.0, high=1.0, low_open=False, high_open=True)
+        for i, b in enumerate(betas)
+    )
+    held_out_fraction = v.check_float(
+        "held_out_fraction", held_out_fraction, low=0.0, high=0.5, low_open=False, high_open=False
+    )
+    if num_threads is not None:
+        num_threads = v.check_int("num_threads", num_threads, minimum=1)
+    if resume and checkpoint_path is None:
+        raise InvalidInputError("resume=True needs a checkpoint_path")
+
+    n_held = 0 if held_out_fraction == 0.0 else max(1, round(n * held_out_fraction))
+    if n - n_held < 1:
+        raise InvalidInputError(
+            f"{n} examples leave no training data with held_out_fraction={held_out_fraction}"
+        )
+
+    config: dict[str, Any] = {
+        "task": task,
+        "kind": kind,
+        "layout": parsed.signature,
+        "agent_dim": agent_dim,
+        "dim": dim,
+        "seed": seed,
+        "batch_size": batch_size,
+        "lr": lr,
+        "betas": list(beta_pair),
+        "held_out_fraction": held_out_fraction,
+        "hidden_dim": hidden_dim,
+        "network": NavigationScoreNet.__name__,
+        "sigma": SIGMA,
+        "t_eps": T_EPS,
+        "t_max": t_max,
+        "n_examples": n,
+        "n_held_out": n_held,
+        "data_sha256": hashlib.sha256(arr.data).hexdigest(),
+    }
+
+    prev_threads = torch.get_num_threads()
+    if num_threads is not None:
+        torch.set_num_threads(num_threads)
+    try:
+        return _train(
+            arr,
+            config,
+            steps=steps,
+            eval_every=eval_every,
+            checkpoint_path=None if checkpoint_path is None else Path(checkpoint_path),
+            checkpoint_every=checkpoint_every,
+            resume=resume,
+            progress=progress,
+        )
+    finally:
+        if num_threads is not None:
+            torch.set_num_threads(prev_threads)
+
+
+def _train(
+    arr: np.ndarray,
+    config: dict[str, Any],
+    *,
+    steps: int,
+    eval_every: int,
+    checkpoint_path: Path | None,
+    checkpoint_every: int,
+    resume: bool,
+    progress: bool,
+) -> TrainResult:
+    started = time.perf_counter()
+    seeds = _seeds(config["seed"])
+    n_held = config["n_held_out"]
+    agent_dim = config["agent_dim"]
+
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seeds["init"])
+        model = NavigationScoreNet.from_layout(
+            config["layout"], config["kind"], hidden_dim=config["hidden_dim"]
+        )
+    optimiser = torch.optim.Adam(model.parameters(), lr=config["lr"], betas=tuple(config["betas"]))
+
+    data = torch.from_numpy(arr)
+    order = torch.randperm(data.shape[0], generator=_generator(seeds["split"]))
+    held_states = data[order[:n_held]]
+    train_states = data[order[n_held:]]
+    held_t, held_z = sample_noise(
+        n_held, agent_dim, _generator(seeds["held_out"]), t_max=config["t_max"]
+    )
+
+    batches = _Batches(train_states.shape[0], config["batch_size"], _generator(seeds["data"]))
+    noise_gen = _generator(seeds["noise"])
+    train_losses: list[float] = []
+    held_losses: list[tuple[int, float]] = []
+    step = 0
+    past_wall = 0.0
+
+    if resume and checkpoint_path is not None and checkpoint_path.exists():
+        ckpt = _load_checkpoint(checkpoint_path, config)
+        if ckpt["step"] > steps:
+            raise InvalidInputError(
+                f"checkpoint {str(checkpoint_path)!r} is at step {ckpt['step']}, "
+                f"beyond steps={steps}"
+            )
+        model.load_state_dict(ckpt["model"])
+        optimiser.load_state_dict(ckpt["optimizer"])
+        batches.generator.set_state(ckpt["rng"]["data"])
+        noise_gen.set_state(ckpt["rng"]["noise"])
+        batches.perm = ckpt["perm"]
+        batches.cursor = int(ckpt["cursor"])
+        train_losses = [float(x) for x in ckpt["train_losses"]]
+        held_losses = [(int(s), float(x)) for s, x in ckpt["held_out_losses"]]
+        step = int(ckpt["step"])
+        past_wall = float(ckpt["wall_time_s"])
+
+    def save() -> None:
+        assert checkpoint_path is not None
+        _save_checkpoint(
+            checkpoint_path,
+            {
+                "format": CHECKPOINT_FORMAT,
+                "format_version": CHECKPOINT_FORMAT_VERSION,
+                "config": config,
+                "step": step,
+                "model": model.state_dict(),
+                "optimizer": optimiser.state_dict(),
+                "rng": {"data": batches.generator.get_state(), "noise": noise_gen.get_state()},
+                "perm": batches.perm,
+                "cursor": batches.cursor,
+                "train_losses": train_losses,
+                "held_out_losses": [list(p) for p in held_losses],
+                "wall_time_s": past_wall + time.perf_counter() - started,
+            },
+        )
+
+    bar = tqdm(
+        total=steps,
+        initial=step,
+        desc=f"{config['task']}/{config['kind']}",
+        unit="step",
+        disable=not progress,
+        dynamic_ncols=True,
+    )
+    postfix: dict[str, str] = {}
+    try:
+        model.train()
+        while step < steps:
+            batch = train_states[batches.next()]
+            loss = dsm_loss(model, batch, agent_dim, noise_gen, t_max=config["t_max"])
+            optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            optimiser.step()
+            value = loss.item()
+            if not math.isfinite(value):
+                raise DualGFError(f"DSM loss became non-finite ({value}) at step {step + 1}")
+            train_losses.append(value)
+            step += 1
+            if n_held and (step % eval_every == 0 or step == steps):
+                held_losses.append((step, _held_out_loss(model, held_states, held_t, held_z)))
+                postfix["held_out"] = f"{held_losses[-1][1]:.4f}"
+            if checkpoint_path is not None and (step % checkpoint_every == 0 or step == steps):
+                save()
+            bar.update(1)
+            if step % 10 == 0 or step == steps:
+                postfix["loss"] = f"{np.mean(train_losses[-10:]):.4f}"
+                bar.set_postfix(postfix, refresh=False)
+    finally:
+        bar.close()
+        model.eval()
+
+    wall = time.perf_counter() - started
+    return TrainResult(
+        model=model,
+        train_losses=train_losses,
+        held_out_losses=held_losses,
+        steps_done=step,
+        wall_time_s=wall,
+        total_wall_time_s=past_wall + wall,
+        config=config,
+    )
+
+
+def train_field_from_examples(examples: Any, **kwargs: Any) -> TrainResult:
+    """``train_field`` on an ``Examples``-like object.
+
+    ``examples`` needs ``states``, ``agent_dim``, ``task``, ``kind`` and ``layout``
+    attributes; ``kwargs`` (``seed``, ``steps``, ...) are passed on and may override
+    ``task`` or ``kind``.
+    """
+    missing = [
+        a for a in ("states", "agent_dim", "task", "kind", "layout") if not hasattr(examples, a)
+    ]
+    if missing:
+        raise DTypeError(
+            f"{type(examples).__name__} object lacks attribute(s) {missing} of an Examples set"
+        )
+    params: dict[str, Any] = {
+        "agent_dim": examples.agent_dim,
+        "task": examples.task,
+        "kind": examples.kind,
+        "layout": examples.layout,
+    }
+    params.update(kwargs)
+    return train_field(np.asarray(examples.states), **params)

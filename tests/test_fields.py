@@ -1,0 +1,461 @@
+"""Tests of dualgf.fields: SDE, DSM loss, network, training, checkpoints, field files."""
+
+from __future__ import annotations
+
+import json
+import math
+import types
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from dualgf.errors import (
+    DTypeError,
+    DualGFError,
+    FieldFileError,
+    InvalidInputError,
+    NonFiniteError,
+    ShapeError,
+)
+from dualgf.fields import (
+    FIELD_T,
+    SIGMA,
+    NavigationScoreNet,
+    ScoreField,
+    diffusion,
+    dsm_loss_with_noise,
+    export_field,
+    load_field,
+    marginal_std,
+    read_field_metadata,
+    sample_noise,
+    train_field,
+    train_field_from_examples,
+)
+from dualgf.fields._torchscript import quiet_torchscript
+
+NAV_LAYOUT = "agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
+# A smaller layout for the training tests: same network structure, less compute.
+SMALL_LAYOUT = "agent:2,goal:2,obstacle0:5,obstacle1:5"
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+    """Keep CPU use modest and timings stable; restore the thread count afterwards."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+def _gaussian_examples(
+    n: int, rng: np.random.Generator, std: float, num_obstacles: int = 2
+) -> tuple[np.ndarray, np.ndarray]:
+    """Agent ~ N(m, std² I) with the mean m stored in the goal slot; obstacles are noise."""
+    mean = rng.uniform(-0.8, 0.8, (n, 2))
+    agent = mean + std * rng.standard_normal((n, 2))
+    obstacles = rng.uniform(-1.0, 1.0, (n, 5 * num_obstacles))
+    return np.concatenate([agent, mean, obstacles], axis=1).astype(np.float32), mean
+
+
+def _random_states(n: int, dim: int, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-1.0, 1.0, (n, dim)).astype(np.float32)
+
+
+def _tiny_run(**overrides):
+    states, _ = _gaussian_examples(1000, np.random.default_rng(3), 0.1)
+    kwargs = dict(
+        agent_dim=2,
+        task="navigation",
+        kind="target",
+        layout=SMALL_LAYOUT,
+        seed=7,
+        steps=40,
+        batch_size=128,
+        hidden_dim=32,
+        eval_every=10,
+        progress=False,
+    )
+    kwargs.update(overrides)
+    return train_field(states, **kwargs)
+
+
+@pytest.fixture(scope="module")
+def nav_field_file(tmp_path_factory) -> tuple[Path, NavigationScoreNet]:
+    torch.manual_seed(0)
+    model = NavigationScoreNet.from_layout(NAV_LAYOUT, "target").eval()
+    path = tmp_path_factory.mktemp("fields") / "target.pt"
+    export_field(
+        model,
+        path,
+        task="navigation",
+        kind="target",
+        layout=NAV_LAYOUT,
+        agent_dim=2,
+        dim=24,
+        extra={"note": "test"},
+    )
+    return path, model
+
+
+# --- (a) SDE ---------------------------------------------------------------------
+
+
+def test_marginal_std_values():
+    assert marginal_std(0.01) == pytest.approx(0.1016, abs=1e-3)
+    assert marginal_std(1.0) == pytest.approx(9.845, abs=1e-3)
+    assert marginal_std(1e-3) == pytest.approx(0.0317, abs=1e-3)
+    t = torch.tensor([1e-3, 0.01, 0.1, 1.0], dtype=torch.float64)
+    expected = torch.sqrt((SIGMA ** (2 * t) - 1) / (2 * math.log(SIGMA)))
+    torch.testing.assert_close(marginal_std(t), expected)
+    assert diffusion(0.5) == pytest.approx(5.0)
+    torch.testing.assert_close(diffusion(torch.tensor([0.0, 1.0])), torch.tensor([1.0, 25.0]))
+
+
+# --- DSM loss --------------------------------------------------------------------
+
+
+def test_dsm_loss_of_the_exact_score_matches_its_expectation():
+    """For s_a ~ N(m, s²I) and the exact score, E[loss | t] = d_a · s² / (s² + σ(t)²)."""
+    rng = np.random.default_rng(0)
+    std, t_value, n = 0.1, 0.05, 200_000
+    states = torch.from_numpy(_gaussian_examples(n, rng, std)[0])
+    var = std**2 + marginal_std(t_value) ** 2
+
+    def exact_score(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        return -(x[:, :2] - x[:, 2:4]) / var
+
+    gen = torch.Generator().manual_seed(0)
+    _, z = sample_noise(n, 2, gen)
+    t = torch.full((n,), t_value)
+    loss = dsm_loss_with_noise(exact_score, states, t, z).item()
+    assert loss == pytest.approx(2 * std**2 / var, rel=0.02)
+    # A wrong score (ignoring the data spread) has a clearly larger loss.
+    wrong = dsm_loss_with_noise(lambda x, t: -(x[:, :2] - x[:, 2:4]) / var * 2, states, t, z)
+    assert wrong.item() > 1.5 * loss
+
+
+def test_dsm_loss_perturbs_only_the_agent_part():
+    seen = {}
+
+    def spy(x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        seen["x"] = x
+        return torch.zeros(x.shape[0], 2)
+
+    states = torch.from_numpy(_random_states(64, 14))
+    t, z = sample_noise(64, 2, torch.Generator().manual_seed(1))
+    dsm_loss_with_noise(spy, states, t, z)
+    torch.testing.assert_close(seen["x"][:, 2:], states[:, 2:], rtol=0, atol=0)
+    assert not torch.equal(seen["x"][:, :2], states[:, :2])
+
+
+# --- network ---------------------------------------------------------------------
+
+
+def test_network_shapes_invariances_and_torchscript():
+    torch.manual_seed(0)
+    states = torch.from_numpy(_random_states(16, 24))
+    t = torch.rand(16) * 0.5 + 0.01
+    for kind in ("target", "support"):
+        net = NavigationScoreNet.from_layout(NAV_LAYOUT, kind).eval()
+        out = net(states, t)
+        assert out.shape == (16, 2)
+        with quiet_torchscript():
+            scripted = torch.jit.script(net)  # must be TorchScript-able
+        torch.testing.assert_close(scripted(states, t), out)
+        # Permuting the obstacles leaves the score unchanged.
+        blocks = states[:, 4:].reshape(16, 4, 5)[:, [2, 0, 3, 1]].reshape(16, 20)
+        permuted = torch.cat([states[:, :4], blocks], dim=1)
+        torch.testing.assert_close(net(permuted, t), out, rtol=1e-5, atol=1e-5)
+        # The support net ignores the goal; the target net does not.
+        moved_goal = states.clone()
+        moved_goal[:, 2:4] = -moved_goal[:, 2:4]
+        same = torch.allclose(net(moved_goal, t), out)
+        assert same == (kind == "support")
+    with pytest.raises(InvalidInputError, match="segment"):
+        NavigationScoreNet.from_layout("agent:2,wall:4", "target")
+
+
+def test_fields_work_after_autograd_calls_of_the_same_scripted_type(tmp_path):
+    """TorchScript shares plans per type; an autograd-profiled plan must not break
+    ``export_field``'s probe nor ``ScoreField``'s ``inference_mode`` calls."""
+    states = torch.from_numpy(_random_states(8, 14))
+    with quiet_torchscript():
+        scripted = torch.jit.script(NavigationScoreNet.from_layout(SMALL_LAYOUT, "support"))
+    for _ in range(4):
+        scripted(states, torch.rand(8)).sum().backward()
+    fresh = NavigationScoreNet.from_layout(SMALL_LAYOUT, "support")
+    path = export_field(
+        fresh,
+        tmp_path / "f.pt",
+        task="navigation",
+        kind="support",
+        layout=SMALL_LAYOUT,
+        agent_dim=2,
+        dim=14,
+    )
+    field = load_field(path)
+    for _ in range(4):
+        assert field(states.numpy()).shape == (8, 2)
+
+
+# --- (b) learning a known score ----------------------------------------------------
+
+# With the paper's t ~ U(1e-5, 1), only ~1% of the training samples have t <= 0.01, so a
+# CPU test of a few hundred steps resolves the score at t = 0.1 well (relative error
+# ~0.14) but at FIELD_T = 0.01 only roughly (~0.55 after 300 steps, ~0.24 after 800).
+# So the paper setting is checked at t = 0.1, and FIELD_T itself with training times
+# restricted to t ~ U(1e-5, 0.2) (``t_max``; error ~0.15 after 300 steps).
+SCORE_TOLERANCE = 0.25  # relative L2 error of the score on held-out points
+
+
+def _score_error(field: ScoreField, rng: np.random.Generator, std: float, t: float) -> float:
+    n = 4000
+    states, mean = _gaussian_examples(n, rng, 0.0)
+    var = std**2 + marginal_std(t) ** 2
+    # Held-out points drawn from the perturbed distribution p_t itself.
+    states[:, :2] = (mean + math.sqrt(var) * rng.standard_normal((n, 2))).astype(np.float32)
+    exact = -(states[:, :2] - mean) / var
+    learned = field.evaluate(states, t)
+    return float(np.linalg.norm(learned - exact) / np.linalg.norm(exact))
+
+
+@pytest.mark.parametrize(("t_max", "t_check"), [(1.0, 0.1), (0.2, FIELD_T)])
+def test_dsm_training_recovers_gaussian_score(tmp_path, t_max, t_check):
+    """s_a ~ N(m, 0.1² I) with m in the goal slot: the score of p_t is −(x − m)/(s² + σ(t)²)."""
+    std = 0.1
+    states, _ = _gaussian_examples(20_000, np.random.default_rng(0), std)
+    common = dict(
+        agent_dim=2, task="gauss", kind="target", layout=SMALL_LAYOUT, seed=0, t_max=t_max
+    )
+    # A larger learning rate than the reference 2e-4, so that a short run converges.
+    result = train_field(
+        states,
+        **common,
+        steps=300,
+        batch_size=512,
+        hidden_dim=64,
+        lr=2e-3,
+        eval_every=50,
+        progress=False,
+    )
+    untrained = train_field(states, **common, steps=1, hidden_dim=64, lr=1e-12, progress=False)
+    assert result.steps_done == 300 and len(result.train_losses) == 300
+    held = [loss for _, loss in result.held_out_losses]
+    assert len(held) == 6 and held[-1] < held[0]
+
+    rng = np.random.default_rng(1)
+    error = _score_error(load_field(result.export(tmp_path / "g.pt")), rng, std, t_check)
+    baseline = _score_error(load_field(untrained.export(tmp_path / "u.pt")), rng, std, t_check)
+    assert error < SCORE_TOLERANCE, f"relative score error {error:.3f} at t={t_check}"
+    assert baseline > 2 * SCORE_TOLERANCE, f"untrained net already has error {baseline:.3f}"
+
+
+# --- (c) TorchScript round trip ----------------------------------------------------
+
+
+def test_export_load_round_trip(nav_field_file):
+    path, model = nav_field_file
+    field = load_field(path, task="navigation", kind="target", layout=NAV_LAYOUT)
+    assert (field.task, field.kind, field.layout) == ("navigation", "target", NAV_LAYOUT)
+    assert (field.t, field.agent_dim, field.dim, field.sigma) == (FIELD_T, 2, 24, SIGMA)
+    assert field.metadata["extra"] == {"note": "test"}
+    assert field.metadata["format_version"] == 1
+    assert read_field_metadata(path)["kind"] == "target"
+
+    states = _random_states(257, 24)
+    before = states.copy()
+    out = field(states)
+    assert out.dtype == np.float32 and out.shape == (257, 2) and out.flags.c_contiguous
+    np.testing.assert_array_equal(states, before)
+    with torch.inference_mode():
+        expected = model(torch.from_numpy(states), torch.full((257,), FIELD_T)).numpy()
+    np.testing.assert_allclose(out, expected, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(field(states[:1]), expected[:1], rtol=0, atol=1e-6)
+    with torch.inference_mode():
+        at_half = model(torch.from_numpy(states), torch.full((257,), 0.5)).numpy()
+    np.testing.assert_allclose(field.evaluate(states, 0.5), at_half, rtol=0, atol=1e-6)
+
+
+def test_torchscript_deprecation_warnings_are_silenced(tmp_path):
+    model = NavigationScoreNet.from_layout(SMALL_LAYOUT, "support")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        path = export_field(
+            model,
+            tmp_path / "s.pt",
+            task="navigation",
+            kind="support",
+            layout=SMALL_LAYOUT,
+            agent_dim=2,
+            dim=14,
+        )
+        load_field(path)
+    assert not [w for w in caught if "torch.jit" in str(w.message)]
+
+
+def test_training_result_export_records_training_info(tmp_path):
+    result = _tiny_run(steps=3)
+    field = load_field(result.export(tmp_path / "t.pt", extra={"run": "x"}))
+    info = field.metadata["extra"]["training"]
+    assert info["steps"] == 3 and info["seed"] == 7 and info["layout"] == SMALL_LAYOUT
+    assert field.metadata["extra"]["run"] == "x"
+    json.dumps(field.metadata)  # stays JSON
+
+
+# --- (d) refusing the wrong file -----------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "values"),
+    [
+        ({"task": "tracking"}, ("navigation", "tracking")),
+        ({"kind": "support"}, ("target", "support")),
+        ({"layout": SMALL_LAYOUT}, (NAV_LAYOUT, SMALL_LAYOUT)),
+    ],
+)
+def test_load_field_refuses_another_task_kind_or_layout(nav_field_file, kwargs, values):
+    path, _ = nav_field_file
+    with pytest.raises(FieldFileError) as info:
+        load_field(path, **kwargs)
+    for value in values:
+        assert repr(value) in str(info.value)
+
+
+def test_load_field_refuses_non_field_files(tmp_path):
+    pickle_file = tmp_path / "state.pt"
+    torch.save({"w": torch.zeros(2)}, pickle_file)
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"not a zip archive")
+
+    class Plain(torch.nn.Module):
+        def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+            return x[:, :2]
+
+    plain = tmp_path / "plain.pt"
+    other_json = tmp_path / "other.pt"
+    with quiet_torchscript():
+        torch.jit.save(torch.jit.script(Plain()), plain)
+        torch.jit.save(
+            torch.jit.script(Plain()), other_json, _extra_files={"dualgf.json": '{"format": "x"}'}
+        )
+    for path in (pickle_file, garbage, plain, other_json, tmp_path):
+        with pytest.raises(FieldFileError, match="not a dualgf field file") as info:
+            load_field(path)
+        assert str(path) in str(info.value)
+    with pytest.raises(FileNotFoundError):
+        load_field(tmp_path / "missing.pt")
+
+
+# --- (e) checkpoint / resume -------------------------------------------------------
+
+
+def test_resume_equals_uninterrupted_training(tmp_path):
+    full = _tiny_run(steps=40)
+    ckpt = tmp_path / "run.ckpt"
+    first = _tiny_run(steps=20, checkpoint_path=ckpt)
+    assert first.steps_done == 20 and ckpt.is_file()
+    resumed = _tiny_run(steps=40, checkpoint_path=ckpt, resume=True)
+    assert resumed.steps_done == 40
+    assert resumed.train_losses == full.train_losses
+    assert resumed.held_out_losses == full.held_out_losses
+    full_state, resumed_state = full.model.state_dict(), resumed.model.state_dict()
+    assert full_state.keys() == resumed_state.keys()
+    for key, value in full_state.items():
+        assert torch.equal(value, resumed_state[key]), key
+    # Resuming with another configuration is refused, naming the difference.
+    with pytest.raises(InvalidInputError, match="seed"):
+        _tiny_run(steps=60, seed=8, checkpoint_path=ckpt, resume=True)
+    with pytest.raises(InvalidInputError, match="checkpoint_path"):
+        _tiny_run(resume=True)
+
+
+def test_train_field_from_examples_duck_typed():
+    states, _ = _gaussian_examples(300, np.random.default_rng(0), 0.1)
+    examples = types.SimpleNamespace(
+        states=states, agent_dim=2, task="navigation", kind="support", layout=SMALL_LAYOUT
+    )
+    result = train_field_from_examples(
+        examples, seed=0, steps=2, batch_size=64, hidden_dim=16, progress=False
+    )
+    assert result.config["kind"] == "support" and result.steps_done == 2
+    with pytest.raises(DTypeError, match="layout"):
+        train_field_from_examples(types.SimpleNamespace(states=states), seed=0, steps=1)
+
+
+# --- (f) bad inputs ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("overrides", "error", "match"),
+    [
+        ({"kind": "targt"}, InvalidInputError, "kind"),
+        ({"steps": 0}, InvalidInputError, "steps"),
+        ({"batch_size": 0}, InvalidInputError, "batch_size"),
+        ({"seed": -1}, InvalidInputError, "seed"),
+        ({"seed": True}, DTypeError, "seed"),
+        ({"seed": 1.5}, DTypeError, "seed"),
+        ({"agent_dim": 3}, InvalidInputError, "agent_dim"),
+        ({"agent_dim": 14}, InvalidInputError, "agent_dim"),
+        ({"layout": NAV_LAYOUT}, ShapeError, "layout"),
+        ({"task": ""}, InvalidInputError, "task"),
+        ({"held_out_fraction": 0.9}, InvalidInputError, "held_out_fraction"),
+        ({"t_max": 0.0}, InvalidInputError, "t_max"),
+    ],
+)
+def test_train_field_rejects_bad_arguments(overrides, error, match):
+    with pytest.raises(error, match=match):
+        _tiny_run(**overrides)
+
+
+def test_train_field_rejects_bad_states():
+    good, _ = _gaussian_examples(50, np.random.default_rng(0), 0.1)
+    kwargs = dict(agent_dim=2, task="navigation", kind="target", layout=SMALL_LAYOUT, seed=0)
+    nan = good.copy()
+    nan[3, 5] = np.nan
+    cases = [
+        (nan, NonFiniteError),
+        (np.full((4, 14), 1e300), NonFiniteError),  # overflows float32
+        (good[:, 0], ShapeError),
+        (good[None], ShapeError),
+        (good.astype(np.int32), DTypeError),
+        (good.tolist(), DTypeError),
+    ]
+    for states, error in cases:
+        with pytest.raises(error):
+            train_field(states, **kwargs, steps=1, progress=False)
+    # All of them are dualgf errors.
+    with pytest.raises(DualGFError):
+        train_field(nan, **kwargs, steps=1, progress=False)
+
+
+def test_score_field_rejects_bad_batches(nav_field_file):
+    field = load_field(nav_field_file[0])
+    good = _random_states(4, 24)
+    with pytest.raises(DTypeError, match="float32"):
+        field(good.astype(np.float64))
+    with pytest.raises(DTypeError, match="ndarray"):
+        field(torch.from_numpy(good))
+    with pytest.raises(ShapeError, match="24"):
+        field(good[:, :20].copy())
+    with pytest.raises(ShapeError):
+        field(good[0])
+    with pytest.raises(InvalidInputError, match="contiguous"):
+        field(np.asfortranarray(good))
+
+
+def test_export_field_rejects_bad_arguments(tmp_path):
+    model = NavigationScoreNet.from_layout(SMALL_LAYOUT, "target")
+    kwargs = dict(task="navigation", kind="target", layout=SMALL_LAYOUT, agent_dim=2, dim=14)
+    with pytest.raises(InvalidInputError, match="kind"):
+        export_field(model, tmp_path / "a.pt", **{**kwargs, "kind": "other"})
+    with pytest.raises(ShapeError, match="layout"):
+        export_field(model, tmp_path / "b.pt", **{**kwargs, "dim": 24})
+    with pytest.raises(InvalidInputError, match="sigma"):
+        export_field(model, tmp_path / "c.pt", **kwargs, sigma=10.0)
+    with pytest.raises(InvalidInputError, match="JSON"):
+        export_field(model, tmp_path / "d.pt", **kwargs, extra={"x": object()})
+    assert not list(tmp_path.iterdir())
