@@ -9,11 +9,13 @@ use pyo3::prelude::*;
 mod arrays;
 mod errors;
 mod navigation;
+mod planning;
 
 /// The compiled core of dualgf.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     navigation::register(m)?;
+    planning::register(m)?;
     Ok(())
 }

@@ -159,7 +159,7 @@ fn decode_states<'py>(py: Python<'py>, states: &Bound<'py, PyAny>) -> PyResult<B
 /// Environment `i` is seeded with `seed + i` (Gymnasium's convention for vector envs).
 #[pyclass(name = "NavigationVecEnv", module = "dualgf._core")]
 pub struct NavigationVecEnv {
-    inner: VecEnv<NavigationEnv>,
+    pub(crate) inner: VecEnv<NavigationEnv>,
     task: NavigationTask,
 }
 

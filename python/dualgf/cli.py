@@ -36,6 +36,37 @@ def _sample(args: argparse.Namespace) -> None:
     print(f"wrote {len(ex)} {args.kind} examples of {args.task} to {path} ({elapsed:.2f} s)")
 
 
+def _train(args: argparse.Namespace) -> None:
+    from dualgf.examples import load_examples
+    from dualgf.fields import train_field_from_examples
+    from dualgf.tasks import get_task
+
+    examples = load_examples(args.examples)
+    result = train_field_from_examples(
+        examples,
+        task=get_task(examples.task).family,
+        seed=args.seed,
+        steps=args.steps,
+        batch_size=args.batch_size,
+        lr=args.lr,
+        hidden_dim=args.hidden,
+        t_max=args.t_max,
+        checkpoint_path=args.checkpoint,
+        resume=args.resume,
+        num_threads=args.threads,
+        progress=not args.quiet,
+    )
+    path = result.export(
+        args.out,
+        extra={"examples": str(args.examples), "examples_meta": examples.metadata.get("sampler")},
+    )
+    info = result.training_info()
+    print(
+        f"wrote {path}: {examples.kind} field, {result.steps_done} steps, held-out DSM loss "
+        f"{info['final_held_out_loss']:.4f}, {result.total_wall_time_s:.0f} s"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``dualgf`` command."""
     parser = argparse.ArgumentParser(prog="dualgf", description=__doc__)
@@ -56,6 +87,25 @@ def build_parser() -> argparse.ArgumentParser:
     sample.add_argument("--seed", type=int, default=0)
     sample.add_argument("--out", required=True)
     sample.set_defaults(run=_sample)
+
+    from dualgf.fields.constants import BATCH_SIZE, HIDDEN_DIM, LEARNING_RATE
+
+    train = sub.add_parser("train", help="train a target or support field on an examples file")
+    train.add_argument("--examples", required=True, help=".npz written by `dualgf sample`")
+    train.add_argument("--out", required=True, help="TorchScript field file to write")
+    train.add_argument("--steps", type=int, required=True)
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--batch-size", type=int, default=BATCH_SIZE)
+    train.add_argument("--lr", type=float, default=LEARNING_RATE)
+    train.add_argument("--hidden", type=int, default=HIDDEN_DIM, help="hidden width")
+    train.add_argument(
+        "--t-max", type=float, default=1.0, help="train on t ~ U(1e-5, t_max) (paper: 1)"
+    )
+    train.add_argument("--checkpoint", default=None, help="checkpoint file (enables resume)")
+    train.add_argument("--resume", action="store_true", help="continue from --checkpoint")
+    train.add_argument("--threads", type=int, default=None, help="torch threads")
+    train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.set_defaults(run=_train)
     return parser
 
 

@@ -11,6 +11,7 @@ __all__ = [
     "DTypeError",
     "DualGFError",
     "FieldFileError",
+    "FieldOutputError",
     "InvalidInputError",
     "InvalidSceneError",
     "NonFiniteError",
@@ -54,3 +55,7 @@ class SamplingError(DualGFError, RuntimeError):
 
 class FieldFileError(DualGFError, ValueError):
     """A score-field file that is not a dualgf field, or was made for another task/layout."""
+
+
+class FieldOutputError(DualGFError, ValueError):
+    """A score field returned something the planner cannot use (wrong shape or dtype, NaN)."""

@@ -12,6 +12,9 @@ from dualgf.errors import DTypeError, UnknownTaskError
 
 __all__ = ["TASKS", "StateLayout", "TaskInfo", "get_task"]
 
+#: The family of tasks that share one world and state layout (and so one pair of fields).
+NAVIGATION_FAMILY = "navigation"
+
 #: Names of every task, in the paper's order.
 TASKS: tuple[str, ...] = tuple(_core.navigation_tasks())
 
@@ -40,9 +43,11 @@ class StateLayout:
 
 @dataclass(frozen=True)
 class TaskInfo:
-    """A task: its name, state layout and physical constants (SI units)."""
+    """A task: its name, its family (tasks of one family share a world, a state layout and
+    so score fields), its state layout and physical constants (SI units)."""
 
     name: str
+    family: str
     layout: StateLayout
     config: Mapping[str, float]
 
@@ -71,7 +76,12 @@ class TaskInfo:
 def _navigation_info(name: str) -> TaskInfo:
     agent_dim, blocks = _core.navigation_layout()
     layout = StateLayout(agent_dim=agent_dim, blocks=tuple((n, w) for n, w in blocks))
-    return TaskInfo(name=name, layout=layout, config=MappingProxyType(_core.navigation_config()))
+    return TaskInfo(
+        name=name,
+        family=NAVIGATION_FAMILY,
+        layout=layout,
+        config=MappingProxyType(_core.navigation_config()),
+    )
 
 
 def get_task(name: str) -> TaskInfo:

@@ -12,6 +12,7 @@ pub mod dualgf;
 pub mod error;
 pub mod field;
 pub mod metrics;
+pub mod policies;
 pub mod rollout;
 
 pub use dualgf::{DualGfConfig, DualGfState, LambdaRule};

@@ -62,6 +62,16 @@ impl NavigationEnv {
         }
     }
 
+    /// The agent's position, in metres.
+    pub fn agent(&self) -> [f32; 2] {
+        self.world.agent_position()
+    }
+
+    /// The current goal, in metres.
+    pub fn goal(&self) -> [f32; 2] {
+        self.scene.goal
+    }
+
     /// The collision checker of the current scene.
     pub fn checker(&self) -> &CollisionChecker {
         self.world.checker()

@@ -1,0 +1,303 @@
+"""``dualgf.plan``: run DualGF, its ablations or a baseline on tasks or user scenes."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dualgf import _core
+from dualgf._validation import check_count, check_seed
+from dualgf.errors import DTypeError, FieldFileError, InvalidInputError
+from dualgf.planners import (
+    PLANNERS,
+    DualGFParams,
+    PotentialFieldParams,
+    PRMParams,
+    default_params,
+)
+from dualgf.scenes import Scene, stack_scenes
+from dualgf.tasks import TASKS, TaskInfo, get_task
+
+__all__ = ["PlanResult", "load_shipped_fields", "plan"]
+
+FieldLike = Any  # a ScoreField, a path to a field file, or any callable states -> gradients
+
+
+@dataclass
+class PlanResult:
+    """The episodes one call of :func:`plan` ran, as arrays with the step index first.
+
+    Attributes:
+        planner: the planner's name.
+        task: the task whose rules the episodes followed.
+        states: ``(T + 1, B, d)`` normalised states, the start first.
+        actions: ``(T, B, 2)`` velocity commands, m/s.
+        rewards: ``(T, B)`` task rewards.
+        collisions: ``(T, B)`` bodies touched per step.
+        lambdas: ``(T, B)`` mixing rate λ_t of DualGF (``None`` for the baselines).
+        policy_seconds: ``(T,)`` wall time of the planner per step for the whole batch
+            (field callbacks included; re-planning included for PRM).
+        simulation_seconds: ``(T,)`` wall time of the simulation per step.
+        scenes: the initial scenes in metres: ``agents (B, 2)``, ``goals (B, 2)``,
+            ``obstacles (B, n, 4)``.
+        info: settings used (planner parameters, fields' metadata).
+    """
+
+    planner: str
+    task: str
+    states: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    collisions: np.ndarray
+    lambdas: np.ndarray | None
+    policy_seconds: np.ndarray
+    simulation_seconds: np.ndarray
+    scenes: dict[str, np.ndarray]
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def num_episodes(self) -> int:
+        """Number of episodes ``B``."""
+        return int(self.states.shape[1])
+
+    @property
+    def horizon(self) -> int:
+        """Steps per episode ``T``."""
+        return int(self.rewards.shape[0])
+
+    @property
+    def success(self) -> np.ndarray:
+        """``(B,)``: no collision in the episode (§5.2)."""
+        return self.collisions.sum(axis=0) == 0
+
+    @property
+    def returns(self) -> np.ndarray:
+        """``(B,)``: the episode return ``Σ_t r_t``."""
+        return self.rewards.sum(axis=0, dtype=np.float64)
+
+    def positions(self) -> np.ndarray:
+        """``(T + 1, B, 2)`` agent positions in metres."""
+        scale = get_task(self.task).position_scale
+        return self.states[..., :2].astype(np.float64) * scale
+
+    def goals(self) -> np.ndarray:
+        """``(T + 1, B, 2)`` goal positions in metres (they move in Tracking)."""
+        scale = get_task(self.task).position_scale
+        return self.states[..., 2:4].astype(np.float64) * scale
+
+    def ms_per_step(self) -> float:
+        """Planner milliseconds per step and episode: the batch's planning time per step
+        divided by the batch size (the paper's Table 2 counts the planner, not physics)."""
+        return float(self.policy_seconds.mean() * 1e3 / self.num_episodes)
+
+    def summary(self) -> dict[str, float | None]:
+        """TRS, SR, TR (over successful episodes; ``None`` if none), ACN and ms per step."""
+        summary = _core.summarize_episodes(
+            np.ascontiguousarray(self.rewards, dtype=np.float32),
+            np.ascontiguousarray(self.collisions, dtype=np.uint32),
+        )
+        summary["ms_per_step"] = self.ms_per_step()
+        return summary
+
+
+def load_shipped_fields(family: str = "navigation") -> tuple[Any, Any]:
+    """The target and support fields that ship with the package for a task family."""
+    from dualgf.fields import load_field
+
+    folder = resources.files("dualgf") / "data" / "fields"
+    loaded = []
+    for kind in ("target", "support"):
+        path = Path(str(folder / f"{family}-{kind}.pt"))
+        if not path.exists():
+            raise FieldFileError(f"no shipped {kind} field for {family!r} (looked for {path})")
+        loaded.append(load_field(path, kind=kind))
+    return loaded[0], loaded[1]
+
+
+def _resolve_field(value: FieldLike, kind: str, info: TaskInfo) -> Any:
+    from dualgf.fields import ScoreField, load_field
+
+    if isinstance(value, str | os.PathLike):
+        value = load_field(value, kind=kind, layout=info.layout.signature)
+    if isinstance(value, ScoreField):
+        if value.kind != kind:
+            raise FieldFileError(f"the {kind} field slot got a {value.kind!r} field")
+        if value.layout != info.layout.signature:
+            raise FieldFileError(
+                f"the {kind} field was made for layout {value.layout!r}, task {info.name!r} "
+                f"has {info.layout.signature!r}"
+            )
+        if value.task not in (info.name, info.family):
+            raise FieldFileError(
+                f"the {kind} field was made for task {value.task!r}, not {info.name!r}"
+            )
+    elif not callable(value):
+        raise DTypeError(
+            f"the {kind} field must be a ScoreField, a path or a callable, got {value!r}"
+        )
+    return value
+
+
+def _fields(fields: Sequence[FieldLike] | None, info: TaskInfo) -> tuple[Any, Any]:
+    if fields is None:
+        target, support = load_shipped_fields(info.family)
+    else:
+        if isinstance(fields, str | os.PathLike) or len(fields) != 2:
+            raise InvalidInputError("fields must be a pair (target, support)")
+        target, support = fields
+    return _resolve_field(target, "target", info), _resolve_field(support, "support", info)
+
+
+def _make_env(
+    scene: str | Scene | Mapping[str, Any] | Sequence[Scene | Mapping[str, Any]],
+    task: str | None,
+    num_episodes: int,
+    seed: int,
+) -> tuple[Any, TaskInfo]:
+    if isinstance(scene, str):
+        if task is not None and task != scene:
+            raise InvalidInputError(f"scene names task {scene!r} but task={task!r}")
+        info = get_task(scene)
+        env = _core.NavigationVecEnv(info.name, num_episodes, 0)
+        env.reset([check_seed(seed + i, "seed + episode") for i in range(num_episodes)])
+        return env, info
+    info = get_task(task or "navigation-dynamic")
+    if isinstance(scene, Scene | Mapping):
+        scenes = [scene] * num_episodes
+    elif isinstance(scene, Sequence) and scene:
+        if num_episodes != 1 and num_episodes != len(scene):
+            raise InvalidInputError("num_episodes must be 1 or len(scenes) when scenes are given")
+        scenes = list(scene)
+    else:
+        raise DTypeError(
+            f"scene must be a task name ({', '.join(TASKS)}), a Scene, or a non-empty list "
+            f"of Scenes, got {scene!r}"
+        )
+    scenes = [s if isinstance(s, Scene) else Scene.from_mapping(s) for s in scenes]
+    starts, goals, obstacles = stack_scenes(scenes)
+    env = _core.NavigationVecEnv(info.name, len(scenes), 0)
+    seeds = [check_seed(seed + i, "seed + episode") for i in range(len(scenes))]
+    env.reset_to_scenes(starts, goals, obstacles, seeds)
+    return env, info
+
+
+def plan(
+    scene: str
+    | Scene
+    | Mapping[str, Any]
+    | Sequence[Scene | Mapping[str, Any]] = "navigation-dynamic",
+    *,
+    planner: str = "dualgf",
+    task: str | None = None,
+    fields: Sequence[FieldLike] | None = None,
+    params: DualGFParams | PRMParams | PotentialFieldParams | None = None,
+    horizon: int | None = None,
+    num_episodes: int = 1,
+    seed: int = 0,
+) -> PlanResult:
+    """Plans episodes with one planner, batched over episodes.
+
+    Args:
+        scene: a task name (``num_episodes`` initial scenes are drawn; episode ``i`` uses
+            seed ``seed + i``, the same for every planner), a :class:`Scene` (or a mapping
+            with ``start``, ``goal``, ``obstacles``), or a list of scenes (one episode each).
+        planner: one of :data:`dualgf.planners.PLANNERS`.
+        task: for user scenes, whose rules apply (default ``"navigation-dynamic"``; in
+            ``"tracking"`` the goal is re-drawn when reached).
+        fields: ``(target, support)`` fields for the DualGF planners: ScoreFields, paths
+            to field files, or callables ``float32[B, d] -> float32[B, 2]``. Default: the
+            fields that ship with the package.
+        params: planner settings; default :func:`dualgf.planners.default_params`.
+        horizon: steps per episode (default: the task's).
+        num_episodes: episodes when ``scene`` is a task name or a single scene.
+        seed: base seed of the episodes.
+
+    Returns:
+        A :class:`PlanResult`.
+    """
+    if planner not in PLANNERS:
+        raise InvalidInputError(
+            f"unknown planner {planner!r}; known planners: {', '.join(PLANNERS)}"
+        )
+    num_episodes = check_count(num_episodes, "num_episodes")
+    seed = check_seed(seed)
+    env, info = _make_env(scene, task, num_episodes, seed)
+    steps = info.horizon if horizon is None else check_count(horizon, "horizon")
+    params = default_params(planner, info.family) if params is None else params
+    initial_scenes = env.scenes()
+    details: dict[str, Any] = {"params": params}
+
+    if planner.startswith("dualgf"):
+        if not isinstance(params, DualGFParams):
+            raise DTypeError(f"planner {planner!r} takes DualGFParams, got {type(params).__name__}")
+        expected_rule = {"dualgf": "adaptive", "dualgf-fixed": "fixed", "dualgf-wo-sup": "zero"}
+        if params.rule != expected_rule[planner]:
+            raise InvalidInputError(
+                f"planner {planner!r} uses rule {expected_rule[planner]!r}, "
+                f"params have {params.rule!r}"
+            )
+        target, support = _fields(fields, info)
+        for f in (target, support):
+            if hasattr(f, "warm_up"):
+                f.warm_up(env.num_envs)
+        details["fields"] = {
+            k: getattr(f, "metadata", repr(f))
+            for k, f in (("target", target), ("support", support))
+        }
+        record = _core.run_dualgf_rollout(
+            env,
+            target,
+            support,
+            steps=steps,
+            epsilon=info.config["step_epsilon"],
+            v_max=info.v_max,
+            state_scale=info.position_scale,
+            lambda0=float(params.lambda0),
+            mu_lambda=float(params.mu_lambda),
+            c_prime=float(params.c_prime),
+            lambda_grad_clip=float(params.lambda_grad_clip),
+            rule_name=params.rule,
+        )
+    elif planner == "prm":
+        if not isinstance(params, PRMParams):
+            raise DTypeError(f"planner 'prm' takes PRMParams, got {type(params).__name__}")
+        record = _core.run_prm_rollout(
+            env,
+            steps=steps,
+            num_samples=check_count(params.num_samples, "num_samples"),
+            k_neighbours=check_count(params.k_neighbours, "k_neighbours"),
+            max_edge_length=float(params.max_edge_length),
+            seed=seed,
+        )
+        details["planning"] = record.pop("planning")
+    else:
+        if not isinstance(params, PotentialFieldParams):
+            raise DTypeError(
+                f"planner 'potential-field' takes PotentialFieldParams, got {type(params).__name__}"
+            )
+        record = _core.run_potential_field_rollout(
+            env,
+            steps=steps,
+            zeta=float(params.zeta),
+            eta=float(params.eta),
+            q_star=float(params.q_star),
+        )
+    return PlanResult(
+        planner=planner,
+        task=info.name,
+        states=record["states"],
+        actions=record["actions"],
+        rewards=record["rewards"],
+        collisions=record["collisions"],
+        lambdas=record.get("lambdas"),
+        policy_seconds=record["policy_seconds"],
+        simulation_seconds=record["simulation_seconds"],
+        scenes=initial_scenes,
+        info=details,
+    )
