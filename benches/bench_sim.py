@@ -68,9 +68,7 @@ def main() -> None:
             )
         )
 
-    print(
-        f"dualgf {dualgf.__version__}, {platform.machine()}, {os.cpu_count()} cores"
-    )
+    print(f"dualgf {dualgf.__version__}, {platform.machine()}, {os.cpu_count()} cores")
     print()
     print("| benchmark | rate | time |")
     print("|---|---|---|")

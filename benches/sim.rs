@@ -31,7 +31,9 @@ fn env_steps(c: &mut Criterion) {
             .map(|i| NavigationEnv::new(cfg.clone(), NavigationTask::Tracking, i).unwrap())
             .collect();
         let mut env = VecEnv::new(envs).unwrap();
-        let actions: Vec<f32> = (0..2 * b).map(|i| ((i as f32) * 0.61).sin() * 0.3).collect();
+        let actions: Vec<f32> = (0..2 * b)
+            .map(|i| ((i as f32) * 0.61).sin() * 0.3)
+            .collect();
         group.throughput(Throughput::Elements(b as u64));
         group.bench_with_input(BenchmarkId::from_parameter(b), &b, |bench, _| {
             bench.iter(|| black_box(env.step(&actions).unwrap()))

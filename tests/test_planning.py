@@ -67,7 +67,9 @@ def test_plan_with_the_shipped_fields_runs_a_short_episode(task: str) -> None:
 
 def test_an_exact_target_field_reaches_the_goal() -> None:
     result = plan(open_scene(), planner="dualgf-wo-sup", fields=ANALYTIC, horizon=60)
-    assert final_distance(result)[0] < 0.005
+    # Eq. 11 always moves at v_max, so the agent ends within one step ε of the goal.
+    info = dualgf.get_task("navigation-dynamic")
+    assert final_distance(result)[0] < 1.01 * info.v_max * info.dt
     assert result.success[0]
     assert np.all(result.lambdas == 0.0)
 
@@ -80,17 +82,16 @@ def test_fixed_lambda_stays_and_adaptive_lambda_moves() -> None:
         params=DualGFParams(lambda0=0.7, c_prime=8.0, rule="fixed"),
         horizon=20,
     )
-    np.testing.assert_array_equal(fixed.lambdas, 0.7)
-    adaptive = plan(
-        open_scene(),
-        fields=(goal_score, goal_score),
-        params=DualGFParams(lambda0=1.0, c_prime=8.0),
-        horizon=20,
-    )
-    # Moving towards the goal raises "log p_sup" here, but c′ = 8 is not reached, so λ
-    # grows by μ_λ·min(clip, c′ − Σ) each step.
-    assert adaptive.lambdas[0, 0] == 1.0
-    assert np.all(np.diff(adaptive.lambdas[:, 0]) > 0)
+    np.testing.assert_array_equal(fixed.lambdas, np.float32(0.7))
+    # A zero support field leaves Σ⟨g_sup, Δs⟩ = 0 < c′: λ grows by μ_λ·c′ = 0.08 a step.
+    params = DualGFParams(lambda0=1.0, c_prime=8.0)
+    rising = plan(open_scene(), fields=(goal_score, zero_field), params=params, horizon=20)
+    assert rising.lambdas[0, 0] == 1.0
+    np.testing.assert_allclose(np.diff(rising.lambdas[:, 0]), 0.08, rtol=1e-4)
+    # A support field that rises along the path makes Σ exceed c′: λ falls to 0 (ReLU).
+    falling = plan(open_scene(), fields=(goal_score, goal_score), params=params, horizon=20)
+    assert falling.lambdas[-1, 0] == 0.0
+    assert np.all(np.diff(falling.lambdas[2:, 0]) <= 0)
 
 
 def test_same_seed_gives_identical_trajectories() -> None:

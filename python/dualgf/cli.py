@@ -67,6 +67,45 @@ def _train(args: argparse.Namespace) -> None:
     )
 
 
+def _plan(args: argparse.Namespace) -> None:
+    from dualgf.planning import load_shipped_fields, plan
+
+    fields = None
+    if args.target or args.support:
+        if not (args.target and args.support):
+            from dualgf.errors import InvalidInputError
+
+            raise InvalidInputError("give both --target and --support field files, or neither")
+        fields = (args.target, args.support)
+    result = plan(
+        args.task,
+        planner=args.planner,
+        fields=fields,
+        num_episodes=args.episodes,
+        seed=args.seed,
+        horizon=args.horizon,
+    )
+    s = result.summary()
+    tr = "n/a" if s["tr"] is None else f"{s['tr']:.1f}"
+    print(
+        f"{args.planner} on {args.task}, {result.num_episodes} episodes (seed {args.seed}): "
+        f"SR {s['sr']:.2f}, TRS {s['trs']:.1f}, TR {tr}, ACN {s['acn']:.3f}, "
+        f"{s['ms_per_step']:.3f} ms per step"
+    )
+    if args.out:
+        from dualgf.figures import plot_plan
+        from dualgf.tasks import get_task
+
+        if fields is None:
+            target, support = load_shipped_fields(get_task(args.task).family)
+        else:
+            from dualgf.fields import load_field
+
+            target, support = load_field(args.target), load_field(args.support)
+        path = plot_plan(result, target, support, args.out)
+        print(f"wrote {path}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``dualgf`` command."""
     parser = argparse.ArgumentParser(prog="dualgf", description=__doc__)
@@ -89,6 +128,18 @@ def build_parser() -> argparse.ArgumentParser:
     sample.set_defaults(run=_sample)
 
     from dualgf.fields.constants import BATCH_SIZE, HIDDEN_DIM, LEARNING_RATE
+    from dualgf.planners import PLANNERS
+
+    plan = sub.add_parser("plan", help="plan episodes of a task, print metrics, draw a PNG")
+    plan.add_argument("--task", choices=TASKS, default="navigation-static")
+    plan.add_argument("--planner", choices=PLANNERS, default="dualgf")
+    plan.add_argument("--episodes", type=int, default=1)
+    plan.add_argument("--seed", type=int, default=0)
+    plan.add_argument("--horizon", type=int, default=None)
+    plan.add_argument("--target", default=None, help="target field file (default: shipped)")
+    plan.add_argument("--support", default=None, help="support field file (default: shipped)")
+    plan.add_argument("--out", default=None, help="PNG of the fields and episode 0")
+    plan.set_defaults(run=_plan)
 
     train = sub.add_parser("train", help="train a target or support field on an examples file")
     train.add_argument("--examples", required=True, help=".npz written by `dualgf sample`")

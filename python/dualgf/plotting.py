@@ -78,3 +78,39 @@ def save_figure(fig: plt.Figure, path: str | os.PathLike[str]) -> Path:
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return path
+
+
+def field_grid(
+    condition_state: np.ndarray, info: TaskInfo, resolution: int = 25
+) -> tuple[np.ndarray, np.ndarray]:
+    """States on a ``resolution²`` grid of agent positions with one condition (goal and
+    obstacles from ``condition_state``), and the grid points in metres."""
+    axis = np.linspace(-1.0, 1.0, resolution, dtype=np.float32)
+    xx, yy = np.meshgrid(axis, axis)
+    states = np.repeat(condition_state[None].astype(np.float32), resolution * resolution, axis=0)
+    states[:, 0] = xx.ravel()
+    states[:, 1] = yy.ravel()
+    return np.ascontiguousarray(states), np.stack([xx.ravel(), yy.ravel()], 1) * info.position_scale
+
+
+def draw_field(
+    ax: Axes, points: np.ndarray, vectors: np.ndarray, *, color: str, scale: float | None = None
+) -> float:
+    """A quiver of ``vectors`` at ``points`` (metres) with arrow length proportional to the
+    gradient norm, as in the paper's Fig. 3. Returns the scale used (for shared scales)."""
+    norms = np.linalg.norm(vectors, axis=1)
+    if scale is None:
+        scale = float(np.percentile(norms, 95)) / 0.012 if norms.size else 1.0
+        scale = scale or 1.0
+    ax.quiver(
+        points[:, 0],
+        points[:, 1],
+        vectors[:, 0],
+        vectors[:, 1],
+        color=color,
+        angles="xy",
+        scale_units="xy",
+        scale=scale,
+        width=0.004,
+    )
+    return scale

@@ -31,7 +31,7 @@ pub struct Summary {
 impl EpisodeMetrics {
     /// From `T × B` rewards and collisions (step-major, as in a rollout record).
     pub fn from_steps(rewards: &[f32], collisions: &[u32], batch: usize) -> Self {
-        let steps = if batch == 0 { 0 } else { rewards.len() / batch };
+        let steps = rewards.len().checked_div(batch).unwrap_or(0);
         let mut returns = vec![0.0f64; batch];
         let mut hits = vec![0u64; batch];
         for t in 0..steps {
