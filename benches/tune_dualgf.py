@@ -1,9 +1,12 @@
-"""Choose DualGF's λ_0 and c′ for a task family on validation episodes.
+"""Choose DualGF's λ_0 and c′ per task on validation episodes.
 
 The paper gives c′ = 8 and λ_0 ≥ 1 only for Clustering (App. D.1). This script runs a grid
 of (λ_0, c′) on validation episodes, whose seeds (from 1,000,000 on) are disjoint from the
-evaluation seeds, and prints SR and TRS per task and their mean; the shipped default is
-the pair with the best mean SR (TRS breaks ties).
+evaluation seeds (from 0), and prints SR and TRS for each task. For each task it names the
+pair that maximises ``SR / max SR + TRS / max TRS`` over the grid: the paper's two primary
+metrics (Table 1) weighted equally, so that neither a reckless agent (high TRS from the
+episodes that happen to be free, low SR) nor a frozen one (high SR, no return) wins. Those
+pairs are the defaults in ``dualgf/planners.py``.
 
 Run: ``python benches/tune_dualgf.py [--episodes 100]``.
 """
@@ -12,8 +15,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-
-import numpy as np
 
 from dualgf.planners import DualGFParams
 from dualgf.planning import load_shipped_fields, plan
@@ -25,30 +26,34 @@ TASKS = ("navigation-static", "navigation-dynamic", "tracking")
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--lambda0", type=float, nargs="+", default=[0.25, 0.5, 1.0, 2.0, 4.0])
-    parser.add_argument("--c-prime", type=float, nargs="+", default=[-8.0, -2.0, 0.0, 2.0, 8.0])
+    parser.add_argument("--lambda0", type=float, nargs="+", default=[0.5, 1.0, 2.0, 4.0, 8.0, 16.0])
+    parser.add_argument("--c-prime", type=float, nargs="+", default=[-2.0, 0.0, 2.0, 8.0])
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS))
     args = parser.parse_args()
     fields = load_shipped_fields()
-    print("| λ_0 | c′ | " + " | ".join(f"{t} SR / TRS" for t in TASKS) + " | mean SR |")
-    print("|---|---|" + "---|" * (len(TASKS) + 1))
-    best = None
+    print("| λ_0 | c′ | " + " | ".join(f"{t} SR / TRS" for t in args.tasks) + " |")
+    print("|---|---|" + "---|" * len(args.tasks))
+    scores: dict[str, list[tuple[float, float, float, float]]] = {t: [] for t in args.tasks}
     for lambda0, c_prime in itertools.product(args.lambda0, args.c_prime):
         params = DualGFParams(lambda0=lambda0, c_prime=c_prime)
-        cells, srs, trss = [], [], []
-        for task in TASKS:
+        cells = []
+        for task in args.tasks:
             s = plan(
-                task, fields=fields, params=params, num_episodes=args.episodes, seed=VALIDATION_SEED
+                task,
+                fields=fields,
+                params=params,
+                num_episodes=args.episodes,
+                seed=VALIDATION_SEED,
             ).summary()
             cells.append(f"{s['sr']:.2f} / {s['trs']:.1f}")
-            srs.append(s["sr"])
-            trss.append(s["trs"])
-        score = (float(np.mean(srs)), float(np.mean(trss)))
-        print(f"| {lambda0} | {c_prime} | " + " | ".join(cells) + f" | {score[0]:.3f} |")
-        if best is None or score > best[0]:
-            best = (score, lambda0, c_prime)
-    print(
-        f"\nbest: λ_0 = {best[1]}, c′ = {best[2]} (mean SR {best[0][0]:.3f}, mean TRS {best[0][1]:.1f})"
-    )
+            scores[task].append((s["sr"], s["trs"], lambda0, c_prime))
+        print(f"| {lambda0} | {c_prime} | " + " | ".join(cells) + " |")
+    print()
+    for task, rows in scores.items():
+        top_sr = max(r[0] for r in rows) or 1.0
+        top_trs = max(r[1] for r in rows) or 1.0
+        sr, trs, lambda0, c_prime = max(rows, key=lambda r: r[0] / top_sr + r[1] / top_trs)
+        print(f"{task}: λ_0 = {lambda0}, c′ = {c_prime} (SR {sr:.2f}, TRS {trs:.1f})")
 
 
 if __name__ == "__main__":

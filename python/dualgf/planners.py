@@ -10,7 +10,6 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 from dualgf.errors import DTypeError, InvalidInputError
-from dualgf.tasks import NAVIGATION_FAMILY
 
 __all__ = [
     "PLANNERS",
@@ -86,21 +85,27 @@ class PotentialFieldParams:
     q_star: float = 0.1
 
 
-#: DualGF settings of the navigation family (ours: chosen on validation episodes, see the
-#: README's "Choosing λ_0 and c′"; the paper gives c′ = 8, λ_0 ≥ 1 only for Clustering).
-_NAVIGATION_DUALGF = DualGFParams(lambda0=1.0, c_prime=8.0)
+#: DualGF settings per task (ours: chosen on 100 validation episodes of each task, seeds
+#: disjoint from evaluation, by ``benches/tune_dualgf.py``, which weighs SR and TRS equally;
+#: the paper gives c′ = 8, λ_0 ≥ 1 only for Clustering, App. D.1). μ_λ = 0.01 is the
+#: paper's (§4.1).
+_DUALGF: dict[str, DualGFParams] = {
+    "navigation-static": DualGFParams(lambda0=8.0, c_prime=-2.0),
+    "navigation-dynamic": DualGFParams(lambda0=4.0, c_prime=-2.0),
+    "tracking": DualGFParams(lambda0=16.0, c_prime=-2.0),
+}
 
 
-def default_params(planner: str, family: str = NAVIGATION_FAMILY) -> object:
-    """The default settings of ``planner`` for a task family."""
-    if family != NAVIGATION_FAMILY:
-        raise InvalidInputError(f"no planner settings for task family {family!r}")
+def default_params(planner: str, task: str) -> DualGFParams | PRMParams | PotentialFieldParams:
+    """The default settings of ``planner`` on ``task``."""
+    if task not in _DUALGF:
+        raise InvalidInputError(f"no planner settings for task {task!r}")
     if planner == "dualgf":
-        return _NAVIGATION_DUALGF
+        return _DUALGF[task]
     if planner == "dualgf-fixed":
-        return replace(_NAVIGATION_DUALGF, rule="fixed")
+        return replace(_DUALGF[task], rule="fixed")
     if planner == "dualgf-wo-sup":
-        return replace(_NAVIGATION_DUALGF, rule="zero")
+        return replace(_DUALGF[task], rule="zero")
     if planner == "prm":
         return PRMParams()
     if planner == "potential-field":

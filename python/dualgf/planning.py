@@ -229,7 +229,7 @@ def plan(
     seed = check_seed(seed)
     env, info = _make_env(scene, task, num_episodes, seed)
     steps = info.horizon if horizon is None else check_count(horizon, "horizon")
-    params = default_params(planner, info.family) if params is None else params
+    params = default_params(planner, info.name) if params is None else params
     initial_scenes = env.scenes()
     details: dict[str, Any] = {"params": params}
 

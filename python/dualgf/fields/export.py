@@ -101,6 +101,10 @@ def export_field(
         try:
             with quiet_torchscript():
                 torch.jit.save(scripted, tmp, _extra_files={FIELD_EXTRA_FILE: meta_json})
+            # mkstemp creates the file private (0600); a field file is ordinary data.
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)
             os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)

@@ -1,0 +1,117 @@
+"""Planner timings: the DualGF step through the Rust callback path against its two bare
+TorchScript forwards, per-env-step cost when batched, and PRM query times.
+
+Run: ``python benches/bench_plan.py`` (after ``pip install .``). Prints a Markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+import torch
+
+import dualgf
+from dualgf.planners import PRMParams
+from dualgf.planning import load_shipped_fields, plan
+
+
+def bare_forwards_ms(target, support, batch: int, repeats: int) -> float:
+    """Median ms of the two TorchScript forwards on one (batch, d) tensor, nothing else."""
+    x = torch.from_numpy(dualgf.sample_initial_states("tracking", batch, seed=0).states)
+    t = torch.full((batch,), target.t)
+    times = []
+    with torch.inference_mode():
+        for _ in range(repeats + 5):
+            start = time.perf_counter()
+            target.module(x, t)
+            support.module(x, t)
+            times.append(time.perf_counter() - start)
+    return float(np.median(times[5:]) * 1e3)
+
+
+def dualgf_step_ms(fields, batch: int, episodes_seed: int) -> tuple[float, float]:
+    """Median ms per step of a DualGF rollout: (planner incl. callbacks, whole step)."""
+    result = plan("tracking", fields=fields, num_episodes=batch, seed=episodes_seed)
+    policy = result.policy_seconds[5:]
+    total = policy + result.simulation_seconds[5:]
+    return float(np.median(policy) * 1e3), float(np.median(total) * 1e3)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=200)
+    parser.add_argument("--episodes", type=int, default=20, help="scenes for PRM timing")
+    args = parser.parse_args()
+    fields = load_shipped_fields()
+    target, support = fields
+    for f in fields:
+        f.warm_up(1)
+        f.warm_up(1024)
+
+    rows = []
+    bare1 = bare_forwards_ms(target, support, 1, args.repeats)
+    pol1, step1 = dualgf_step_ms(fields, 1, 0)
+    rows.append(("two bare TorchScript forwards, B = 1", f"{bare1:.3f} ms", ""))
+    rows.append(
+        (
+            "DualGF planner step (callbacks + λ), B = 1",
+            f"{pol1:.3f} ms",
+            f"{pol1 / bare1:.2f} × bare",
+        )
+    )
+    rows.append(
+        (
+            "DualGF whole step (+ simulation), B = 1",
+            f"{step1:.3f} ms",
+            f"{step1 / bare1:.2f} × bare",
+        )
+    )
+    bare1024 = bare_forwards_ms(target, support, 1024, 20)
+    pol1024, step1024 = dualgf_step_ms(fields, 1024, 0)
+    rows.append(("two bare TorchScript forwards, B = 1024", f"{bare1024:.3f} ms", ""))
+    rows.append(
+        ("DualGF planner step, B = 1024", f"{pol1024:.3f} ms", f"{pol1024 / bare1024:.2f} × bare")
+    )
+    rows.append(
+        (
+            "DualGF whole step, B = 1024, per env-step",
+            f"{step1024 / 1024 * 1e3:.2f} µs",
+            f"1/{step1 / (step1024 / 1024):.0f} of B = 1",
+        )
+    )
+    for n in (500, 2000):
+        for task in ("navigation-dynamic", "tracking"):
+            r = plan(
+                task,
+                planner="prm",
+                params=PRMParams(num_samples=n),
+                num_episodes=args.episodes,
+                seed=0,
+            )
+            p = r.info["planning"]
+            per_query = np.sum(p["planning_seconds"]) / np.sum(p["plans"]) * 1e3
+            per_step = np.sum(p["planning_seconds"]) / (r.num_episodes * r.horizon) * 1e3
+            rows.append(
+                (
+                    f"PRM {n} samples, {task}",
+                    f"{per_query:.2f} ms per query",
+                    f"{per_step:.3f} ms per step ({np.mean(p['plans']):.1f} plans per episode)",
+                )
+            )
+    print(
+        f"dualgf {dualgf.__version__}, {platform.machine()}, {os.cpu_count()} cores, "
+        f"torch {torch.__version__}, {torch.get_num_threads()} threads"
+    )
+    print()
+    print("| measurement | time | note |")
+    print("|---|---|---|")
+    for name, value, note in rows:
+        print(f"| {name} | {value} | {note} |")
+
+
+if __name__ == "__main__":
+    main()
