@@ -106,6 +106,23 @@ def _plan(args: argparse.Namespace) -> None:
         print(f"wrote {path}")
 
 
+def _eval(args: argparse.Namespace) -> None:
+    from dualgf.evaluation import evaluate
+
+    report = evaluate(
+        args.tasks,
+        args.planners,
+        args.seeds,
+        episodes=args.episodes,
+        out=args.out,
+        horizon=args.horizon,
+        resume=not args.no_resume,
+        progress=not args.quiet,
+    )
+    print(report.markdown_path.read_text())
+    print(f"wrote {report.markdown_path} and {report.csv_path}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``dualgf`` command."""
     parser = argparse.ArgumentParser(prog="dualgf", description=__doc__)
@@ -140,6 +157,19 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--support", default=None, help="support field file (default: shipped)")
     plan.add_argument("--out", default=None, help="PNG of the fields and episode 0")
     plan.set_defaults(run=_plan)
+
+    from dualgf.evaluation import DEFAULT_SEEDS
+
+    ev = sub.add_parser("eval", help="every planner on every task over seeds: the tables")
+    ev.add_argument("--tasks", nargs="+", default=list(TASKS))
+    ev.add_argument("--planners", nargs="+", default=list(PLANNERS))
+    ev.add_argument("--seeds", nargs="+", type=int, default=list(DEFAULT_SEEDS))
+    ev.add_argument("--episodes", type=int, default=100)
+    ev.add_argument("--horizon", type=int, default=None)
+    ev.add_argument("--out", default="out/eval")
+    ev.add_argument("--no-resume", action="store_true", help="re-run finished runs too")
+    ev.add_argument("--quiet", action="store_true", help="no progress bar")
+    ev.set_defaults(run=_eval)
 
     train = sub.add_parser("train", help="train a target or support field on an examples file")
     train.add_argument("--examples", required=True, help=".npz written by `dualgf sample`")

@@ -1,0 +1,258 @@
+"""``dualgf eval``: every planner on every task over several seeds, as the paper's tables.
+
+For each (task, planner, seed) the episodes ``seed + i``, ``i < episodes``, start from the
+same initial states for every planner (§5.2). Each finished run is written at once to
+``<out>/runs/<task>__<planner>__seed<seed>.json``, so an interrupted evaluation keeps what it
+finished and resumes from there. The tables (mean ± std over seeds) go to
+``<out>/results.md`` and ``<out>/results.csv``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dualgf._validation import check_count, check_seed
+from dualgf.errors import DTypeError, InvalidInputError
+from dualgf.planners import PLANNERS
+from dualgf.planning import load_shipped_fields, plan
+from dualgf.tasks import TASKS, get_task
+
+__all__ = ["DEFAULT_SEEDS", "METRICS", "EvalReport", "RunMetrics", "evaluate"]
+
+#: Five evaluation seeds (§5.2: "5 random seeds"), 1000 apart so that their episodes
+#: (seeds ``s + i``) never overlap for up to 1000 episodes.
+DEFAULT_SEEDS: tuple[int, ...] = (0, 1000, 2000, 3000, 4000)
+
+#: The metrics of a run, in table order.
+METRICS: tuple[str, ...] = ("trs", "sr", "tr", "acn", "ms_per_step")
+
+_FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """The metrics of one (task, planner, seed) run of ``episodes`` episodes."""
+
+    task: str
+    planner: str
+    seed: int
+    episodes: int
+    horizon: int
+    trs: float
+    sr: float
+    tr: float | None
+    acn: float
+    ms_per_step: float
+    wall_seconds: float
+
+    @property
+    def key(self) -> str:
+        """The run's file name stem."""
+        return run_key(self.task, self.planner, self.seed)
+
+
+def run_key(task: str, planner: str, seed: int) -> str:
+    """``<task>__<planner>__seed<seed>``."""
+    return f"{task}__{planner}__seed{seed}"
+
+
+@dataclass
+class EvalReport:
+    """Per-seed runs and where the tables were written."""
+
+    runs: list[RunMetrics]
+    markdown_path: Path
+    csv_path: Path
+
+    def aggregate(self, task: str, planner: str, metric: str) -> tuple[float, float, int]:
+        """``(mean, std, seeds)`` of a metric over the seeds (TR over seeds where defined)."""
+        return _aggregate(self.runs, task, planner, metric)
+
+
+def _aggregate(
+    runs: Sequence[RunMetrics], task: str, planner: str, metric: str
+) -> tuple[float, float, int]:
+    values = [getattr(r, metric) for r in runs if r.task == task and r.planner == planner]
+    values = [v for v in values if v is not None]
+    if not values:
+        return math.nan, math.nan, 0
+    return float(np.mean(values)), float(np.std(values)), len(values)
+
+
+def _check_names(values: object, known: Sequence[str], what: str) -> list[str]:
+    if isinstance(values, str) or not isinstance(values, Sequence):
+        raise DTypeError(f"{what} must be a list of names, got {values!r}")
+    if not values:
+        raise InvalidInputError(f"{what} must not be empty")
+    for v in values:
+        if v not in known:
+            raise InvalidInputError(f"unknown {what[:-1]} {v!r}; known: {', '.join(known)}")
+    return list(values)
+
+
+def _check_writable(out: Path) -> None:
+    try:
+        (out / "runs").mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".write-test-"):
+            pass
+    except OSError as err:
+        raise InvalidInputError(f"cannot write to the output folder {str(out)!r}: {err}") from err
+
+
+def _write_json(path: Path, payload: dict[str, Any]) -> None:
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(payload, indent=1))
+    os.replace(tmp, path)
+
+
+def _load_run(path: Path, episodes: int, horizon: int) -> RunMetrics | None:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if data.get("format_version") != _FORMAT_VERSION:
+        return None
+    run = RunMetrics(**data["run"])
+    return run if (run.episodes, run.horizon) == (episodes, horizon) else None
+
+
+def evaluate(
+    tasks: Sequence[str] = TASKS,
+    planners: Sequence[str] = PLANNERS,
+    seeds: Sequence[int] = DEFAULT_SEEDS,
+    *,
+    episodes: int = 100,
+    out: str | os.PathLike[str] = "out/eval",
+    horizon: int | None = None,
+    resume: bool = True,
+    progress: bool = True,
+) -> EvalReport:
+    """Runs every planner on every task for every seed and writes the tables.
+
+    Arguments are all checked before any work is done. With ``resume``, runs whose files
+    exist (same episodes and horizon) are read instead of run again.
+    """
+    tasks = _check_names(tasks, TASKS, "tasks")
+    planners = _check_names(planners, PLANNERS, "planners")
+    if isinstance(seeds, str | int) or not isinstance(seeds, Sequence) or not seeds:
+        raise InvalidInputError(f"seeds must be a non-empty list of ints, got {seeds!r}")
+    seeds = [check_seed(s, "seed") for s in seeds]
+    episodes = check_count(episodes, "episodes")
+    if horizon is not None:
+        horizon = check_count(horizon, "horizon")
+    out = Path(out)
+    _check_writable(out)
+    needs_fields = any(p.startswith("dualgf") for p in planners)
+    fields = load_shipped_fields() if needs_fields else None
+
+    jobs = [(t, p, s) for t in tasks for p in planners for s in seeds]
+    runs: list[RunMetrics] = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), desc="eval", unit="run")
+    for task, planner, seed in jobs:
+        steps = get_task(task).horizon if horizon is None else horizon
+        path = out / "runs" / f"{run_key(task, planner, seed)}.json"
+        run = _load_run(path, episodes, steps) if resume and path.exists() else None
+        if run is None:
+            start = time.perf_counter()
+            result = plan(
+                task,
+                planner=planner,
+                fields=fields if planner.startswith("dualgf") else None,
+                num_episodes=episodes,
+                seed=seed,
+                horizon=steps,
+            )
+            s = result.summary()
+            run = RunMetrics(
+                task=task,
+                planner=planner,
+                seed=seed,
+                episodes=episodes,
+                horizon=steps,
+                trs=s["trs"],
+                sr=s["sr"],
+                tr=s["tr"],
+                acn=s["acn"],
+                ms_per_step=s["ms_per_step"],
+                wall_seconds=time.perf_counter() - start,
+            )
+            _write_json(path, {"format_version": _FORMAT_VERSION, "run": asdict(run)})
+        runs.append(run)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"{task} {planner} SR {run.sr:.2f}")
+    if bar is not None:
+        bar.close()
+    md, csv_path = _write_tables(runs, tasks, planners, out)
+    return EvalReport(runs=runs, markdown_path=md, csv_path=csv_path)
+
+
+def _cell(runs: Sequence[RunMetrics], task: str, planner: str, metric: str, digits: int) -> str:
+    mean, std, n = _aggregate(runs, task, planner, metric)
+    if n == 0:
+        return "–"
+    return f"{mean:.{digits}f} ± {std:.{digits}f}"
+
+
+_DIGITS = {"trs": 1, "sr": 2, "tr": 1, "acn": 3, "ms_per_step": 3}
+_TITLES = {
+    "trs": "TRS",
+    "sr": "SR",
+    "tr": "TR (successful episodes)",
+    "acn": "ACN",
+    "ms_per_step": "ms per step",
+}
+
+
+def _write_tables(
+    runs: Sequence[RunMetrics], tasks: Sequence[str], planners: Sequence[str], out: Path
+) -> tuple[Path, Path]:
+    n_seeds = len({r.seed for r in runs})
+    n_eps = runs[0].episodes if runs else 0
+    lines = [
+        f"Mean ± std over {n_seeds} seeds × {n_eps} episodes. ms per step: the planner's wall "
+        "time per step of a batch of all episodes, divided by the batch size.",
+        "",
+    ]
+    tables = (
+        ("Table 1", ("trs", "sr")),
+        ("Table 4", ("tr", "sr")),
+        ("ACN and time", ("acn", "ms_per_step")),
+    )
+    for title, metrics in tables:
+        header = ["planner"] + [f"{t} {_TITLES[m]}" for t in tasks for m in metrics]
+        lines.append(f"### {title}")
+        lines.append("")
+        lines.append("| " + " | ".join(header) + " |")
+        lines.append("|" + "---|" * len(header))
+        for p in planners:
+            cells = [_cell(runs, t, p, m, _DIGITS[m]) for t in tasks for m in metrics]
+            lines.append(f"| {p} | " + " | ".join(cells) + " |")
+        lines.append("")
+    md = out / "results.md"
+    md.write_text("\n".join(lines))
+    csv_path = out / "results.csv"
+    with csv_path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["task", "planner", "metric", "mean", "std", "seeds"])
+        for t in tasks:
+            for p in planners:
+                for m in METRICS:
+                    mean, std, n = _aggregate(runs, t, p, m)
+                    writer.writerow([t, p, m, f"{mean:.6g}", f"{std:.6g}", n])
+    return md, csv_path

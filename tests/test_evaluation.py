@@ -1,0 +1,76 @@
+"""``dualgf eval``: tables, metrics against hand computations, resume, bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from dualgf import errors
+from dualgf.evaluation import evaluate
+from dualgf.planning import plan
+
+SMALL = {"tasks": ["tracking"], "planners": ["prm", "dualgf-wo-sup"], "seeds": [0, 50]}
+
+
+def test_small_evaluation_tables_and_metrics(tmp_path) -> None:
+    report = evaluate(**SMALL, episodes=4, horizon=12, out=tmp_path, progress=False)
+    assert len(report.runs) == 4
+    # Hand computation of each metric from the raw episodes.
+    per_seed = []
+    for seed in SMALL["seeds"]:
+        r = plan("tracking", planner="dualgf-wo-sup", num_episodes=4, seed=seed, horizon=12)
+        success = r.collisions.sum(axis=0) == 0
+        returns = r.rewards.sum(axis=0, dtype=np.float64)
+        per_seed.append((np.mean(success * returns), success.mean(), r.collisions.mean()))
+    trs, sr, acn = np.array(per_seed).T
+    mean, std, n = report.aggregate("tracking", "dualgf-wo-sup", "trs")
+    assert n == 2 and mean == pytest.approx(trs.mean()) and std == pytest.approx(trs.std())
+    assert report.aggregate("tracking", "dualgf-wo-sup", "sr")[0] == pytest.approx(sr.mean())
+    assert report.aggregate("tracking", "dualgf-wo-sup", "acn")[0] == pytest.approx(acn.mean())
+
+    md = report.markdown_path.read_text()
+    assert "### Table 1" in md and "### Table 4" in md
+    assert "| prm | " in md and "tracking TRS" in md and " ± " in md
+    with report.csv_path.open() as f:
+        rows = list(csv.DictReader(f))
+    assert {r["metric"] for r in rows} == {"trs", "sr", "tr", "acn", "ms_per_step"}
+    row = next(r for r in rows if r["planner"] == "dualgf-wo-sup" and r["metric"] == "sr")
+    assert float(row["mean"]) == pytest.approx(sr.mean(), rel=1e-5) and row["seeds"] == "2"
+
+
+def test_finished_runs_are_kept_and_resumed(tmp_path) -> None:
+    evaluate(**SMALL, episodes=2, horizon=5, out=tmp_path, progress=False)
+    runs = sorted((tmp_path / "runs").glob("*.json"))
+    assert len(runs) == 4
+    # Simulate an interruption: one run is lost, another is marked so that a re-run shows.
+    runs[0].unlink()
+    data = json.loads(runs[1].read_text())
+    data["run"]["sr"] = 0.123
+    runs[1].write_text(json.dumps(data))
+    report = evaluate(**SMALL, episodes=2, horizon=5, out=tmp_path, progress=False)
+    assert runs[0].exists(), "the lost run was run again"
+    assert 0.123 in [r.sr for r in report.runs], "the finished run was read, not re-run"
+    fresh = evaluate(**SMALL, episodes=2, horizon=5, out=tmp_path, progress=False, resume=False)
+    assert 0.123 not in [r.sr for r in fresh.runs]
+
+
+def test_bad_arguments_fail_before_any_work(tmp_path) -> None:
+    out = tmp_path / "o"
+    with pytest.raises(errors.InvalidInputError, match="planner"):
+        evaluate(["tracking"], ["rrt"], out=out)
+    with pytest.raises(errors.InvalidInputError, match="task"):
+        evaluate(["maze"], out=out)
+    with pytest.raises(errors.InvalidInputError, match="episodes"):
+        evaluate(episodes=0, out=out)
+    with pytest.raises(errors.InvalidInputError, match="seeds"):
+        evaluate(seeds=[], out=out)
+    with pytest.raises(errors.InvalidInputError, match="empty"):
+        evaluate(tasks=[], out=out)
+    assert not out.exists()
+    blocked = tmp_path / "file"
+    blocked.write_text("")
+    with pytest.raises(errors.InvalidInputError, match="cannot write"):
+        evaluate(out=blocked / "sub")
