@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 mod arrays;
 mod errors;
 mod navigation;
-mod planning;
+pub mod planning;
 
 /// The compiled core of dualgf.
 #[pymodule]

@@ -24,6 +24,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sample_support_examples, m)?)?;
     m.add_function(wrap_pyfunction!(sample_initial_states, m)?)?;
     m.add_function(wrap_pyfunction!(decode_states, m)?)?;
+    m.add_function(wrap_pyfunction!(collision_free, m)?)?;
     Ok(())
 }
 
@@ -152,6 +153,35 @@ fn decode_states<'py>(py: Python<'py>, states: &Bound<'py, PyAny>) -> PyResult<B
         .map(|row| encoding::decode(&cfg, row))
         .collect();
     scenes_dict(py, &scenes)
+}
+
+/// Whether the agent disc at each of `points` `(N, 2)` touches none of the boxes
+/// `obstacles` `(n, 4)` (rows `[x, y, yaw, side]`) nor a wall; metres.
+#[pyfunction]
+fn collision_free<'py>(
+    py: Python<'py>,
+    obstacles: &Bound<'py, PyAny>,
+    points: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray1<bool>>> {
+    let cfg = NavigationConfig::default();
+    let boxes = f32_array("obstacles", obstacles, &[None, Some(4)])?;
+    let points = f32_array("points", points, &[None, Some(2)])?;
+    let boxes: Vec<BoxObstacle> = boxes
+        .as_slice()?
+        .chunks_exact(4)
+        .map(|o| BoxObstacle {
+            center: [o[0], o[1]],
+            yaw: o[2],
+            side: o[3],
+        })
+        .collect();
+    let checker = dualgf_sim::navigation::CollisionChecker::new(&cfg, &boxes);
+    let free: Vec<bool> = points
+        .as_slice()?
+        .chunks_exact(2)
+        .map(|p| checker.is_free([p[0], p[1]]))
+        .collect();
+    Ok(Array1::from(free).into_pyarray(py))
 }
 
 /// `B` Navigation / Tracking environments stepped together in Rust.

@@ -29,7 +29,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// The loop runs with the GIL released; each evaluation re-attaches, copies the states into
 /// one fresh numpy array that both callables receive (so a callable may keep it), and reads
 /// their outputs in place.
-struct PyFields {
+pub struct PyFields {
     target: Py<PyAny>,
     support: Py<PyAny>,
     dim: usize,
@@ -37,6 +37,17 @@ struct PyFields {
 }
 
 impl PyFields {
+    /// Fields from two callables, for states of dimension `dim` with an agent part of
+    /// `agent_dim` entries.
+    pub fn new(target: Py<PyAny>, support: Py<PyAny>, dim: usize, agent_dim: usize) -> Self {
+        PyFields {
+            target,
+            support,
+            dim,
+            agent_dim,
+        }
+    }
+
     fn read_output(
         &self,
         which: &str,
@@ -270,6 +281,15 @@ fn run_prm_rollout<'py>(
             .map(|s| s.planning_time.as_secs_f64())
             .collect::<Vec<_>>(),
     )?;
+    let lengths: Vec<f32> = policies
+        .iter()
+        .map(|p| {
+            p.last_outcome()
+                .and_then(|o| o.path())
+                .map_or(f32::NAN, |path| path.length)
+        })
+        .collect();
+    planning.set_item("path_lengths", lengths)?;
     dict.set_item("planning", planning)?;
     Ok(dict)
 }

@@ -123,6 +123,13 @@ def _eval(args: argparse.Namespace) -> None:
     print(f"wrote {report.markdown_path} and {report.csv_path}")
 
 
+def _figures(args: argparse.Namespace) -> None:
+    from dualgf.figures import make_figures
+
+    for path in make_figures(args.out, seed=args.seed):
+        print(f"wrote {path}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``dualgf`` command."""
     parser = argparse.ArgumentParser(prog="dualgf", description=__doc__)
@@ -170,6 +177,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--no-resume", action="store_true", help="re-run finished runs too")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(run=_eval)
+
+    figs = sub.add_parser("figures", help="fields, trajectories of all planners, λ traces")
+    figs.add_argument("--seed", type=int, default=0)
+    figs.add_argument("--out", default="out/figures")
+    figs.set_defaults(run=_figures)
 
     train = sub.add_parser("train", help="train a target or support field on an examples file")
     train.add_argument("--examples", required=True, help=".npz written by `dualgf sample`")

@@ -1,0 +1,22 @@
+"""The picture commands write PNGs."""
+
+from __future__ import annotations
+
+from dualgf.cli import main
+from dualgf.figures import plot_fields, plot_lambda, plot_trajectories
+
+
+def _is_png(path) -> bool:
+    return path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
+
+
+def test_field_trajectory_and_lambda_pictures(tmp_path) -> None:
+    assert _is_png(plot_fields("navigation-dynamic", tmp_path / "f.png", resolution=12))
+    assert _is_png(plot_trajectories("tracking", tmp_path / "t.png", episodes=2))
+    assert _is_png(plot_lambda(tmp_path / "l.png", episodes=2))
+
+
+def test_plan_command_writes_the_main_picture(tmp_path) -> None:
+    out = tmp_path / "plan.png"
+    assert main(["plan", "--task", "navigation-static", "--horizon", "20", "--out", str(out)]) == 0
+    assert _is_png(out)
