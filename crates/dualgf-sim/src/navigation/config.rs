@@ -18,8 +18,9 @@ pub struct NavigationConfig {
     /// Number of box obstacles. A.1: four.
     pub num_obstacles: usize,
     /// Smallest side of a (square) box obstacle, in metres (ours). With the range below the
-    /// boxes, inflated by the agent radius, block about 40 % of the space an agent centre can
-    /// take, and gaps narrower than the agent's diameter occur between neighbouring boxes.
+    /// boxes, inflated by the agent radius, block 31 % of the space an agent centre can take
+    /// (mean over 1000 layouts), and gaps narrower than the agent's diameter occur between
+    /// neighbouring boxes.
     pub obstacle_side_min: f32,
     /// Largest side of a box obstacle, in metres (ours; see `obstacle_side_min`).
     pub obstacle_side_max: f32,
