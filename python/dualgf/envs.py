@@ -38,11 +38,12 @@ def _spaces(info: TaskInfo) -> tuple[spaces.Box, spaces.Box]:
 def _scene_arrays(scene: Any, num_envs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(agents, goals, obstacles)`` arrays from a scene mapping (one scene or a batch)."""
     try:
-        agent, goal, obstacles = scene["agent"], scene["goal"], scene["obstacles"]
+        agent = scene["agent"] if "agent" in scene else scene["start"]
+        goal, obstacles = scene["goal"], scene["obstacles"]
     except (KeyError, TypeError) as err:
         raise InvalidInputError(
-            "a scene is a mapping with 'agent' (2,), 'goal' (2,) and 'obstacles' (n, 4) "
-            "rows [x, y, yaw, side], in metres"
+            "a scene is a mapping with 'agent' (or 'start') (2,), 'goal' (2,) and "
+            "'obstacles' (n, 4) rows [x, y, yaw, side], in metres"
         ) from err
     agent = np.asarray(agent)
     batched = agent.ndim == 2
