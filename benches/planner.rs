@@ -41,9 +41,7 @@ fn load_fields(task: NavigationTask) -> PyResult<(PyFields, DualGfConfig)> {
         let params = planners.call_method1("default_params", ("dualgf", task.name()))?;
         let nav = NavigationConfig::default();
         let config = DualGfConfig {
-            epsilon: nav.step_epsilon(),
             v_max: nav.v_max,
-            state_scale: nav.position_scale(),
             lambda0: params.getattr("lambda0")?.extract()?,
             mu_lambda: params.getattr("mu_lambda")?.extract()?,
             c_prime: params.getattr("c_prime")?.extract()?,

@@ -55,10 +55,12 @@ impl PyFields {
         batch: usize,
         dest: &mut [f32],
     ) -> PyResult<()> {
-        let expected = format!(
-            "a float32 numpy array of shape ({batch}, {})",
-            self.agent_dim
-        );
+        let expected = || {
+            format!(
+                "a float32 numpy array of shape ({batch}, {})",
+                self.agent_dim
+            )
+        };
         let array = out.cast::<PyArray2<f32>>().map_err(|_| {
             let got = match (out.getattr("dtype"), out.getattr("shape")) {
                 (Ok(d), Ok(s)) => format!("dtype {d}, shape {s}"),
@@ -66,14 +68,15 @@ impl PyFields {
             };
             new_error(
                 "FieldOutputError",
-                format!("the {which} field must return {expected}, got {got}"),
+                format!("the {which} field must return {}, got {got}", expected()),
             )
         })?;
         if array.shape() != [batch, self.agent_dim] {
             return Err(new_error(
                 "FieldOutputError",
                 format!(
-                    "the {which} field must return {expected}, got shape {:?}",
+                    "the {which} field must return {}, got shape {:?}",
+                    expected(),
                     array.shape()
                 ),
             ));
@@ -181,7 +184,7 @@ pub fn record_dict(py: Python<'_>, r: RolloutRecord) -> PyResult<Bound<'_, PyDic
 /// `support` once per step on the whole batch. A callback's exception propagates
 /// unchanged; the loop stops cleanly at that step.
 #[pyfunction]
-#[pyo3(signature = (env, target, support, *, steps, epsilon, v_max, state_scale, lambda0,
+#[pyo3(signature = (env, target, support, *, steps, v_max, lambda0,
                     mu_lambda, c_prime, lambda_grad_clip, rule_name))]
 #[allow(clippy::too_many_arguments)]
 fn run_dualgf_rollout<'py>(
@@ -190,9 +193,7 @@ fn run_dualgf_rollout<'py>(
     target: Py<PyAny>,
     support: Py<PyAny>,
     steps: usize,
-    epsilon: f32,
     v_max: f32,
-    state_scale: f32,
     lambda0: f32,
     mu_lambda: f32,
     c_prime: f32,
@@ -200,9 +201,7 @@ fn run_dualgf_rollout<'py>(
     rule_name: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let config = DualGfConfig {
-        epsilon,
         v_max,
-        state_scale,
         lambda0,
         mu_lambda,
         c_prime,

@@ -152,3 +152,9 @@ def test_not_an_examples_file(tmp_path) -> None:
 def test_render_mode_is_checked() -> None:
     with pytest.raises(errors.InvalidInputError, match="render_mode"):
         NavigationEnv(render_mode="human")
+
+
+def test_collision_free_takes_any_number_of_boxes() -> None:
+    boxes = np.tile(np.array([[0.05, 0.05, 0.0, 0.02]], dtype=np.float32), (100, 1))
+    points = np.array([[0.05, 0.05], [-0.05, -0.05]], dtype=np.float32)
+    np.testing.assert_array_equal(_core.collision_free(boxes, points), [False, True])

@@ -205,3 +205,16 @@ def test_fields_for_another_layout_are_refused(tmp_path) -> None:
     with pytest.raises(errors.FieldFileError, match=r"kind|support"):
         target, _ = dualgf.planning.load_shipped_fields()
         plan("tracking", fields=(target, target), horizon=2)
+
+
+def test_requests_beyond_the_limits_are_refused() -> None:
+    with pytest.raises(errors.InvalidInputError, match="horizon"):
+        plan("tracking", horizon=10**12)
+    with pytest.raises(errors.InvalidInputError, match="num_samples"):
+        plan("tracking", planner="prm", params=PRMParams(num_samples=10**12), horizon=2)
+
+
+def test_initial_states_sampler_matches_the_planned_episodes() -> None:
+    states = dualgf.sample_initial_states("tracking", 3, seed=40).states
+    result = plan("tracking", planner="prm", num_episodes=3, seed=40, horizon=1)
+    np.testing.assert_array_equal(states, result.states[0])

@@ -1,6 +1,5 @@
-"""The main job for now: sample examples, roll out a simple policy, draw the picture.
-
-The DualGF planner replaces the straight-to-goal policy once the fields ship.
+"""``dualgf demo``: sample examples, roll out a naive straight-to-goal policy, draw the
+examples and the trajectory (no fields needed; ``dualgf plan`` is the DualGF main job).
 """
 
 from __future__ import annotations

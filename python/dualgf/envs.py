@@ -10,7 +10,7 @@ agent velocities in m/s, scaled down to ``‖v‖ ≤ v_max``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -22,6 +22,7 @@ from gymnasium.vector.utils import batch_space
 from dualgf import _core
 from dualgf._validation import as_float32, check_count, check_seed
 from dualgf.errors import InvalidInputError, ShapeError
+from dualgf.scenes import Scene
 from dualgf.tasks import TaskInfo, get_task
 
 __all__ = ["GYM_IDS", "NavigationEnv", "NavigationVectorEnv"]
@@ -37,23 +38,15 @@ def _spaces(info: TaskInfo) -> tuple[spaces.Box, spaces.Box]:
 
 def _scene_arrays(scene: Any, num_envs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(agents, goals, obstacles)`` arrays from a scene mapping (one scene or a batch)."""
-    try:
-        agent = scene["agent"] if "agent" in scene else scene["start"]
-        goal, obstacles = scene["goal"], scene["obstacles"]
-    except (KeyError, TypeError) as err:
-        raise InvalidInputError(
-            "a scene is a mapping with 'agent' (or 'start') (2,), 'goal' (2,) and "
-            "'obstacles' (n, 4) rows [x, y, yaw, side], in metres"
-        ) from err
-    agent = np.asarray(agent)
-    batched = agent.ndim == 2
-    lead = (num_envs,) if batched else ()
-    agents = as_float32(agent, "scene['agent']", (*lead, 2))
-    goals = as_float32(goal, "scene['goal']", (*lead, 2))
-    obs = as_float32(obstacles, "scene['obstacles']", (*lead, None, 4))
-    if not batched:
-        agents, goals, obs = agents[None], goals[None], obs[None]
-    return agents, goals, obs
+    if isinstance(scene, Mapping) and np.asarray(scene.get("agent", scene.get("start"))).ndim == 2:
+        agents = as_float32(scene.get("agent", scene.get("start")), "scene['agent']", (num_envs, 2))
+        goals = as_float32(scene["goal"], "scene['goal']", (num_envs, 2))
+        obstacles = as_float32(scene["obstacles"], "scene['obstacles']", (num_envs, None, 4))
+        return agents, goals, obstacles
+    if not isinstance(scene, Mapping):
+        raise InvalidInputError(f"a scene is a mapping or a dualgf.scenes.Scene, got {scene!r}")
+    start, goal, obstacles = Scene.from_mapping(scene).arrays()
+    return start[None], goal[None], obstacles[None]
 
 
 class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):

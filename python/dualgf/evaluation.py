@@ -24,7 +24,7 @@ import numpy as np
 
 from dualgf._validation import check_count, check_seed
 from dualgf.errors import DTypeError, InvalidInputError
-from dualgf.planners import PLANNERS
+from dualgf.planners import PLANNERS, default_params
 from dualgf.planning import load_shipped_fields, plan
 from dualgf.tasks import TASKS, get_task
 
@@ -116,14 +116,29 @@ def _write_json(path: Path, payload: dict[str, Any]) -> None:
     os.replace(tmp, path)
 
 
-def _load_run(path: Path, episodes: int, horizon: int) -> RunMetrics | None:
+def _settings(planner: str, task: str, fields: Any) -> dict[str, Any]:
+    """What a run depends on besides its seed: planner settings and the fields' training."""
+    settings: dict[str, Any] = {"params": repr(default_params(planner, task))}
+    if planner.startswith("dualgf") and fields is not None:
+        settings["fields"] = [
+            f.metadata.get("extra", {}).get("training", {}).get("data_sha256") for f in fields
+        ]
+    return settings
+
+
+def _load_run(
+    path: Path, episodes: int, horizon: int, settings: dict[str, Any]
+) -> RunMetrics | None:
     try:
         data = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    if data.get("format_version") != _FORMAT_VERSION:
-        return None
-    run = RunMetrics(**data["run"])
+    try:
+        if data.get("format_version") != _FORMAT_VERSION or data.get("settings") != settings:
+            return None
+        run = RunMetrics(**data["run"])
+    except (AttributeError, KeyError, TypeError):
+        return None  # a damaged or foreign file: run again
     return run if (run.episodes, run.horizon) == (episodes, horizon) else None
 
 
@@ -166,7 +181,8 @@ def evaluate(
     for task, planner, seed in jobs:
         steps = get_task(task).horizon if horizon is None else horizon
         path = out / "runs" / f"{run_key(task, planner, seed)}.json"
-        run = _load_run(path, episodes, steps) if resume and path.exists() else None
+        settings = _settings(planner, task, fields)
+        run = _load_run(path, episodes, steps, settings) if resume and path.exists() else None
         if run is None:
             start = time.perf_counter()
             result = plan(
@@ -191,7 +207,8 @@ def evaluate(
                 ms_per_step=s["ms_per_step"],
                 wall_seconds=time.perf_counter() - start,
             )
-            _write_json(path, {"format_version": _FORMAT_VERSION, "run": asdict(run)})
+            payload = {"format_version": _FORMAT_VERSION, "settings": settings, "run": asdict(run)}
+            _write_json(path, payload)
         runs.append(run)
         if bar is not None:
             bar.update(1)

@@ -28,6 +28,11 @@ __all__ = ["PlanResult", "load_shipped_fields", "plan"]
 
 FieldLike = Any  # a ScoreField, a path to a field file, or any callable states -> gradients
 
+#: Longest episode ``plan`` runs (ours: records grow with T × B; 100× the paper's horizon).
+MAX_HORIZON = 10_000
+#: Largest PRM roadmap (ours: 500× the paper's budget of 2000).
+MAX_PRM_SAMPLES = 1_000_000
+
 
 @dataclass
 class PlanResult:
@@ -104,6 +109,13 @@ class PlanResult:
         )
         summary["ms_per_step"] = self.ms_per_step()
         return summary
+
+
+def _check_prm_samples(value: object) -> int:
+    n = check_count(value, "num_samples")
+    if n > MAX_PRM_SAMPLES:
+        raise InvalidInputError(f"num_samples must be at most {MAX_PRM_SAMPLES}, got {n}")
+    return n
 
 
 def load_shipped_fields(family: str = "navigation") -> tuple[Any, Any]:
@@ -229,6 +241,8 @@ def plan(
     seed = check_seed(seed)
     env, info = _make_env(scene, task, num_episodes, seed)
     steps = info.horizon if horizon is None else check_count(horizon, "horizon")
+    if steps > MAX_HORIZON:
+        raise InvalidInputError(f"horizon must be at most {MAX_HORIZON}, got {steps}")
     params = default_params(planner, info.name) if params is None else params
     initial_scenes = env.scenes()
     details: dict[str, Any] = {"params": params}
@@ -255,9 +269,7 @@ def plan(
             target,
             support,
             steps=steps,
-            epsilon=info.config["step_epsilon"],
             v_max=info.v_max,
-            state_scale=info.position_scale,
             lambda0=float(params.lambda0),
             mu_lambda=float(params.mu_lambda),
             c_prime=float(params.c_prime),
@@ -270,7 +282,7 @@ def plan(
         record = _core.run_prm_rollout(
             env,
             steps=steps,
-            num_samples=check_count(params.num_samples, "num_samples"),
+            num_samples=_check_prm_samples(params.num_samples),
             k_neighbours=check_count(params.k_neighbours, "k_neighbours"),
             max_edge_length=float(params.max_edge_length),
             seed=seed,

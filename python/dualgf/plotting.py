@@ -16,7 +16,7 @@ from matplotlib.patches import Circle, Polygon, Rectangle
 
 from dualgf.tasks import TaskInfo
 
-__all__ = ["draw_scene", "render_scene_rgb", "save_figure"]
+__all__ = ["draw_field", "draw_scene", "field_grid", "render_scene_rgb", "save_figure"]
 
 OBSTACLE_COLOR = "#5a6270"
 GOAL_COLOR = "#d62728"

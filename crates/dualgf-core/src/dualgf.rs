@@ -33,13 +33,8 @@ pub enum LambdaRule {
 /// Settings of the DualGF planner.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DualGfConfig {
-    /// Step `ε` in normalised state units (`v_max·Δt / position_scale` for navigation).
-    pub epsilon: f32,
     /// Speed of the velocity command `v_max`, in SI units.
     pub v_max: f32,
-    /// Metres (SI units) per normalised unit of the agent state, to turn state steps into
-    /// velocities.
-    pub state_scale: f32,
     /// Initial mixing rate `λ_0`.
     pub lambda0: f32,
     /// Step size `μ_λ` of the λ update. Paper: 0.01 (§4.1).
@@ -57,9 +52,7 @@ impl DualGfConfig {
     /// Checks the settings.
     pub fn validate(&self) -> Result<(), String> {
         let checks = [
-            ("epsilon", self.epsilon, self.epsilon > 0.0),
             ("v_max", self.v_max, self.v_max > 0.0),
-            ("state_scale", self.state_scale, self.state_scale > 0.0),
             ("lambda0", self.lambda0, self.lambda0 >= 0.0),
             ("mu_lambda", self.mu_lambda, self.mu_lambda >= 0.0),
             ("c_prime", self.c_prime, true),
@@ -94,13 +87,14 @@ impl DualGfConfig {
 /// Below this norm the dual gradient counts as zero and the agent holds still.
 pub const ZERO_GRADIENT: f32 = 1e-12;
 
-/// The dual step of one environment: writes `s_{t+1} − s_t = ε·ĝ_dual` into `delta` and
-/// returns `‖g_dual‖` (0 when the agent holds still).
+/// The dual step of one environment: writes `length · g_dual / ‖g_dual‖` into `delta` and
+/// returns `‖g_dual‖` (0 when the agent holds still). With `length = ε` this is the state
+/// change of Eq. 8; with `length = v_max` the velocity command of Eq. 11.
 pub fn dual_step(
     g_tar: &[f32],
     g_sup: Option<&[f32]>,
     lambda: f32,
-    epsilon: f32,
+    length: f32,
     delta: &mut [f32],
 ) -> f32 {
     let mut g = DVectorViewMut::from_slice(delta, g_tar.len());
@@ -110,7 +104,7 @@ pub fn dual_step(
     }
     let norm = g.norm();
     if norm > ZERO_GRADIENT && norm.is_finite() {
-        g.scale_mut(epsilon / norm);
+        g.scale_mut(length / norm);
         norm
     } else {
         g.fill(0.0);
@@ -150,12 +144,6 @@ impl DualGfState {
         }
     }
 
-    /// Restarts environment `i` (its episode ended).
-    pub fn restart(&mut self, config: &DualGfConfig, i: usize) {
-        self.lambda[i] = config.initial_lambda();
-        self.support_sum[i] = 0.0;
-    }
-
     /// Plans one step for every environment: writes the velocity commands into `actions`
     /// (`B × d_a`, SI units) from the fields' gradients at the current states.
     pub fn plan(
@@ -169,11 +157,9 @@ impl DualGfState {
         for (i, action) in actions.chunks_exact_mut(da).enumerate() {
             let rows = i * da..(i + 1) * da;
             let sup = g_sup.map(|g| &g[rows.clone()]);
-            dual_step(&g_tar[rows], sup, self.lambda[i], config.epsilon, action);
-            // Controller (Eq. 11): a = Δs / Δt, in SI units: ε = v_max·Δt/scale, so
-            // a = ĝ · v_max.
-            let to_velocity = config.v_max / config.epsilon;
-            action.iter_mut().for_each(|a| *a *= to_velocity);
+            // Controller (Eq. 11): a = (s_{t+1} − s_t)/Δt with ε = v_max·Δt, that is the
+            // dual step of length v_max instead of ε: a = v_max · g_dual / ‖g_dual‖.
+            dual_step(&g_tar[rows], sup, self.lambda[i], config.v_max, action);
         }
     }
 
@@ -210,9 +196,7 @@ mod tests {
 
     fn config(rule: LambdaRule) -> DualGfConfig {
         DualGfConfig {
-            epsilon: 0.05,
             v_max: 0.3,
-            state_scale: 0.11,
             lambda0: 1.0,
             mu_lambda: 0.01,
             c_prime: 8.0,

@@ -7,7 +7,7 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum PlanError<E> {
     /// A field evaluation failed (for Python fields: the exception the callback raised).
-    #[error("the {which} field raised an error")]
+    #[error("evaluating the {which} raised an error")]
     Field {
         /// `"target"` or `"support"` (or `"fields"` when both are evaluated together).
         which: &'static str,

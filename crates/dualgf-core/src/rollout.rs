@@ -7,6 +7,9 @@ use dualgf_sim::{Environment, VecEnv};
 use crate::dualgf::{DualGfConfig, DualGfState};
 use crate::{FieldPair, PlanError};
 
+/// Steps whose records are reserved up front.
+const RESERVE_STEPS: usize = 1024;
+
 /// Wall time spent per step, in seconds, split by where it went.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StepTimes {
@@ -47,6 +50,8 @@ pub struct RolloutRecord {
 impl RolloutRecord {
     fn new<E: Environment>(env: &VecEnv<E>, steps: usize) -> Self {
         let (b, d, a) = (env.num_envs(), env.layout().dim(), env.action_dim());
+        // Reserve for at most a few horizons up front; longer rollouts grow as they go.
+        let steps = steps.min(RESERVE_STEPS);
         let mut states = Vec::with_capacity((steps + 1) * b * d);
         states.extend(env.states());
         RolloutRecord {
@@ -128,7 +133,7 @@ pub fn run_dualgf<E: Environment, F: FieldPair>(
         )));
     }
     let mut record = RolloutRecord::new(env, steps);
-    record.lambdas.reserve(steps * b);
+    record.lambdas.reserve(steps.min(RESERVE_STEPS) * b);
     let mut state = DualGfState::new(config, b);
     let mut g_tar = vec![0.0; b * da];
     let mut g_sup = vec![0.0; b * da];
@@ -220,9 +225,7 @@ mod tests {
 
     fn config(cfg: &NavigationConfig, rule: LambdaRule) -> DualGfConfig {
         DualGfConfig {
-            epsilon: cfg.step_epsilon(),
             v_max: cfg.v_max,
-            state_scale: cfg.position_scale(),
             lambda0: 1.0,
             mu_lambda: 0.01,
             c_prime: 1.0,

@@ -34,7 +34,6 @@ impl CollisionChecker {
                 Cuboid::new(Vector::new(half[0], half[1])),
             )
         }));
-        assert!(shapes.len() <= 64, "contact masks hold at most 64 bodies");
         CollisionChecker {
             shapes,
             num_obstacles: obstacles.len(),
@@ -64,12 +63,14 @@ impl CollisionChecker {
             - self.agent_radius
     }
 
-    /// Bit `i` is set when the agent disc at `p` touches body `i` (gap ≤ tolerance).
+    /// Bit `i` is set when the agent disc at `p` touches body `i` (gap ≤ tolerance); only
+    /// the first 64 bodies are reported.
     pub fn contact_mask(&self, p: [f32; 2]) -> u64 {
         let point = Vector::new(p[0], p[1]);
         let limit = self.agent_radius + self.tolerance;
         self.shapes
             .iter()
+            .take(64)
             .enumerate()
             .filter(|(_, (pose, cuboid))| cuboid.distance_to_point(pose, point, true) <= limit)
             .fold(0, |mask, (i, _)| mask | (1 << i))

@@ -8,7 +8,9 @@ use rayon::prelude::*;
 use super::env::draw_scene;
 use super::scene::{sample_free_near, sample_free_point, sample_obstacles};
 use super::{CollisionChecker, NavigationConfig, NavigationTask, Scene, encoding};
-use crate::seeding::{salt, stream};
+use rand::SeedableRng;
+
+use crate::seeding::{Rng, salt, stream};
 use crate::{ExampleSet, SimError, SimResult};
 
 fn check_count(what: &str, count: usize) -> SimResult<()> {
@@ -18,7 +20,8 @@ fn check_count(what: &str, count: usize) -> SimResult<()> {
     Ok(())
 }
 
-/// `count` initial scenes of `task`: obstacles, a free agent, a free goal.
+/// `count` initial scenes of `task`: obstacles, a free agent, a free goal. Scene `i` is the
+/// one a [`NavigationEnv`](super::NavigationEnv) reset with seed `seed + i` starts from.
 pub fn initial_scenes(
     config: &NavigationConfig,
     task: NavigationTask,
@@ -29,7 +32,13 @@ pub fn initial_scenes(
     check_count("count", count)?;
     (0..count)
         .into_par_iter()
-        .map(|i| draw_scene(config, task, &mut stream(seed, salt::INITIAL, i as u64)))
+        .map(|i| {
+            draw_scene(
+                config,
+                task,
+                &mut Rng::seed_from_u64(seed.wrapping_add(i as u64)),
+            )
+        })
         .collect()
 }
 
