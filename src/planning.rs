@@ -5,8 +5,11 @@ use dualgf_core::baselines::{
 };
 use dualgf_core::metrics::EpisodeMetrics;
 use dualgf_core::{
-    DualGfConfig, FieldPair, LambdaRule, PlanError, RolloutRecord, run_dualgf, run_policies,
+    DualGfConfig, EnvPolicy, FieldPair, LambdaRule, PlanError, RolloutRecord, run_dualgf,
+    run_policies,
 };
+use dualgf_sim::VecEnv;
+use dualgf_sim::navigation::NavigationEnv;
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -226,6 +229,24 @@ fn run_dualgf_rollout<'py>(
     record_dict(py, record)
 }
 
+/// A baseline's bad setting as `InvalidInputError`.
+fn config_error(e: ConfigError) -> PyErr {
+    new_error("InvalidInputError", e.to_string())
+}
+
+/// Runs one policy per environment with the GIL released; the record as a dict.
+fn run_baseline<'py, P: EnvPolicy<NavigationEnv>>(
+    py: Python<'py>,
+    env: &mut VecEnv<NavigationEnv>,
+    policies: &mut [P],
+    steps: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let record = py
+        .detach(|| run_policies(env, policies, steps))
+        .map_err(CoreError)?;
+    record_dict(py, record)
+}
+
 /// Runs the PRM baseline (one re-planning policy per environment) for `steps` steps.
 /// Episode `i`'s roadmaps are seeded from `seed + i`.
 #[pyfunction]
@@ -258,11 +279,8 @@ fn run_prm_rollout<'py>(
             Ok(p)
         })
         .collect::<Result<Vec<_>, ConfigError>>()
-        .map_err(|e| new_error("InvalidInputError", e.to_string()))?;
-    let record = py
-        .detach(|| run_policies(inner, &mut policies, steps))
-        .map_err(CoreError)?;
-    let dict = record_dict(py, record)?;
+        .map_err(config_error)?;
+    let dict = run_baseline(py, inner, &mut policies, steps)?;
     let stats: Vec<_> = policies.iter().map(|p| p.stats()).collect();
     let planning = PyDict::new(py);
     planning.set_item(
@@ -312,13 +330,9 @@ fn run_potential_field_rollout<'py>(
         influence_distance: q_star,
         ..PotentialFieldConfig::default()
     };
-    let field = PotentialField::new(config, &nav)
-        .map_err(|e| new_error("InvalidInputError", e.to_string()))?;
+    let field = PotentialField::new(config, &nav).map_err(config_error)?;
     let mut policies = vec![field; inner.num_envs()];
-    let record = py
-        .detach(|| run_policies(inner, &mut policies, steps))
-        .map_err(CoreError)?;
-    record_dict(py, record)
+    run_baseline(py, inner, &mut policies, steps)
 }
 
 /// TRS, SR, TR and ACN (§5.2, App. D.10) of episodes given `rewards` and `collisions`

@@ -2,6 +2,7 @@
 
 use std::time::Instant;
 
+use dualgf_sim::error::check_finite;
 use dualgf_sim::{Environment, VecEnv};
 
 use crate::dualgf::{DualGfConfig, DualGfState};
@@ -99,9 +100,9 @@ fn check_output<E>(
     values: &[f32],
     agent_dim: usize,
 ) -> Result<(), PlanError<E>> {
-    match values.iter().position(|v| !v.is_finite()) {
-        None => Ok(()),
-        Some(i) => Err(PlanError::BadFieldOutput {
+    check_finite(which, values).map_err(|_| {
+        let i = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
+        PlanError::BadFieldOutput {
             which,
             problem: format!(
                 "a non-finite value ({}) for environment {} (entry {})",
@@ -109,8 +110,8 @@ fn check_output<E>(
                 i / agent_dim,
                 i % agent_dim
             ),
-        }),
-    }
+        }
+    })
 }
 
 /// Runs the DualGF planner (Eq. 12) for `steps` steps from the environments' current
@@ -138,13 +139,15 @@ pub fn run_dualgf<E: Environment, F: FieldPair>(
     let mut g_tar = vec![0.0; b * da];
     let mut g_sup = vec![0.0; b * da];
     let mut actions = vec![0.0; b * da];
-    let agent_part = |states: &[f32]| -> Vec<f32> {
-        states
-            .chunks_exact(d)
-            .flat_map(|row| row[..da].iter().copied())
-            .collect()
+    // Agent parts of the states before and after a step, reused every step.
+    let agent_part = |states: &[f32], out: &mut [f32]| {
+        for (row, a) in states.chunks_exact(d).zip(out.chunks_exact_mut(da)) {
+            a.copy_from_slice(&row[..da]);
+        }
     };
-    let mut before = agent_part(record.states_at(0));
+    let mut before = vec![0.0; b * da];
+    let mut after = vec![0.0; b * da];
+    agent_part(record.states_at(0), &mut before);
     let support_needed = config.uses_support();
     for t in 0..steps {
         let start = Instant::now();
@@ -164,9 +167,9 @@ pub fn run_dualgf<E: Environment, F: FieldPair>(
         record.lambdas.extend_from_slice(&state.lambda);
         let policy_seconds = start.elapsed().as_secs_f64();
         record.push_step(env, &actions, policy_seconds)?;
-        let after = agent_part(record.states_at(t + 1));
+        agent_part(record.states_at(t + 1), &mut after);
         state.update(config, g_sup_used, &before, &after);
-        before = after;
+        std::mem::swap(&mut before, &mut after);
     }
     Ok(record)
 }

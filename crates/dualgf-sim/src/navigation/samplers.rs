@@ -3,13 +3,12 @@
 //! Each sample is drawn from its own indexed stream (see [`crate::seeding`]), so results
 //! are identical for any number of threads. Work is spread over cores with rayon.
 
+use rand::SeedableRng;
 use rayon::prelude::*;
 
 use super::env::draw_scene;
 use super::scene::{sample_free_near, sample_free_point, sample_obstacles};
-use super::{CollisionChecker, NavigationConfig, NavigationTask, Scene, encoding};
-use rand::SeedableRng;
-
+use super::{BoxObstacle, CollisionChecker, NavigationConfig, NavigationTask, Scene, encoding};
 use crate::seeding::{Rng, salt, stream};
 use crate::{ExampleSet, SimError, SimResult};
 
@@ -53,6 +52,17 @@ pub fn initial_states(
     Ok(encode_all(config, &scenes))
 }
 
+/// A random example layout: obstacles, their checker, and a collision-free goal.
+fn random_layout(
+    config: &NavigationConfig,
+    rng: &mut Rng,
+) -> SimResult<(Vec<BoxObstacle>, CollisionChecker, [f32; 2])> {
+    let obstacles = sample_obstacles(config, rng);
+    let checker = CollisionChecker::new(config, &obstacles);
+    let goal = sample_free_point(config, &checker, rng)?;
+    Ok((obstacles, checker, goal))
+}
+
 /// Target examples: random obstacles and goal, then the agent drawn from
 /// `N(g, target_std²·I)` (normalised units) until it is collision-free (A.1).
 pub fn target_examples(
@@ -67,9 +77,7 @@ pub fn target_examples(
         .into_par_iter()
         .map(|i| {
             let rng = &mut stream(seed, salt::TARGET, i as u64);
-            let obstacles = sample_obstacles(config, rng);
-            let checker = CollisionChecker::new(config, &obstacles);
-            let goal = sample_free_point(config, &checker, rng)?;
+            let (obstacles, checker, goal) = random_layout(config, rng)?;
             let agent = sample_free_near(config, &checker, goal, std_m, rng)?;
             Ok(Scene {
                 obstacles,
@@ -100,9 +108,7 @@ pub fn support_examples(
         .into_par_iter()
         .map(|j| {
             let rng = &mut stream(seed, salt::SUPPORT, j as u64);
-            let obstacles = sample_obstacles(config, rng);
-            let checker = CollisionChecker::new(config, &obstacles);
-            let goal = sample_free_point(config, &checker, rng)?;
+            let (obstacles, checker, goal) = random_layout(config, rng)?;
             let mut scene = Scene {
                 obstacles,
                 goal,
