@@ -117,8 +117,8 @@ fn check_output<E>(
 /// Runs the DualGF planner (Eq. 12) for `steps` steps from the environments' current
 /// states, calling the fields once per step on the whole batch.
 ///
-/// The agent part of the state must be the first `d_a` entries, and the action is its
-/// velocity (the holonomic case of §4.3).
+/// The agent part `s_a` is given by the layout (its entries need not lead), and the
+/// action is its velocity (the holonomic case of §4.3), in `s_a` order.
 pub fn run_dualgf<E: Environment, F: FieldPair>(
     env: &mut VecEnv<E>,
     fields: &mut F,
@@ -126,7 +126,8 @@ pub fn run_dualgf<E: Environment, F: FieldPair>(
     steps: usize,
 ) -> Result<RolloutRecord, PlanError<F::Error>> {
     config.validate().map_err(PlanError::Config)?;
-    let (b, d, da) = (env.num_envs(), env.layout().dim(), env.layout().agent_dim);
+    let layout = env.layout().clone();
+    let (b, da) = (env.num_envs(), layout.agent_dim());
     if env.action_dim() != da {
         return Err(PlanError::Config(format!(
             "DualGF needs velocity actions of the agent part: action_dim {} != agent_dim {da}",
@@ -140,11 +141,7 @@ pub fn run_dualgf<E: Environment, F: FieldPair>(
     let mut g_sup = vec![0.0; b * da];
     let mut actions = vec![0.0; b * da];
     // Agent parts of the states before and after a step, reused every step.
-    let agent_part = |states: &[f32], out: &mut [f32]| {
-        for (row, a) in states.chunks_exact(d).zip(out.chunks_exact_mut(da)) {
-            a.copy_from_slice(&row[..da]);
-        }
-    };
+    let agent_part = |states: &[f32], out: &mut [f32]| layout.gather_agent(states, out);
     let mut before = vec![0.0; b * da];
     let mut after = vec![0.0; b * da];
     agent_part(record.states_at(0), &mut before);

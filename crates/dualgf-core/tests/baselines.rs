@@ -9,10 +9,10 @@ use dualgf_core::baselines::{
     NoPathReason, PotentialField, PotentialFieldConfig, Prm, PrmConfig, PrmOutcome, PrmPath,
     PrmPlanner, PrmPlannerConfig, SampleBounds,
 };
-use dualgf_sim::Environment;
 use dualgf_sim::navigation::{
     BoxObstacle, CollisionChecker, NavigationConfig, NavigationEnv, NavigationTask, Scene, samplers,
 };
+use dualgf_sim::{Environment, FamilyEnv};
 
 fn nav() -> NavigationConfig {
     NavigationConfig::default()

@@ -8,25 +8,36 @@
 //! [`VecEnv`], and every random draw takes an explicit seed, so that the same seed gives the
 //! same arrays on any machine and any thread count.
 //!
-//! Tasks implemented so far: *Navigation (static / dynamic)* and *Tracking* (App. A.1 of the
-//! DualGF paper), in [`navigation`]. The generic pieces ([`Environment`], [`VecEnv`],
-//! [`StateLayout`], [`ExampleSet`]) do not assume one agent or one state layout, so the
-//! ball and room rearrangement tasks can plug in later.
+//! Tasks are grouped in *families* ([`Family`]): tasks that share a world, a scene type, a
+//! state layout rule and samplers. Implemented: *Navigation (static / dynamic)* and
+//! *Tracking* (App. A.1 of the DualGF paper), in [`navigation`]. [`AnyVecEnv`] holds a
+//! batch of any family's environments, so bindings are written once; [`StateLayout`] says
+//! which entries are the agent part (not necessarily the leading ones) and how many objects
+//! a scene holds; [`ContactCounter`] is the one collision-counting rule.
 
 #![warn(missing_docs)]
 
+mod any_env;
+pub mod contacts;
 pub mod environment;
 pub mod error;
 pub mod examples;
+pub mod family;
 pub mod layout;
 pub mod navigation;
 pub mod seeding;
 pub mod vec_env;
 
+pub use any_env::{
+    AnyVecEnv, ExampleKind, FAMILIES, all_tasks, decode_states, family_of, sample_examples,
+    task_config, task_layout,
+};
+pub use contacts::ContactCounter;
 pub use environment::{Environment, Transition};
 pub use error::{SimError, SimResult};
 pub use examples::ExampleSet;
-pub use layout::StateLayout;
+pub use family::{ArrayValues, Family, FamilyEnv, NamedArray, SceneArrays};
+pub use layout::{Role, Segment, StateLayout};
 pub use vec_env::{BatchTransition, VecEnv};
 
 /// The parry version that rapier re-exports (glam-based math types).

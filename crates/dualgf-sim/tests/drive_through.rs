@@ -3,6 +3,7 @@
 use std::sync::Arc;
 
 use dualgf_sim::Environment;
+use dualgf_sim::FamilyEnv;
 use dualgf_sim::navigation::{BoxObstacle, NavigationConfig, NavigationEnv, NavigationTask, Scene};
 
 /// Two boxes leave a gap of 0.035 m (the agent's diameter is 0.030 m) on the line x = 0.

@@ -8,7 +8,7 @@
 use std::f32::consts::FRAC_PI_2;
 
 use super::{BoxObstacle, NavigationConfig, Scene};
-use crate::StateLayout;
+use crate::{Segment, StateLayout};
 
 /// Entries per obstacle in the state vector.
 pub const OBSTACLE_WIDTH: usize = 5;
@@ -19,16 +19,15 @@ pub const GOAL_DIM: usize = 2;
 
 /// The layout of navigation states for this configuration.
 pub fn layout(config: &NavigationConfig) -> StateLayout {
-    let mut blocks = vec![
-        ("agent".to_string(), AGENT_DIM),
-        ("goal".to_string(), GOAL_DIM),
+    let mut segments = vec![
+        Segment::agent("agent", AGENT_DIM),
+        Segment::condition("goal", GOAL_DIM),
     ];
-    blocks.extend((0..config.num_obstacles).map(|i| (format!("obstacle{i}"), OBSTACLE_WIDTH)));
-    StateLayout {
-        agent_dim: AGENT_DIM,
-        condition_dim: GOAL_DIM + OBSTACLE_WIDTH * config.num_obstacles,
-        blocks,
-    }
+    segments.extend(
+        (0..config.num_obstacles)
+            .map(|i| Segment::condition(format!("obstacle{i}"), OBSTACLE_WIDTH)),
+    );
+    StateLayout::new(segments, config.num_obstacles).expect("the navigation layout is valid")
 }
 
 /// Writes the state of `scene` with the agent at `agent` (metres) into `out`.

@@ -8,7 +8,7 @@ use super::scene::{distance, sample_free_point, sample_goal, sample_obstacles};
 use super::{BoxObstacle, CollisionChecker, NavigationConfig, NavigationTask, encoding};
 use super::{NavigationWorld, Scene};
 use crate::seeding::{self, Rng};
-use crate::{Environment, SimResult, StateLayout, Transition};
+use crate::{Environment, FamilyEnv, SimResult, StateLayout, Transition};
 
 /// One Navigation / Tracking environment.
 ///
@@ -54,14 +54,6 @@ impl NavigationEnv {
         &self.config
     }
 
-    /// The current scene, with the agent where it is now.
-    pub fn scene(&self) -> Scene {
-        Scene {
-            agent: self.world.agent_position(),
-            ..self.scene.clone()
-        }
-    }
-
     /// The agent's position, in metres.
     pub fn agent(&self) -> [f32; 2] {
         self.world.agent_position()
@@ -75,17 +67,6 @@ impl NavigationEnv {
     /// The collision checker of the current scene.
     pub fn checker(&self) -> &CollisionChecker {
         self.world.checker()
-    }
-
-    /// Starts an episode in a given scene (validated first). Goals that Tracking re-draws
-    /// come from the environment's stream, re-seeded with `seed` when given.
-    pub fn reset_to_scene(&mut self, scene: Scene, seed: Option<u64>) -> SimResult<()> {
-        scene.validate(&self.config)?;
-        if let Some(seed) = seed {
-            self.rng = Rng::seed_from_u64(seed);
-        }
-        self.start(scene);
-        Ok(())
     }
 
     fn start(&mut self, scene: Scene) {
@@ -128,6 +109,29 @@ pub fn draw_scene(
         goal,
         agent,
     })
+}
+
+impl FamilyEnv for NavigationEnv {
+    type Scene = Scene;
+
+    /// The current scene, with the agent where it is now.
+    fn scene(&self) -> Scene {
+        Scene {
+            agent: self.world.agent_position(),
+            ..self.scene.clone()
+        }
+    }
+
+    /// Starts an episode in a given scene (validated first). Goals that Tracking re-draws
+    /// come from the environment's stream, re-seeded with `seed` when given.
+    fn reset_to_scene(&mut self, scene: Scene, seed: Option<u64>) -> SimResult<()> {
+        scene.validate(&self.config)?;
+        if let Some(seed) = seed {
+            self.rng = Rng::seed_from_u64(seed);
+        }
+        self.start(scene);
+        Ok(())
+    }
 }
 
 impl Environment for NavigationEnv {

@@ -10,12 +10,14 @@
 //! - [`CollisionChecker`]: exact parry distance queries against boxes and walls;
 //! - [`NavigationWorld`]: the rapier2d world that moves the agent;
 //! - [`NavigationEnv`]: the episode logic (resets, goals, reward, horizon);
-//! - [`samplers`]: initial states, target examples, support examples.
+//! - [`samplers`]: initial states, target examples, support examples;
+//! - [`Navigation`]: the family, as a [`crate::Family`].
 
 pub mod collision;
 pub mod config;
 pub mod encoding;
 pub mod env;
+pub mod family;
 pub mod samplers;
 pub mod scene;
 pub mod task;
@@ -24,6 +26,7 @@ pub mod world;
 pub use collision::CollisionChecker;
 pub use config::NavigationConfig;
 pub use env::NavigationEnv;
+pub use family::Navigation;
 pub use scene::{BoxObstacle, Scene};
 pub use task::NavigationTask;
 pub use world::NavigationWorld;

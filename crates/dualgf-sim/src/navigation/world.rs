@@ -4,6 +4,7 @@ use rapier2d::prelude::*;
 
 use super::collision::wall_boxes;
 use super::{BoxObstacle, CollisionChecker, NavigationConfig};
+use crate::ContactCounter;
 
 /// The physics of one scene.
 ///
@@ -15,6 +16,7 @@ pub struct NavigationWorld {
     world: PhysicsWorld,
     agent: RigidBodyHandle,
     checker: CollisionChecker,
+    contacts: ContactCounter,
     v_max: f32,
     substeps: usize,
 }
@@ -42,26 +44,36 @@ impl NavigationWorld {
                 .friction_combine_rule(CoefficientCombineRule::Multiply)
                 .restitution(0.0),
         );
+        let mut bodies = Vec::with_capacity(obstacles.len() + 4);
         for o in obstacles {
-            world.insert_collider(
-                ColliderBuilder::cuboid(o.side / 2.0, o.side / 2.0)
-                    .translation(Vector::new(o.center[0], o.center[1]))
-                    .rotation(o.yaw)
-                    .friction(config.friction)
-                    .friction_combine_rule(CoefficientCombineRule::Multiply),
-                None,
+            bodies.push(
+                world.insert_collider(
+                    ColliderBuilder::cuboid(o.side / 2.0, o.side / 2.0)
+                        .translation(Vector::new(o.center[0], o.center[1]))
+                        .rotation(o.yaw)
+                        .friction(config.friction)
+                        .friction_combine_rule(CoefficientCombineRule::Multiply),
+                    None,
+                ),
             );
         }
         for (center, half) in wall_boxes(config) {
-            world.insert_collider(
-                ColliderBuilder::cuboid(half[0], half[1])
-                    .translation(Vector::new(center[0], center[1]))
-                    .friction(config.wall_friction)
-                    .friction_combine_rule(CoefficientCombineRule::Multiply),
-                None,
+            bodies.push(
+                world.insert_collider(
+                    ColliderBuilder::cuboid(half[0], half[1])
+                        .translation(Vector::new(center[0], center[1]))
+                        .friction(config.wall_friction)
+                        .friction_combine_rule(CoefficientCombineRule::Multiply),
+                    None,
+                ),
             );
         }
+        // The agent against every obstacle, then every wall (the bit order of `step`'s mask).
+        let agent_collider = world.bodies[agent_handle].colliders()[0];
+        let pairs = bodies.into_iter().map(|b| (agent_collider, b)).collect();
+        let contacts = ContactCounter::new(&world, pairs, config.contact_tolerance);
         NavigationWorld {
+            contacts,
             world,
             agent: agent_handle,
             checker: CollisionChecker::new(config, obstacles),
@@ -86,12 +98,17 @@ impl NavigationWorld {
     pub fn step(&mut self, velocity: [f32; 2]) -> u64 {
         let v = clip_norm(velocity, self.v_max);
         self.world.bodies[self.agent].set_linvel(Vector::new(v[0], v[1]), true);
-        let mut touched = 0;
+        self.contacts.begin_step();
         for _ in 0..self.substeps {
             self.world.step();
-            touched |= self.checker.contact_mask(self.agent_position());
+            self.contacts.record(&self.world);
         }
-        touched
+        self.contacts
+            .touched()
+            .iter()
+            .take(64)
+            .enumerate()
+            .fold(0, |mask, (i, t)| mask | (u64::from(*t) << i))
     }
 }
 

@@ -1,0 +1,210 @@
+//! Task families: tasks that share one world, one scene type, one state layout rule and
+//! one set of samplers (Navigation / Tracking; Ball Rearrangement; ...).
+//!
+//! A family is a type implementing [`Family`]; its environment implements [`FamilyEnv`].
+//! Everything a binding or a generic planner needs goes through these two traits, so that
+//! adding a family adds one module and one variant of [`crate::AnyVecEnv`], not a copy
+//! of every binding.
+
+use std::sync::Arc;
+
+use crate::{Environment, ExampleSet, SimError, SimResult, StateLayout};
+
+/// Values of a [`SceneArrays`] entry.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ArrayValues {
+    /// Real values (positions in metres, angles in radians, sizes).
+    F32(Vec<f32>),
+    /// Integer labels (ball classes).
+    I64(Vec<i64>),
+}
+
+impl ArrayValues {
+    /// Number of values.
+    pub fn len(&self) -> usize {
+        match self {
+            ArrayValues::F32(v) => v.len(),
+            ArrayValues::I64(v) => v.len(),
+        }
+    }
+
+    /// Whether there are no values.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// One named array of a batch of scenes, row-major, the batch first.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NamedArray {
+    /// Name (`agents`, `goals`, `obstacles`, `positions`, `classes`, ...).
+    pub name: &'static str,
+    /// Shape, starting with the batch size.
+    pub shape: Vec<usize>,
+    /// The values.
+    pub values: ArrayValues,
+}
+
+/// A batch of scenes as named arrays: the family-neutral form that crosses the Python
+/// boundary (the bindings turn each entry into one numpy array and back).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SceneArrays {
+    /// The arrays, in the family's documented order.
+    pub arrays: Vec<NamedArray>,
+}
+
+impl SceneArrays {
+    /// The array called `name`, or an error naming the family's expected arrays.
+    pub fn get(&self, name: &str) -> SimResult<&NamedArray> {
+        self.arrays.iter().find(|a| a.name == name).ok_or_else(|| {
+            SimError::InvalidScene(format!(
+                "scene arrays lack {name:?} (got {:?})",
+                self.arrays.iter().map(|a| a.name).collect::<Vec<_>>()
+            ))
+        })
+    }
+
+    /// The real values of array `name`, checked to have shape `shape` (`None`: any size).
+    pub fn f32s(&self, name: &str, shape: &[Option<usize>]) -> SimResult<(&[f32], Vec<usize>)> {
+        let array = self.get(name)?;
+        check_shape(array, shape)?;
+        match &array.values {
+            ArrayValues::F32(v) => Ok((v, array.shape.clone())),
+            ArrayValues::I64(_) => Err(SimError::InvalidScene(format!(
+                "scene array {name:?} must hold real values"
+            ))),
+        }
+    }
+
+    /// The integer values of array `name`, checked to have shape `shape`.
+    pub fn i64s(&self, name: &str, shape: &[Option<usize>]) -> SimResult<(&[i64], Vec<usize>)> {
+        let array = self.get(name)?;
+        check_shape(array, shape)?;
+        match &array.values {
+            ArrayValues::I64(v) => Ok((v, array.shape.clone())),
+            ArrayValues::F32(_) => Err(SimError::InvalidScene(format!(
+                "scene array {name:?} must hold integers"
+            ))),
+        }
+    }
+}
+
+fn check_shape(array: &NamedArray, shape: &[Option<usize>]) -> SimResult<()> {
+    let fits = array.shape.len() == shape.len()
+        && array
+            .shape
+            .iter()
+            .zip(shape)
+            .all(|(d, s)| s.is_none_or(|s| s == *d))
+        && array.shape.iter().product::<usize>() == array.values.len();
+    if fits {
+        Ok(())
+    } else {
+        let expected: Vec<String> = shape
+            .iter()
+            .map(|s| s.map_or("N".to_string(), |n| n.to_string()))
+            .collect();
+        Err(SimError::shape(
+            &format!("scene array {:?}", array.name),
+            format!("({})", expected.join(", ")),
+            format!("{:?}", array.shape),
+        ))
+    }
+}
+
+/// An environment of a family: a [`Environment`] whose episodes start from scenes.
+pub trait FamilyEnv: Environment {
+    /// The geometry of one episode, in SI units.
+    type Scene: Clone + Send + Sync;
+
+    /// The current scene (moving parts where they are now).
+    fn scene(&self) -> Self::Scene;
+
+    /// Starts an episode in `scene` (validated first); `seed` re-seeds the environment's
+    /// stream for whatever the episode draws later.
+    fn reset_to_scene(&mut self, scene: Self::Scene, seed: Option<u64>) -> SimResult<()>;
+}
+
+/// A task family.
+pub trait Family: 'static {
+    /// Every physical and task constant of the family.
+    type Config: Default + Clone + Send + Sync + 'static;
+    /// The tasks of the family.
+    type Task: Copy + PartialEq + Send + Sync + std::fmt::Debug + 'static;
+    /// The environment.
+    type Env: FamilyEnv;
+
+    /// The family's public name.
+    const NAME: &'static str;
+
+    /// Every task, in the paper's order.
+    fn tasks() -> &'static [Self::Task];
+
+    /// A task's public name.
+    fn task_name(task: Self::Task) -> &'static str;
+
+    /// Looks a task up by its public name.
+    fn task_from_name(name: &str) -> SimResult<Self::Task> {
+        Self::tasks()
+            .iter()
+            .copied()
+            .find(|t| Self::task_name(*t) == name)
+            .ok_or_else(|| SimError::UnknownTask {
+                name: name.to_string(),
+                known: Self::tasks()
+                    .iter()
+                    .map(|t| Self::task_name(*t))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })
+    }
+
+    /// Every constant as `(name, value)`, for metadata stored with examples and fields.
+    fn config_entries(config: &Self::Config, task: Self::Task) -> Vec<(&'static str, f64)>;
+
+    /// The state layout of `task`'s states.
+    fn layout(config: &Self::Config, task: Self::Task) -> StateLayout;
+
+    /// A new environment of `task`, reset with `seed`.
+    fn new_env(config: Arc<Self::Config>, task: Self::Task, seed: u64) -> SimResult<Self::Env>;
+
+    /// `count` initial states of `task`; state `i` is where an environment reset with
+    /// `seed + i` starts.
+    fn initial_states(
+        config: &Self::Config,
+        task: Self::Task,
+        count: usize,
+        seed: u64,
+    ) -> SimResult<ExampleSet>;
+
+    /// Target examples of `task` (states that look done).
+    fn target_examples(
+        config: &Self::Config,
+        task: Self::Task,
+        count: usize,
+        seed: u64,
+    ) -> SimResult<ExampleSet>;
+
+    /// Support examples (collision-free states) of the family: `count` states, drawn in
+    /// groups of `group` that share their condition (one obstacle layout per group in
+    /// Navigation; families without such a condition take `group = 1`).
+    fn support_examples(
+        config: &Self::Config,
+        count: usize,
+        group: usize,
+        seed: u64,
+    ) -> SimResult<ExampleSet>;
+
+    /// A batch of scenes as named arrays.
+    fn scenes_to_arrays(scenes: &[<Self::Env as FamilyEnv>::Scene]) -> SceneArrays;
+
+    /// A batch of `batch` scenes from named arrays (shapes checked; validity is checked by
+    /// [`FamilyEnv::reset_to_scene`]).
+    fn scenes_from_arrays(
+        arrays: &SceneArrays,
+        batch: usize,
+    ) -> SimResult<Vec<<Self::Env as FamilyEnv>::Scene>>;
+
+    /// The scene a normalised state encodes.
+    fn decode(config: &Self::Config, state: &[f32]) -> <Self::Env as FamilyEnv>::Scene;
+}
