@@ -1,4 +1,5 @@
-//! Planning-based baselines of the DualGF paper (Table 1), for Navigation and Tracking.
+//! Planning-based baselines of the DualGF paper (Table 1), for Navigation and Tracking, and
+//! TarGF's velocity limit for Ball Rearrangement.
 //!
 //! - [`prm`]: the probabilistic roadmap (App. C.6), after PythonRobotics'
 //!   `probabilistic_road_map.py`, with exact swept-disc edge checks;
@@ -7,11 +8,13 @@
 //! - [`potential_field`]: the artificial potential field (App. C.7), with exact distances to
 //!   boxes and walls;
 //! - [`follow`]: the velocity controller of Eq. 11 and the waypoint follower that drives a
-//!   PRM path.
+//!   PRM path;
+//! - [`speed_limit`]: TarGF's joint ∞-norm rescale of all agents' velocities.
 //!
 //! Positions are in metres, as in [`dualgf_sim::navigation`]; velocities in m/s. The
 //! potential field works internally in normalised units (metres / `position_scale`), because
-//! the paper's constants ζ, η and Q* are given for the normalised state.
+//! the paper's constants ζ, η and Q* are given for the normalised state. The speed
+//! limit is a pure function on flat `[x_0, y_0, x_1, …]` slices of any number of agents.
 
 use thiserror::Error;
 
@@ -20,11 +23,13 @@ mod grid;
 pub mod potential_field;
 pub mod prm;
 pub mod prm_planner;
+pub mod speed_limit;
 
 pub use follow::{FollowerConfig, VelocityController, WaypointFollower};
 pub use potential_field::{PotentialField, PotentialFieldConfig};
 pub use prm::{NoPathReason, Prm, PrmConfig, PrmOutcome, PrmPath, RoadmapStats, SampleBounds};
 pub use prm_planner::{PlanningStats, PrmPlanner, PrmPlannerConfig};
+pub use speed_limit::scale_joint_inf_norm;
 
 /// A baseline's configuration holds a value it cannot work with.
 #[derive(Debug, Clone, PartialEq, Error)]
