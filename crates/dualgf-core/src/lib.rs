@@ -1,7 +1,9 @@
 //! # dualgf-core
 //!
 //! The DualGF planner loop ([`dualgf`], [`rollout`]), the planning baselines
-//! ([`baselines`]: PRM, potential field) and the evaluation metrics ([`metrics`]).
+//! ([`baselines`]: PRM, potential field, TarGF(ORCA)'s collision avoidance) and the
+//! evaluation metrics ([`metrics`]: Navigation and Tracking's TRS/SR/ACN, Ball
+//! Rearrangement's pseudo-likelihoods and coverage score).
 //! Batched over environments; knows nothing of Python: the score networks come in through
 //! the [`FieldPair`] trait.
 

@@ -1,5 +1,5 @@
 //! Planning-based baselines of the DualGF paper (Table 1), for Navigation and Tracking, and
-//! TarGF's velocity limit for Ball Rearrangement.
+//! the collision avoidance of TarGF(ORCA) for Ball Rearrangement.
 //!
 //! - [`prm`]: the probabilistic roadmap (App. C.6), after PythonRobotics'
 //!   `probabilistic_road_map.py`, with exact swept-disc edge checks;
@@ -9,23 +9,27 @@
 //!   boxes and walls;
 //! - [`follow`]: the velocity controller of Eq. 11 and the waypoint follower that drives a
 //!   PRM path;
+//! - [`orca`]: ORCA collision avoidance (RVO2's algorithm) for TarGF(ORCA) on Ball
+//!   Rearrangement (App. C.3);
 //! - [`speed_limit`]: TarGF's joint ∞-norm rescale of all agents' velocities.
 //!
 //! Positions are in metres, as in [`dualgf_sim::navigation`]; velocities in m/s. The
 //! potential field works internally in normalised units (metres / `position_scale`), because
-//! the paper's constants ζ, η and Q* are given for the normalised state. The speed
-//! limit is a pure function on flat `[x_0, y_0, x_1, …]` slices of any number of agents.
+//! the paper's constants ζ, η and Q* are given for the normalised state. ORCA and the speed
+//! limit are pure functions on flat `[x_0, y_0, x_1, …]` slices of any number of agents.
 
 use thiserror::Error;
 
 pub mod follow;
 mod grid;
+pub mod orca;
 pub mod potential_field;
 pub mod prm;
 pub mod prm_planner;
 pub mod speed_limit;
 
 pub use follow::{FollowerConfig, VelocityController, WaypointFollower};
+pub use orca::{Infeasible, Orca, OrcaConfig};
 pub use potential_field::{PotentialField, PotentialFieldConfig};
 pub use prm::{NoPathReason, Prm, PrmConfig, PrmOutcome, PrmPath, RoadmapStats, SampleBounds};
 pub use prm_planner::{PlanningStats, PrmPlanner, PrmPlannerConfig};
