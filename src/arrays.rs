@@ -1,9 +1,12 @@
-//! Checked views of numpy arrays.
+//! Conversions between numpy arrays and the crates' flat slices and scene arrays.
 
-use numpy::{PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use dualgf_sim::{ArrayValues, NamedArray, SceneArrays};
+use numpy::ndarray::{ArrayD, IxDyn};
+use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
-use crate::errors::new_error;
+use crate::errors::{CoreError, CoreResult, DTypeError, InvalidInputError, ShapeError};
 
 /// A read-only view of a C-contiguous `f32` array of shape `shape` (`None` = any size on
 /// that axis), or an exception naming `what` and the expected shape and dtype.
@@ -18,30 +21,37 @@ pub fn f32_array<'py>(
             .getattr("dtype")
             .map(|d| d.to_string())
             .unwrap_or_else(|_| obj.get_type().to_string());
-        new_error(
-            "DTypeError",
-            format!("{what}: expected a float32 numpy array of shape {expected}, got {got}"),
-        )
+        DTypeError::new_err(format!(
+            "{what}: expected a float32 numpy array of shape {expected}, got {got}"
+        ))
     })?;
-    let dims = array.shape().to_vec();
+    check_layout(what, array.shape(), array.is_c_contiguous(), shape)?;
+    Ok(array.readonly())
+}
+
+fn check_layout(
+    what: &str,
+    dims: &[usize],
+    contiguous: bool,
+    shape: &[Option<usize>],
+) -> PyResult<()> {
     let fits = dims.len() == shape.len()
         && dims
             .iter()
             .zip(shape)
             .all(|(d, s)| s.is_none_or(|s| s == *d));
     if !fits {
-        return Err(new_error(
-            "ShapeError",
-            format!("{what}: expected shape {expected}, got {dims:?}"),
-        ));
+        return Err(ShapeError::new_err(format!(
+            "{what}: expected shape {}, got {dims:?}",
+            describe(shape)
+        )));
     }
-    if !array.is_c_contiguous() {
-        return Err(new_error(
-            "InvalidInputError",
-            format!("{what}: the array must be C-contiguous (use numpy.ascontiguousarray)"),
-        ));
+    if !contiguous {
+        return Err(InvalidInputError::new_err(format!(
+            "{what}: the array must be C-contiguous (use numpy.ascontiguousarray)"
+        )));
     }
-    Ok(array.readonly())
+    Ok(())
 }
 
 fn describe(shape: &[Option<usize>]) -> String {
@@ -54,4 +64,68 @@ fn describe(shape: &[Option<usize>]) -> String {
     } else {
         format!("({})", parts.join(", "))
     }
+}
+
+/// `values` as a new numpy array of `shape`.
+pub fn to_numpy<'py, T: numpy::Element>(
+    py: Python<'py>,
+    shape: &[usize],
+    values: Vec<T>,
+) -> PyResult<Bound<'py, PyArrayDyn<T>>> {
+    ArrayD::from_shape_vec(IxDyn(shape), values)
+        .map(|a| a.into_pyarray(py))
+        .map_err(|e| {
+            pyo3::exceptions::PyRuntimeError::new_err(format!("array of shape {shape:?}: {e}"))
+        })
+}
+
+/// Scene arrays as a dict of numpy arrays (float32 or int64).
+pub fn scenes_to_dict<'py>(py: Python<'py>, scenes: SceneArrays) -> PyResult<Bound<'py, PyDict>> {
+    let dict = PyDict::new(py);
+    for a in scenes.arrays {
+        match a.values {
+            ArrayValues::F32(v) => dict.set_item(a.name, to_numpy(py, &a.shape, v)?)?,
+            ArrayValues::I64(v) => dict.set_item(a.name, to_numpy(py, &a.shape, v)?)?,
+        }
+    }
+    Ok(dict)
+}
+
+/// A dict of numpy arrays as scene arrays: float32 arrays stay real, int64 arrays are
+/// labels; `names` are the entries the family reads (others are refused).
+pub fn scenes_from_dict(
+    dict: &Bound<'_, PyDict>,
+    names: &[&'static str],
+) -> CoreResult<SceneArrays> {
+    let mut arrays = Vec::new();
+    for (key, value) in dict.iter() {
+        let key: String = key.extract()?;
+        let Some(name) = names.iter().copied().find(|n| *n == key) else {
+            return Err(CoreError(InvalidInputError::new_err(format!(
+                "unknown scene array {key:?}; this family takes {names:?}"
+            ))));
+        };
+        if let Ok(a) = value.cast::<PyArrayDyn<f32>>() {
+            check_layout(name, a.shape(), a.is_c_contiguous(), &vec![None; a.ndim()])?;
+            let shape = a.shape().to_vec();
+            arrays.push(NamedArray {
+                name,
+                shape,
+                values: ArrayValues::F32(a.readonly().as_slice()?.to_vec()),
+            });
+        } else if let Ok(a) = value.cast::<PyArrayDyn<i64>>() {
+            check_layout(name, a.shape(), a.is_c_contiguous(), &vec![None; a.ndim()])?;
+            let shape = a.shape().to_vec();
+            arrays.push(NamedArray {
+                name,
+                shape,
+                values: ArrayValues::I64(a.readonly().as_slice()?.to_vec()),
+            });
+        } else {
+            return Err(CoreError(DTypeError::new_err(format!(
+                "scene array {name:?} must be a float32 or int64 numpy array"
+            ))));
+        }
+    }
+    Ok(SceneArrays { arrays })
 }

@@ -1,51 +1,88 @@
-//! Rust errors as Python exceptions.
+//! Every Rust error as a Python exception, in one place.
 //!
-//! The exception classes are defined in Python (`dualgf.errors`), so that they can derive
-//! from both `DualGFError` and the matching built-in (`ValueError`, `TypeError`, ...).
+//! The exception classes are defined in Python (`dualgf.errors`), so that they derive from
+//! both `DualGFError` and the matching built-in (`ValueError`, `TypeError`, ...); they are
+//! imported here once, by name, with `import_exception!`.
 
+use dualgf_core::PlanError;
+use dualgf_core::baselines::ConfigError;
 use dualgf_sim::SimError;
-use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
-use pyo3::types::PyType;
+
+pyo3::import_exception!(dualgf.errors, ShapeError);
+pyo3::import_exception!(dualgf.errors, DTypeError);
+pyo3::import_exception!(dualgf.errors, NonFiniteError);
+pyo3::import_exception!(dualgf.errors, InvalidInputError);
+pyo3::import_exception!(dualgf.errors, UnknownTaskError);
+pyo3::import_exception!(dualgf.errors, SamplingError);
+pyo3::import_exception!(dualgf.errors, InvalidSceneError);
+pyo3::import_exception!(dualgf.errors, FieldOutputError);
+pyo3::import_exception!(dualgf.errors, UnsupportedError);
 
 /// A core error on its way to Python (a newtype, for the orphan rule).
-pub struct CoreError(pub SimError);
+pub struct CoreError(pub PyErr);
 
-impl From<SimError> for CoreError {
-    fn from(e: SimError) -> Self {
+/// Result type of the binding functions.
+pub type CoreResult<T> = Result<T, CoreError>;
+
+impl From<CoreError> for PyErr {
+    fn from(CoreError(e): CoreError) -> PyErr {
+        e
+    }
+}
+
+impl From<PyErr> for CoreError {
+    fn from(e: PyErr) -> Self {
         CoreError(e)
     }
 }
 
-impl From<CoreError> for PyErr {
-    fn from(CoreError(e): CoreError) -> PyErr {
-        let class = match &e {
-            SimError::Shape { .. } => "ShapeError",
-            SimError::NonFinite { .. } => "NonFiniteError",
-            SimError::OutOfRange { .. } => "InvalidInputError",
-            SimError::UnknownTask { .. } => "UnknownTaskError",
-            SimError::SamplingFailed(_) => "SamplingError",
-            SimError::InvalidScene(_) => "InvalidSceneError",
-        };
-        new_error(class, e.to_string())
+impl From<numpy::AsSliceError> for CoreError {
+    fn from(e: numpy::AsSliceError) -> Self {
+        CoreError(InvalidInputError::new_err(format!(
+            "the array must be C-contiguous (use numpy.ascontiguousarray): {e}"
+        )))
     }
 }
 
-/// An exception of class `dualgf.errors.<class>` with `message`.
-pub fn new_error(class: &str, message: String) -> PyErr {
-    Python::attach(|py| {
-        let lookup = || -> PyResult<Bound<'_, PyType>> {
-            Ok(py
-                .import("dualgf.errors")?
-                .getattr(class)?
-                .cast_into::<PyType>()?)
-        };
-        match lookup() {
-            Ok(cls) => PyErr::from_type(cls, message),
-            Err(_) => PyRuntimeError::new_err(format!("{class}: {message}")),
-        }
-    })
+impl From<SimError> for CoreError {
+    fn from(e: SimError) -> Self {
+        let message = e.to_string();
+        CoreError(match e {
+            SimError::Shape { .. } => ShapeError::new_err(message),
+            SimError::NonFinite { .. } => NonFiniteError::new_err(message),
+            SimError::OutOfRange { .. } => InvalidInputError::new_err(message),
+            SimError::UnknownTask { .. } => UnknownTaskError::new_err(message),
+            SimError::SamplingFailed(_) => SamplingError::new_err(message),
+            SimError::InvalidScene(_) => InvalidSceneError::new_err(message),
+        })
+    }
 }
 
-/// Result type of the binding functions.
-pub type CoreResult<T> = Result<T, CoreError>;
+impl From<ConfigError> for CoreError {
+    fn from(e: ConfigError) -> Self {
+        CoreError(InvalidInputError::new_err(e.to_string()))
+    }
+}
+
+impl From<PlanError<PyErr>> for CoreError {
+    fn from(e: PlanError<PyErr>) -> Self {
+        match e {
+            // The callback's own exception, unchanged.
+            PlanError::Field { source, .. } => CoreError(source),
+            PlanError::BadFieldOutput { .. } => CoreError(FieldOutputError::new_err(e.to_string())),
+            PlanError::Sim(sim) => sim.into(),
+            PlanError::Config(msg) => CoreError(InvalidInputError::new_err(msg)),
+        }
+    }
+}
+
+/// An `InvalidInputError` with `message`.
+pub fn invalid_input(message: impl Into<String>) -> CoreError {
+    CoreError(InvalidInputError::new_err(message.into()))
+}
+
+/// An `UnsupportedError`: a planner asked of a family it does not serve.
+pub fn unsupported(message: impl Into<String>) -> CoreError {
+    CoreError(UnsupportedError::new_err(message.into()))
+}

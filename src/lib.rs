@@ -7,15 +7,15 @@
 use pyo3::prelude::*;
 
 mod arrays;
+mod env;
 mod errors;
-mod navigation;
 pub mod planning;
 
 /// The compiled core of dualgf.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    navigation::register(m)?;
+    env::register(m)?;
     planning::register(m)?;
     Ok(())
 }

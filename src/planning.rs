@@ -1,22 +1,22 @@
-//! Bindings of the planner loop: Python callables as the score fields.
+//! Bindings of the planner loops: Python callables as the score fields.
 
 use dualgf_core::baselines::{
-    ConfigError, PotentialField, PotentialFieldConfig, PrmConfig, PrmPlanner, PrmPlannerConfig,
+    BatchReport, PotentialField, PotentialFieldConfig, PrmConfig, PrmPlanner, PrmPlannerConfig,
 };
 use dualgf_core::metrics::EpisodeMetrics;
 use dualgf_core::{
-    DualGfConfig, EnvPolicy, FieldPair, LambdaRule, PlanError, RolloutRecord, run_dualgf,
-    run_policies,
+    DualGfConfig, EnvPolicy, FieldPair, LambdaRule, RolloutRecord, run_dualgf, run_policies,
 };
-use dualgf_sim::VecEnv;
 use dualgf_sim::navigation::NavigationEnv;
-use numpy::ndarray::{Array1, Array2, Array3};
+use dualgf_sim::{VecEnv as SimVecEnv, with_family_env};
+use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::errors::{CoreError, new_error};
-use crate::navigation::NavigationVecEnv;
+use crate::arrays::{f32_array, to_numpy};
+use crate::env::VecEnv;
+use crate::errors::{CoreResult, FieldOutputError, invalid_input, unsupported};
 
 /// Registers this module's functions.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -69,20 +69,17 @@ impl PyFields {
                 (Ok(d), Ok(s)) => format!("dtype {d}, shape {s}"),
                 _ => format!("a {}", out.get_type()),
             };
-            new_error(
-                "FieldOutputError",
-                format!("the {which} field must return {}, got {got}", expected()),
-            )
+            FieldOutputError::new_err(format!(
+                "the {which} field must return {}, got {got}",
+                expected()
+            ))
         })?;
         if array.shape() != [batch, self.agent_dim] {
-            return Err(new_error(
-                "FieldOutputError",
-                format!(
-                    "the {which} field must return {}, got shape {:?}",
-                    expected(),
-                    array.shape()
-                ),
-            ));
+            return Err(FieldOutputError::new_err(format!(
+                "the {which} field must return {}, got shape {:?}",
+                expected(),
+                array.shape()
+            )));
         }
         let view = array.readonly();
         match view.as_slice() {
@@ -121,78 +118,37 @@ impl FieldPair for PyFields {
     }
 }
 
-fn rule(name: &str) -> PyResult<LambdaRule> {
-    match name {
-        "adaptive" => Ok(LambdaRule::Adaptive),
-        "fixed" => Ok(LambdaRule::Fixed),
-        "zero" => Ok(LambdaRule::Zero),
-        other => Err(new_error(
-            "InvalidInputError",
-            format!("lambda rule must be 'adaptive', 'fixed' or 'zero', got {other:?}"),
-        )),
-    }
-}
-
 /// The arrays of a rollout record, step-major: `states (T+1, B, d)`, `actions (T, B, a)`,
 /// `rewards (T, B)`, `collisions (T, B)`, `lambdas (T, B)` (when recorded), and the
 /// per-step wall times `policy_seconds`, `simulation_seconds` (T,).
 pub fn record_dict(py: Python<'_>, r: RolloutRecord) -> PyResult<Bound<'_, PyDict>> {
     let (t, b) = (r.steps, r.batch);
-    let bad = |_| pyo3::exceptions::PyRuntimeError::new_err("rollout arrays of inconsistent size");
     let dict = PyDict::new(py);
-    dict.set_item(
-        "states",
-        Array3::from_shape_vec((t + 1, b, r.dim), r.states)
-            .map_err(bad)?
-            .into_pyarray(py),
-    )?;
-    dict.set_item(
-        "actions",
-        Array3::from_shape_vec((t, b, r.action_dim), r.actions)
-            .map_err(bad)?
-            .into_pyarray(py),
-    )?;
-    dict.set_item(
-        "rewards",
-        Array2::from_shape_vec((t, b), r.rewards)
-            .map_err(bad)?
-            .into_pyarray(py),
-    )?;
-    dict.set_item(
-        "collisions",
-        Array2::from_shape_vec((t, b), r.collisions)
-            .map_err(bad)?
-            .into_pyarray(py),
-    )?;
+    dict.set_item("states", to_numpy(py, &[t + 1, b, r.dim], r.states)?)?;
+    dict.set_item("actions", to_numpy(py, &[t, b, r.action_dim], r.actions)?)?;
+    dict.set_item("rewards", to_numpy(py, &[t, b], r.rewards)?)?;
+    dict.set_item("collisions", to_numpy(py, &[t, b], r.collisions)?)?;
     if !r.lambdas.is_empty() {
-        dict.set_item(
-            "lambdas",
-            Array2::from_shape_vec((t, b), r.lambdas)
-                .map_err(bad)?
-                .into_pyarray(py),
-        )?;
+        dict.set_item("lambdas", to_numpy(py, &[t, b], r.lambdas)?)?;
     }
-    dict.set_item(
-        "policy_seconds",
-        Array1::from(r.times.policy).into_pyarray(py),
-    )?;
+    dict.set_item("policy_seconds", to_numpy(py, &[t], r.times.policy)?)?;
     dict.set_item(
         "simulation_seconds",
-        Array1::from(r.times.simulation).into_pyarray(py),
+        to_numpy(py, &[t], r.times.simulation)?,
     )?;
     Ok(dict)
 }
 
-/// Runs DualGF for `steps` steps on `env` from its current states, calling `target` and
-/// `support` once per step on the whole batch. A callback's exception propagates
-/// unchanged; the loop stops cleanly at that step.
+/// Runs DualGF for `steps` steps on `env` (any family) from its current states, calling
+/// `target` and `support` once per step on the whole batch. A callback's exception
+/// propagates unchanged; the loop stops cleanly at that step.
 #[pyfunction]
 #[pyo3(signature = (env, target, support, *, steps, v_max, lambda0,
                     mu_lambda, c_prime, lambda_grad_clip, rule_name))]
 #[allow(clippy::too_many_arguments)]
 fn run_dualgf_rollout<'py>(
     py: Python<'py>,
-    mut env: PyRefMut<'py, NavigationVecEnv>,
+    mut env: PyRefMut<'py, VecEnv>,
     target: Py<PyAny>,
     support: Py<PyAny>,
     steps: usize,
@@ -202,49 +158,45 @@ fn run_dualgf_rollout<'py>(
     c_prime: f32,
     lambda_grad_clip: f32,
     rule_name: &str,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> CoreResult<Bound<'py, PyDict>> {
     let config = DualGfConfig {
         v_max,
         lambda0,
         mu_lambda,
         c_prime,
         lambda_grad_clip,
-        rule: rule(rule_name)?,
+        rule: LambdaRule::from_name(rule_name).map_err(invalid_input)?,
     };
+    let layout = env.inner.layout();
+    let mut fields = PyFields::new(target, support, layout.dim(), layout.agent_dim());
     let inner = &mut env.inner;
-    let mut fields = PyFields {
-        target,
-        support,
-        dim: inner.layout().dim(),
-        agent_dim: inner.layout().agent_dim,
-    };
-    let record = py
-        .detach(|| run_dualgf(inner, &mut fields, &config, steps))
-        .map_err(|e| match e {
-            PlanError::Field { source, .. } => source,
-            PlanError::BadFieldOutput { .. } => new_error("FieldOutputError", e.to_string()),
-            PlanError::Sim(sim) => CoreError(sim).into(),
-            PlanError::Config(msg) => new_error("InvalidInputError", msg),
-        })?;
-    record_dict(py, record)
+    let record =
+        py.detach(|| with_family_env!(inner, e, F => run_dualgf(e, &mut fields, &config, steps)))?;
+    Ok(record_dict(py, record)?)
 }
 
-/// A baseline's bad setting as `InvalidInputError`.
-fn config_error(e: ConfigError) -> PyErr {
-    new_error("InvalidInputError", e.to_string())
+/// The Navigation batch of `env`, or an error naming the planner that needs it.
+fn navigation<'a>(
+    env: &'a mut VecEnv,
+    planner: &str,
+) -> CoreResult<&'a mut SimVecEnv<NavigationEnv>> {
+    let family = env.inner.family();
+    env.inner.as_navigation_mut().ok_or_else(|| {
+        unsupported(format!(
+            "planner {planner:?} plans for the navigation family only, not {family:?}"
+        ))
+    })
 }
 
 /// Runs one policy per environment with the GIL released; the record as a dict.
 fn run_baseline<'py, P: EnvPolicy<NavigationEnv>>(
     py: Python<'py>,
-    env: &mut VecEnv<NavigationEnv>,
+    env: &mut SimVecEnv<NavigationEnv>,
     policies: &mut [P],
     steps: usize,
-) -> PyResult<Bound<'py, PyDict>> {
-    let record = py
-        .detach(|| run_policies(env, policies, steps))
-        .map_err(CoreError)?;
-    record_dict(py, record)
+) -> CoreResult<Bound<'py, PyDict>> {
+    let record = py.detach(|| run_policies(env, policies, steps))?;
+    Ok(record_dict(py, record)?)
 }
 
 /// Runs the PRM baseline (one re-planning policy per environment) for `steps` steps.
@@ -253,15 +205,14 @@ fn run_baseline<'py, P: EnvPolicy<NavigationEnv>>(
 #[pyo3(signature = (env, *, steps, num_samples, k_neighbours, max_edge_length, seed))]
 fn run_prm_rollout<'py>(
     py: Python<'py>,
-    mut env: PyRefMut<'py, NavigationVecEnv>,
+    mut env: PyRefMut<'py, VecEnv>,
     steps: usize,
     num_samples: usize,
     k_neighbours: usize,
     max_edge_length: f32,
     seed: u64,
-) -> PyResult<Bound<'py, PyDict>> {
-    let inner = &mut env.inner;
-    let nav = inner.envs()[0].config().clone();
+) -> CoreResult<Bound<'py, PyDict>> {
+    let inner = navigation(&mut env, "prm")?;
     let config = PrmPlannerConfig {
         prm: PrmConfig {
             num_samples,
@@ -272,41 +223,15 @@ fn run_prm_rollout<'py>(
         },
         ..PrmPlannerConfig::default()
     };
-    let mut policies = (0..inner.num_envs() as u64)
-        .map(|i| {
-            let mut p = PrmPlanner::new(config.clone(), &nav)?;
-            p.reset(seed.wrapping_add(i));
-            Ok(p)
-        })
-        .collect::<Result<Vec<_>, ConfigError>>()
-        .map_err(config_error)?;
+    let nav = inner.envs()[0].config().clone();
+    let mut policies = PrmPlanner::batch(&config, &nav, inner.num_envs(), seed)?;
     let dict = run_baseline(py, inner, &mut policies, steps)?;
-    let stats: Vec<_> = policies.iter().map(|p| p.stats()).collect();
+    let report = BatchReport::of(&policies);
     let planning = PyDict::new(py);
-    planning.set_item(
-        "plans",
-        stats.iter().map(|s| s.plans as u64).collect::<Vec<_>>(),
-    )?;
-    planning.set_item(
-        "failures",
-        stats.iter().map(|s| s.failures as u64).collect::<Vec<_>>(),
-    )?;
-    planning.set_item(
-        "planning_seconds",
-        stats
-            .iter()
-            .map(|s| s.planning_time.as_secs_f64())
-            .collect::<Vec<_>>(),
-    )?;
-    let lengths: Vec<f32> = policies
-        .iter()
-        .map(|p| {
-            p.last_outcome()
-                .and_then(|o| o.path())
-                .map_or(f32::NAN, |path| path.length)
-        })
-        .collect();
-    planning.set_item("path_lengths", lengths)?;
+    planning.set_item("plans", report.plans)?;
+    planning.set_item("failures", report.failures)?;
+    planning.set_item("planning_seconds", report.planning_seconds)?;
+    planning.set_item("path_lengths", report.path_lengths)?;
     dict.set_item("planning", planning)?;
     Ok(dict)
 }
@@ -316,21 +241,20 @@ fn run_prm_rollout<'py>(
 #[pyo3(signature = (env, *, steps, zeta, eta, q_star))]
 fn run_potential_field_rollout<'py>(
     py: Python<'py>,
-    mut env: PyRefMut<'py, NavigationVecEnv>,
+    mut env: PyRefMut<'py, VecEnv>,
     steps: usize,
     zeta: f32,
     eta: f32,
     q_star: f32,
-) -> PyResult<Bound<'py, PyDict>> {
-    let inner = &mut env.inner;
-    let nav = inner.envs()[0].config().clone();
+) -> CoreResult<Bound<'py, PyDict>> {
+    let inner = navigation(&mut env, "potential-field")?;
     let config = PotentialFieldConfig {
         attractive_gain: zeta,
         repulsive_gain: eta,
         influence_distance: q_star,
         ..PotentialFieldConfig::default()
     };
-    let field = PotentialField::new(config, &nav).map_err(config_error)?;
+    let field = PotentialField::new(config, inner.envs()[0].config())?;
     let mut policies = vec![field; inner.num_envs()];
     run_baseline(py, inner, &mut policies, steps)
 }
@@ -342,12 +266,11 @@ fn summarize_episodes<'py>(
     py: Python<'py>,
     rewards: &Bound<'py, PyAny>,
     collisions: numpy::PyReadonlyArray2<'py, u32>,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> CoreResult<Bound<'py, PyDict>> {
     let shape = collisions.shape().to_vec();
-    let rewards = crate::arrays::f32_array("rewards", rewards, &[Some(shape[0]), Some(shape[1])])?;
-    let collisions_slice = collisions.as_slice()?;
+    let rewards = f32_array("rewards", rewards, &[Some(shape[0]), Some(shape[1])])?;
     let summary =
-        EpisodeMetrics::from_steps(rewards.as_slice()?, collisions_slice, shape[1]).summary();
+        EpisodeMetrics::from_steps(rewards.as_slice()?, collisions.as_slice()?, shape[1]).summary();
     let dict = PyDict::new(py);
     dict.set_item("trs", summary.trs)?;
     dict.set_item("sr", summary.sr)?;

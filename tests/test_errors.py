@@ -56,7 +56,7 @@ def test_bad_action_for_single_env() -> None:
 
 
 def test_the_rust_layer_checks_too(vec: NavigationVectorEnv) -> None:
-    core = _core.NavigationVecEnv("tracking", 2, 0)
+    core = _core.VecEnv("tracking", 2, 0)
     with pytest.raises(errors.DTypeError, match="float32"):
         core.step(np.zeros((2, 2), dtype=np.float64))
     with pytest.raises(errors.ShapeError, match=r"\(2, 2\)"):
@@ -66,11 +66,11 @@ def test_the_rust_layer_checks_too(vec: NavigationVectorEnv) -> None:
     with pytest.raises(errors.InvalidInputError, match="C-contiguous"):
         core.step(np.zeros((2, 4), dtype=np.float32)[:, ::2])
     with pytest.raises(errors.InvalidInputError, match="num_envs"):
-        _core.NavigationVecEnv("tracking", 0, 0)
+        _core.VecEnv("tracking", 0, 0)
     with pytest.raises(errors.UnknownTaskError, match="navigation-static"):
-        _core.NavigationVecEnv("maze", 1, 0)
+        _core.VecEnv("maze", 1, 0)
     with pytest.raises(errors.InvalidInputError, match="count"):
-        _core.sample_target_examples(0, 1)
+        _core.sample_examples("tracking", "target", 0, 1)
 
 
 @pytest.mark.parametrize("num_envs", [0, -3])
@@ -157,4 +157,4 @@ def test_render_mode_is_checked() -> None:
 def test_collision_free_takes_any_number_of_boxes() -> None:
     boxes = np.tile(np.array([[0.05, 0.05, 0.0, 0.02]], dtype=np.float32), (100, 1))
     points = np.array([[0.05, 0.05], [-0.05, -0.05]], dtype=np.float32)
-    np.testing.assert_array_equal(_core.collision_free(boxes, points), [False, True])
+    np.testing.assert_array_equal(_core.navigation_collision_free(boxes, points), [False, True])

@@ -49,7 +49,7 @@ def test_save_and_load_round_trip(tmp_path) -> None:
         ex.layout,
         ex.agent_dim,
     )
-    assert back.metadata["sampler"] == {"num_layouts": 3, "per_layout": 10, "seed": 1}
+    assert back.metadata["sampler"] == {"count": 30, "num_layouts": 3, "per_layout": 10, "seed": 1}
     assert back.metadata["config"]["agent_radius"] == pytest.approx(0.015)
 
 

@@ -39,7 +39,7 @@ from dualgf.fields._torchscript import quiet_torchscript
 
 NAV_LAYOUT = "agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
 # A smaller layout for the training tests: same network structure, less compute.
-SMALL_LAYOUT = "agent:2,goal:2,obstacle0:5,obstacle1:5"
+SMALL_LAYOUT = "*agent:2,goal:2,obstacle0:5,obstacle1:5"
 
 
 @pytest.fixture(autouse=True, scope="module")

@@ -6,7 +6,7 @@ face (tasks, examples, Gymnasium environments, score fields, plots). See the REA
 
 from dualgf import errors
 from dualgf._core import __version__
-from dualgf.envs import NavigationEnv, NavigationVectorEnv
+from dualgf.envs import DualGFEnv, DualGFVectorEnv, NavigationEnv, NavigationVectorEnv
 from dualgf.errors import DualGFError
 from dualgf.examples import (
     Examples,
@@ -15,11 +15,16 @@ from dualgf.examples import (
     sample_support_examples,
     sample_target_examples,
 )
-from dualgf.tasks import TASKS, StateLayout, TaskInfo, get_task
+from dualgf.families import FAMILIES, family_of, get_family
+from dualgf.layout import StateLayout
+from dualgf.tasks import TASKS, TaskInfo, get_task
 
 __all__ = [
+    "FAMILIES",
     "TASKS",
+    "DualGFEnv",
     "DualGFError",
+    "DualGFVectorEnv",
     "Examples",
     "NavigationEnv",
     "NavigationVectorEnv",
@@ -27,6 +32,8 @@ __all__ = [
     "TaskInfo",
     "__version__",
     "errors",
+    "family_of",
+    "get_family",
     "get_task",
     "load_examples",
     "sample_initial_states",

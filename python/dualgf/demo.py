@@ -71,7 +71,7 @@ def run_demo(
     fig, axes = plt.subplots(1, 3, figsize=(15, 5))
     from dualgf import _core
 
-    layout = _core.decode_states(support.states[:1])
+    layout = _core.decode_states(task, support.states[:1])
     support_scene = {
         "agent": layout["agents"][0],
         "goal": layout["goals"][0],

@@ -1,16 +1,18 @@
-"""Gymnasium environments over the Rust simulation.
+"""Gymnasium environments over the Rust simulation, for every task family.
 
-:class:`NavigationEnv` is one environment; :class:`NavigationVectorEnv` steps ``num_envs``
-of them in one Rust call (GIL released, no per-environment Python work). Environment ``i``
-of a vector env reset with ``seed=s`` behaves exactly as a single env reset with ``s + i``.
+:class:`DualGFEnv` is one environment; :class:`DualGFVectorEnv` steps ``num_envs`` of them
+in one Rust call (GIL released, no per-environment Python work). Environment ``i`` of a
+vector env reset with ``seed=s`` behaves exactly as a single env reset with ``s + i``.
+``NavigationEnv`` and ``NavigationVectorEnv`` are the same classes (their default task is
+``navigation-dynamic``).
 
-Observations are the normalised states of App. A.1 (float32, in ``[-1, 1]``); actions are
-agent velocities in m/s, scaled down to ``‖v‖ ≤ v_max``.
+Observations are the normalised states of the task (float32, in ``[-1, 1]``); actions are
+velocities of the agent part in m/s, scaled down to the family's speed limit.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -22,10 +24,10 @@ from gymnasium.vector.utils import batch_space
 from dualgf import _core
 from dualgf._validation import as_float32, check_count, check_seed
 from dualgf.errors import InvalidInputError, ShapeError
-from dualgf.scenes import Scene
+from dualgf.families import FAMILIES, get_family
 from dualgf.tasks import TaskInfo, get_task
 
-__all__ = ["GYM_IDS", "NavigationEnv", "NavigationVectorEnv"]
+__all__ = ["GYM_IDS", "DualGFEnv", "DualGFVectorEnv", "NavigationEnv", "NavigationVectorEnv"]
 
 _SEED_RANGE = 2**63
 
@@ -36,35 +38,24 @@ def _spaces(info: TaskInfo) -> tuple[spaces.Box, spaces.Box]:
     return obs, act
 
 
-def _scene_arrays(scene: Any, num_envs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(agents, goals, obstacles)`` arrays from a scene mapping (one scene or a batch)."""
-    if isinstance(scene, Mapping) and np.asarray(scene.get("agent", scene.get("start"))).ndim == 2:
-        agents = as_float32(scene.get("agent", scene.get("start")), "scene['agent']", (num_envs, 2))
-        goals = as_float32(scene["goal"], "scene['goal']", (num_envs, 2))
-        obstacles = as_float32(scene["obstacles"], "scene['obstacles']", (num_envs, None, 4))
-        return agents, goals, obstacles
-    if not isinstance(scene, Mapping):
-        raise InvalidInputError(f"a scene is a mapping or a dualgf.scenes.Scene, got {scene!r}")
-    start, goal, obstacles = Scene.from_mapping(scene).arrays()
-    return start[None], goal[None], obstacles[None]
-
-
-class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):
-    """One Navigation or Tracking environment (App. A.1).
+class DualGFEnv(gym.Env[np.ndarray, np.ndarray]):
+    """One environment of any task (``dualgf.TASKS``).
 
     Args:
-        task: ``"navigation-static"``, ``"navigation-dynamic"`` or ``"tracking"``.
+        task: the task name.
         render_mode: ``None`` or ``"rgb_array"``.
 
-    ``reset(options={"scene": {...}})`` starts from a given scene (``agent``, ``goal``,
-    ``obstacles`` rows ``[x, y, yaw, side]``, metres). ``info`` carries ``collisions`` (bodies
-    touched during the step) and ``elapsed`` (steps in the episode).
+    ``reset(options={"scene": ...})`` starts from a given scene of the task's family
+    (Navigation: ``agent``, ``goal``, ``obstacles`` rows ``[x, y, yaw, side]``, metres).
+    ``info`` carries ``collisions`` (pairs that touched during the step) and ``elapsed``
+    (steps in the episode).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 50}
 
     def __init__(self, task: str = "navigation-dynamic", render_mode: str | None = None) -> None:
         self.task_info = get_task(task)
+        self.family = get_family(self.task_info.family)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidInputError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, "
@@ -72,7 +63,7 @@ class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):
             )
         self.render_mode = render_mode
         self.observation_space, self.action_space = _spaces(self.task_info)
-        self._core = _core.NavigationVecEnv(task, 1, 0)
+        self._core = _core.VecEnv(task, 1, 0)
         self._seeded = False
 
     def reset(
@@ -87,8 +78,8 @@ class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):
         self._seeded = True
         seeds = None if seed is None else [seed]
         if options and "scene" in options:
-            agents, goals, obstacles = _scene_arrays(options["scene"], 1)
-            states = self._core.reset_to_scenes(agents, goals, obstacles, seeds)
+            arrays = self.family.scene_arrays(options["scene"], 1, self.task_info)
+            states = self._core.reset_to_scenes(arrays, seeds)
         else:
             states = self._core.reset(seeds)
         return states[0], {"elapsed": 0}
@@ -100,13 +91,9 @@ class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):
         return states[0], float(rewards[0]), bool(terminated[0]), bool(truncated[0]), info
 
     def scene(self) -> dict[str, np.ndarray]:
-        """The current scene in metres: ``agent``, ``goal``, ``obstacles`` (n, 4)."""
-        batch = self._core.scenes()
-        return {
-            "agent": batch["agents"][0],
-            "goal": batch["goals"][0],
-            "obstacles": batch["obstacles"][0],
-        }
+        """The current scene in SI units (Navigation: ``agent``, ``goal``, ``obstacles``
+        (n, 4), metres)."""
+        return self.family.one_scene(self._core.scenes(), 0)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
@@ -116,8 +103,8 @@ class NavigationEnv(gym.Env[np.ndarray, np.ndarray]):
         return render_scene_rgb(self.scene(), self.task_info)
 
 
-class NavigationVectorEnv(VectorEnv):
-    """``num_envs`` Navigation or Tracking environments stepped together in Rust.
+class DualGFVectorEnv(VectorEnv):
+    """``num_envs`` environments of one task stepped together in Rust.
 
     Follows Gymnasium's next-step autoreset: after an episode ends, the next ``step`` resets
     that environment (its action is ignored) and returns the first state of the new
@@ -131,11 +118,12 @@ class NavigationVectorEnv(VectorEnv):
 
     def __init__(self, task: str = "navigation-dynamic", num_envs: int = 1) -> None:
         self.task_info = get_task(task)
+        self.family = get_family(self.task_info.family)
         self.num_envs = check_count(num_envs, "num_envs")
         self.single_observation_space, self.single_action_space = _spaces(self.task_info)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._core = _core.NavigationVecEnv(task, self.num_envs, 0)
+        self._core = _core.VecEnv(task, self.num_envs, 0)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._seeded = False
 
@@ -163,12 +151,8 @@ class NavigationVectorEnv(VectorEnv):
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seeds[0])
         self._seeded = True
         if options and "scene" in options:
-            agents, goals, obstacles = _scene_arrays(options["scene"], self.num_envs)
-            if agents.shape[0] != self.num_envs:
-                agents, goals, obstacles = (
-                    np.repeat(a, self.num_envs, axis=0) for a in (agents, goals, obstacles)
-                )
-            states = self._core.reset_to_scenes(agents, goals, obstacles, seeds)
+            arrays = self.family.scene_arrays(options["scene"], self.num_envs, self.task_info)
+            states = self._core.reset_to_scenes(arrays, seeds)
         else:
             states = self._core.reset(seeds)
         self._autoreset[:] = False
@@ -189,23 +173,25 @@ class NavigationVectorEnv(VectorEnv):
         return states, rewards.astype(np.float64), terminated, truncated, info
 
     def scenes(self) -> dict[str, np.ndarray]:
-        """The current scenes in metres: ``agents`` (B, 2), ``goals`` (B, 2), ``obstacles``
-        (B, n, 4)."""
+        """The current scenes as the family's arrays, batch first (Navigation: ``agents``
+        (B, 2), ``goals`` (B, 2), ``obstacles`` (B, n, 4), metres)."""
         return self._core.scenes()
 
 
+#: The Navigation classes of earlier versions: the same, generic classes.
+NavigationEnv = DualGFEnv
+NavigationVectorEnv = DualGFVectorEnv
+
 #: Gymnasium ids of the tasks, for ``gymnasium.make`` (registered on import).
 GYM_IDS: dict[str, str] = {
-    "navigation-static": "dualgf/NavigationStatic-v0",
-    "navigation-dynamic": "dualgf/NavigationDynamic-v0",
-    "tracking": "dualgf/Tracking-v0",
+    task: gym_id for family in FAMILIES.values() for task, gym_id in family.gym_ids.items()
 }
 
 for _task, _id in GYM_IDS.items():
     if _id not in gym.registry:
         gym.register(
             id=_id,
-            entry_point="dualgf.envs:NavigationEnv",
-            vector_entry_point="dualgf.envs:NavigationVectorEnv",
+            entry_point="dualgf.envs:DualGFEnv",
+            vector_entry_point="dualgf.envs:DualGFVectorEnv",
             kwargs={"task": _task},
         )

@@ -18,6 +18,7 @@ __all__ = [
     "SamplingError",
     "ShapeError",
     "UnknownTaskError",
+    "UnsupportedError",
 ]
 
 
@@ -59,3 +60,8 @@ class FieldFileError(DualGFError, ValueError):
 
 class FieldOutputError(DualGFError, ValueError):
     """A score field returned something the planner cannot use (wrong shape or dtype, NaN)."""
+
+
+class UnsupportedError(InvalidInputError):
+    """A planner, metric or option was asked of a task family it does not serve (PRM on
+    Ball Rearrangement, say)."""

@@ -24,6 +24,7 @@ import numpy as np
 
 from dualgf._validation import check_count, check_seed
 from dualgf.errors import DTypeError, InvalidInputError
+from dualgf.families import family_of
 from dualgf.planners import PLANNERS, default_params
 from dualgf.planning import load_shipped_fields, plan
 from dualgf.tasks import TASKS, get_task
@@ -168,10 +169,17 @@ def evaluate(
         horizon = check_count(horizon, "horizon")
     out = Path(out)
     _check_writable(out)
-    needs_fields = any(p.startswith("dualgf") for p in planners)
-    fields = load_shipped_fields() if needs_fields else None
+    # Each family runs the planners that serve it; fields load once per shipped file.
+    jobs = [(t, p, s) for t in tasks for p in planners if p in family_of(t).planners for s in seeds]
+    loaded: dict[tuple[str, ...], Any] = {}
 
-    jobs = [(t, p, s) for t in tasks for p in planners for s in seeds]
+    def fields_of(task: str) -> Any:
+        family = family_of(task)
+        key = tuple(family.shipped_field(task, kind) for kind in ("target", "support"))
+        if key not in loaded:
+            loaded[key] = load_shipped_fields(task)
+        return loaded[key]
+
     runs: list[RunMetrics] = []
     bar = None
     if progress:
@@ -181,6 +189,7 @@ def evaluate(
     for task, planner, seed in jobs:
         steps = get_task(task).horizon if horizon is None else horizon
         path = out / "runs" / f"{run_key(task, planner, seed)}.json"
+        fields = fields_of(task) if planner.startswith("dualgf") else None
         settings = _settings(planner, task, fields)
         run = _load_run(path, episodes, steps, settings) if resume and path.exists() else None
         if run is None:
@@ -188,7 +197,7 @@ def evaluate(
             result = plan(
                 task,
                 planner=planner,
-                fields=fields if planner.startswith("dualgf") else None,
+                fields=fields,
                 num_episodes=episodes,
                 seed=seed,
                 horizon=steps,

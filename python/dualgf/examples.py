@@ -16,7 +16,8 @@ import numpy as np
 from dualgf import _core
 from dualgf._validation import check_count, check_seed
 from dualgf.errors import InvalidInputError
-from dualgf.tasks import StateLayout, get_task
+from dualgf.layout import StateLayout
+from dualgf.tasks import get_task
 
 __all__ = [
     "Examples",
@@ -30,10 +31,10 @@ ExampleKind = Literal["target", "support", "initial"]
 _FORMAT = "dualgf-examples"
 _FORMAT_VERSION = 1
 
-# Paper defaults (App. A.1): 100,000 target examples; 200 layouts × 1000 support examples.
+# Paper defaults (App. A.1): 100,000 target examples; 200 layouts (× 1000 agents, the
+# Navigation family's support group).
 DEFAULT_TARGET_COUNT = 100_000
 DEFAULT_SUPPORT_LAYOUTS = 200
-DEFAULT_SUPPORT_PER_LAYOUT = 1000
 
 
 @dataclass
@@ -61,8 +62,8 @@ class Examples:
 
     @property
     def state_layout(self) -> StateLayout:
-        """The task's :class:`StateLayout`."""
-        return get_task(self.task).layout
+        """The :class:`StateLayout` of the states."""
+        return StateLayout.parse(self.layout)
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Writes the set to ``path`` (``.npz``) and returns the path."""
@@ -114,53 +115,62 @@ def load_examples(path: str | os.PathLike[str]) -> Examples:
     )
 
 
-def _make(task: str, kind: ExampleKind, states: np.ndarray, **args: Any) -> Examples:
+def _sample(task: str, kind: ExampleKind, count: int, seed: int, **args: Any) -> Examples:
     info = get_task(task)
+    states, core_layout = _core.sample_examples(task, kind, count, seed, args.pop("group", 1))
+    layout = StateLayout.from_core(core_layout)
     return Examples(
         states=states,
         task=task,
         kind=kind,
-        layout=info.layout.signature,
-        agent_dim=info.layout.agent_dim,
-        metadata={"sampler": args, "config": dict(info.config)},
+        layout=layout.signature,
+        agent_dim=layout.agent_dim,
+        metadata={"sampler": {"count": count, "seed": seed, **args}, "config": dict(info.config)},
     )
 
 
 def sample_target_examples(
     task: str = "navigation-dynamic", count: int = DEFAULT_TARGET_COUNT, seed: int = 0
 ) -> Examples:
-    """Target examples (App. A.1): random obstacles and goal, the agent drawn from
-    ``N(g, 0.1² I)`` (normalised units) until it is collision-free.
-
-    Layouts are random for every task, so one pair of fields serves all three.
-    """
+    """Target examples of ``task``: states that look done (Navigation, App. A.1: random
+    obstacles and goal, the agent drawn from ``N(g, 0.1² I)`` until it is collision-free;
+    the layouts are random for every navigation task, so one pair of fields serves all
+    three)."""
     get_task(task)
-    count = check_count(count, "count")
-    seed = check_seed(seed)
-    states = _core.sample_target_examples(count, seed)
-    return _make(task, "target", states, count=count, seed=seed)
+    return _sample(task, "target", check_count(count, "count"), check_seed(seed))
 
 
 def sample_support_examples(
     task: str = "navigation-dynamic",
     num_layouts: int = DEFAULT_SUPPORT_LAYOUTS,
-    per_layout: int = DEFAULT_SUPPORT_PER_LAYOUT,
+    per_layout: int | None = None,
     seed: int = 0,
 ) -> Examples:
-    """Support examples (App. A.1): ``num_layouts`` random layouts, each with ``per_layout``
-    agents uniform over its collision-free space. Rows come layout by layout."""
-    get_task(task)
+    """Support examples of ``task``'s family: collision-free states. They come in
+    ``num_layouts`` groups of ``per_layout`` that share their condition (Navigation, A.1:
+    200 layouts × 1000 agents uniform over the free space, rows layout by layout; families
+    without a shared condition draw ``num_layouts`` states, ``per_layout`` = 1)."""
+    from dualgf.families import family_of
+
+    family = family_of(task)
     num_layouts = check_count(num_layouts, "num_layouts")
-    per_layout = check_count(per_layout, "per_layout")
+    per_layout = (
+        family.support_group if per_layout is None else check_count(per_layout, "per_layout")
+    )
     seed = check_seed(seed)
-    states = _core.sample_support_examples(num_layouts, per_layout, seed)
-    return _make(task, "support", states, num_layouts=num_layouts, per_layout=per_layout, seed=seed)
+    return _sample(
+        task,
+        "support",
+        num_layouts * per_layout,
+        seed,
+        group=per_layout,
+        num_layouts=num_layouts,
+        per_layout=per_layout,
+    )
 
 
 def sample_initial_states(task: str, count: int, seed: int = 0) -> Examples:
-    """Initial states of ``task``: obstacles first, then a free agent and a free goal."""
+    """Initial states of ``task``: state ``i`` is where episode ``i`` of
+    ``plan(task, num_episodes=count, seed=seed)`` starts."""
     get_task(task)
-    count = check_count(count, "count")
-    seed = check_seed(seed)
-    states = _core.sample_initial_states(task, count, seed)
-    return _make(task, "initial", states, count=count, seed=seed)
+    return _sample(task, "initial", check_count(count, "count"), check_seed(seed))

@@ -90,7 +90,7 @@ PLANNER_COLORS = {
 def _free_mask(obstacles: np.ndarray, points: np.ndarray) -> np.ndarray:
     from dualgf import _core
 
-    return _core.collision_free(
+    return _core.navigation_collision_free(
         np.ascontiguousarray(obstacles, dtype=np.float32),
         np.ascontiguousarray(points, dtype=np.float32),
     )
@@ -107,9 +107,9 @@ def plot_fields(
     from dualgf.planning import load_shipped_fields
 
     info = get_task(task)
-    target, support = load_shipped_fields(info.family)
+    target, support = load_shipped_fields(task)
     state = sample_initial_states(task, 1, seed=seed).states[0]
-    decoded = _core.decode_states(state[None])
+    decoded = _core.decode_states(task, state[None])
     scene = {k: decoded[k + "s"][0] for k in ("agent", "goal")}
     scene["obstacles"] = decoded["obstacles"][0]
     states, points = field_grid(state, info, resolution)
@@ -164,10 +164,12 @@ def plot_trajectories(
 def plot_lambda(path: str | os.PathLike[str], *, seed: int = 0, episodes: int = 20) -> Path:
     """λ_t of DualGF over episodes of every task (mean and a few single episodes)."""
     from dualgf.planning import plan
-    from dualgf.tasks import TASKS
+    from dualgf.tasks import tasks_of
 
-    fig, axes = plt.subplots(1, len(TASKS), figsize=(5 * len(TASKS), 4), squeeze=False)
-    for ax, task in zip(axes[0], TASKS, strict=True):
+    tasks = tasks_of("navigation")
+
+    fig, axes = plt.subplots(1, len(tasks), figsize=(5 * len(tasks), 4), squeeze=False)
+    for ax, task in zip(axes[0], tasks, strict=True):
         r = plan(task, num_episodes=episodes, seed=seed)
         for i in range(min(5, episodes)):
             ax.plot(r.lambdas[:, i], color="tab:purple", alpha=0.3, lw=1)
@@ -180,11 +182,13 @@ def plot_lambda(path: str | os.PathLike[str], *, seed: int = 0, episodes: int = 
 
 def make_figures(out: str | os.PathLike[str] = "out/figures", *, seed: int = 0) -> list[Path]:
     """All pictures: fields and trajectories for every task, and the λ traces."""
-    from dualgf.tasks import TASKS
+    from dualgf.tasks import tasks_of
+
+    tasks = tasks_of("navigation")
 
     out = Path(out)
     paths = []
-    for task in TASKS:
+    for task in tasks:
         paths.append(plot_fields(task, out / f"fields-{task}.png", seed=seed))
         paths.append(plot_trajectories(task, out / f"trajectories-{task}.png", seed=seed))
     paths.append(plot_lambda(out / "lambda.png", seed=seed))

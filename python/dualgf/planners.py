@@ -1,4 +1,4 @@
-"""Planner names and their settings, one config per task family with its sources.
+"""Planner names and their settings; each family keeps its defaults, with their sources.
 
 Values marked *paper* come from the DualGF paper (section given); *ours* are choices of
 this implementation where the paper is silent, with the reason.
@@ -6,7 +6,7 @@ this implementation where the paper is silent, with the reason.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Literal
 
 from dualgf.errors import DTypeError, InvalidInputError
@@ -85,29 +85,13 @@ class PotentialFieldParams:
     q_star: float = 0.1
 
 
-#: DualGF settings per task (ours: chosen on 100 validation episodes of each task, seeds
-#: disjoint from evaluation, by ``benches/tune_dualgf.py``, which weighs SR and TRS equally;
-#: the paper gives c′ = 8, λ_0 ≥ 1 only for Clustering, App. D.1). μ_λ = 0.01 is the
-#: paper's (§4.1).
-_DUALGF: dict[str, DualGFParams] = {
-    "navigation-static": DualGFParams(lambda0=8.0, c_prime=-2.0),
-    "navigation-dynamic": DualGFParams(lambda0=4.0, c_prime=-2.0),
-    "tracking": DualGFParams(lambda0=16.0, c_prime=-2.0),
-}
-
-
 def default_params(planner: str, task: str) -> DualGFParams | PRMParams | PotentialFieldParams:
-    """The default settings of ``planner`` on ``task``."""
-    if task not in _DUALGF:
-        raise InvalidInputError(f"no planner settings for task {task!r}")
-    if planner == "dualgf":
-        return _DUALGF[task]
-    if planner == "dualgf-fixed":
-        return replace(_DUALGF[task], rule="fixed")
-    if planner == "dualgf-wo-sup":
-        return replace(_DUALGF[task], rule="zero")
-    if planner == "prm":
-        return PRMParams()
-    if planner == "potential-field":
-        return PotentialFieldParams()
-    raise InvalidInputError(f"unknown planner {planner!r}; known planners: {', '.join(PLANNERS)}")
+    """The default settings of ``planner`` on ``task`` (each family keeps its own, with
+    how they were chosen)."""
+    from dualgf.families import family_of
+
+    if planner not in PLANNERS:
+        raise InvalidInputError(
+            f"unknown planner {planner!r}; known planners: {', '.join(PLANNERS)}"
+        )
+    return family_of(task).default_params(planner, task)

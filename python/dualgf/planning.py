@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -14,6 +14,8 @@ import numpy as np
 from dualgf import _core
 from dualgf._validation import check_count, check_seed
 from dualgf.errors import DTypeError, FieldFileError, InvalidInputError
+from dualgf.families import FAMILIES, family_of, get_family
+from dualgf.layout import StateLayout
 from dualgf.planners import (
     PLANNERS,
     DualGFParams,
@@ -21,8 +23,7 @@ from dualgf.planners import (
     PRMParams,
     default_params,
 )
-from dualgf.scenes import Scene, stack_scenes
-from dualgf.tasks import TASKS, TaskInfo, get_task
+from dualgf.tasks import TaskInfo, get_task
 
 __all__ = ["PlanResult", "load_shipped_fields", "plan"]
 
@@ -42,15 +43,15 @@ class PlanResult:
         planner: the planner's name.
         task: the task whose rules the episodes followed.
         states: ``(T + 1, B, d)`` normalised states, the start first.
-        actions: ``(T, B, 2)`` velocity commands, m/s.
+        actions: ``(T, B, a)`` velocity commands of the agent part, m/s.
         rewards: ``(T, B)`` task rewards.
         collisions: ``(T, B)`` bodies touched per step.
         lambdas: ``(T, B)`` mixing rate λ_t of DualGF (``None`` for the baselines).
         policy_seconds: ``(T,)`` wall time of the planner per step for the whole batch
             (field callbacks included; re-planning included for PRM).
         simulation_seconds: ``(T,)`` wall time of the simulation per step.
-        scenes: the initial scenes in metres: ``agents (B, 2)``, ``goals (B, 2)``,
-            ``obstacles (B, n, 4)``.
+        scenes: the initial scenes as the family's arrays, batch first, SI units
+            (Navigation: ``agents (B, 2)``, ``goals (B, 2)``, ``obstacles (B, n, 4)``).
         info: settings used (planner parameters, fields' metadata).
     """
 
@@ -77,6 +78,11 @@ class PlanResult:
         return int(self.rewards.shape[0])
 
     @property
+    def task_info(self) -> TaskInfo:
+        """The task's :class:`TaskInfo`."""
+        return get_task(self.task)
+
+    @property
     def success(self) -> np.ndarray:
         """``(B,)``: no collision in the episode (§5.2)."""
         return self.collisions.sum(axis=0) == 0
@@ -86,15 +92,17 @@ class PlanResult:
         """``(B,)``: the episode return ``Σ_t r_t``."""
         return self.rewards.sum(axis=0, dtype=np.float64)
 
+    def agent_states(self) -> np.ndarray:
+        """``(T + 1, B, d_a)``: the agent part of the states (normalised)."""
+        return self.task_info.layout.agent_part(self.states)
+
     def positions(self) -> np.ndarray:
-        """``(T + 1, B, 2)`` agent positions in metres."""
-        scale = get_task(self.task).position_scale
-        return self.states[..., :2].astype(np.float64) * scale
+        """Positions of the moving parts in metres (Navigation: ``(T + 1, B, 2)``)."""
+        return get_family(self.task_info.family).positions(self)
 
     def goals(self) -> np.ndarray:
-        """``(T + 1, B, 2)`` goal positions in metres (they move in Tracking)."""
-        scale = get_task(self.task).position_scale
-        return self.states[..., 2:4].astype(np.float64) * scale
+        """``(T + 1, B, 2)`` goal positions in metres, for families with a goal."""
+        return get_family(self.task_info.family).goals(self)
 
     def ms_per_step(self) -> float:
         """Planner milliseconds per step and episode: the batch's planning time per step
@@ -102,13 +110,9 @@ class PlanResult:
         return float(self.policy_seconds.mean() * 1e3 / self.num_episodes)
 
     def summary(self) -> dict[str, float | None]:
-        """TRS, SR, TR (over successful episodes; ``None`` if none), ACN and ms per step."""
-        summary = _core.summarize_episodes(
-            np.ascontiguousarray(self.rewards, dtype=np.float32),
-            np.ascontiguousarray(self.collisions, dtype=np.uint32),
-        )
-        summary["ms_per_step"] = self.ms_per_step()
-        return summary
+        """The family's metrics (Navigation: TRS, SR, TR over successful episodes or
+        ``None``, ACN) and ms per step."""
+        return get_family(self.task_info.family).summarize(self)
 
 
 def _check_prm_samples(value: object) -> int:
@@ -118,16 +122,20 @@ def _check_prm_samples(value: object) -> int:
     return n
 
 
-def load_shipped_fields(family: str = "navigation") -> tuple[Any, Any]:
-    """The target and support fields that ship with the package for a task family."""
+def load_shipped_fields(task: str = "navigation-dynamic") -> tuple[Any, Any]:
+    """The target and support fields that ship with the package for ``task`` (a task
+    name; a family name is accepted for families whose tasks share their fields)."""
     from dualgf.fields import load_field
 
+    if task in FAMILIES:
+        task = FAMILIES[task].tasks[0]
+    family = family_of(task)
     folder = resources.files("dualgf") / "data" / "fields"
     loaded = []
     for kind in ("target", "support"):
-        path = Path(str(folder / f"{family}-{kind}.pt"))
+        path = Path(str(folder / family.shipped_field(task, kind)))
         if not path.exists():
-            raise FieldFileError(f"no shipped {kind} field for {family!r} (looked for {path})")
+            raise FieldFileError(f"no shipped {kind} field for {task!r} (looked for {path})")
         loaded.append(load_field(path, kind=kind))
     return loaded[0], loaded[1]
 
@@ -140,7 +148,7 @@ def _resolve_field(value: FieldLike, kind: str, info: TaskInfo) -> Any:
     if isinstance(value, ScoreField):
         if value.kind != kind:
             raise FieldFileError(f"the {kind} field slot got a {value.kind!r} field")
-        if value.layout != info.layout.signature:
+        if not get_family(info.family).field_fits(StateLayout.parse(value.layout), info, kind):
             raise FieldFileError(
                 f"the {kind} field was made for layout {value.layout!r}, task {info.name!r} "
                 f"has {info.layout.signature!r}"
@@ -158,7 +166,7 @@ def _resolve_field(value: FieldLike, kind: str, info: TaskInfo) -> Any:
 
 def _fields(fields: Sequence[FieldLike] | None, info: TaskInfo) -> tuple[Any, Any]:
     if fields is None:
-        target, support = load_shipped_fields(info.family)
+        target, support = load_shipped_fields(info.name)
     else:
         if isinstance(fields, str | os.PathLike) or len(fields) != 2:
             raise InvalidInputError("fields must be a pair (target, support)")
@@ -166,44 +174,25 @@ def _fields(fields: Sequence[FieldLike] | None, info: TaskInfo) -> tuple[Any, An
     return _resolve_field(target, "target", info), _resolve_field(support, "support", info)
 
 
-def _make_env(
-    scene: str | Scene | Mapping[str, Any] | Sequence[Scene | Mapping[str, Any]],
-    task: str | None,
-    num_episodes: int,
-    seed: int,
-) -> tuple[Any, TaskInfo]:
+def _make_env(scene: Any, task: str | None, num_episodes: int, seed: int) -> tuple[Any, TaskInfo]:
     if isinstance(scene, str):
         if task is not None and task != scene:
             raise InvalidInputError(f"scene names task {scene!r} but task={task!r}")
         info = get_task(scene)
-        env = _core.NavigationVecEnv(info.name, num_episodes, 0)
+        env = _core.VecEnv(info.name, num_episodes, 0)
         env.reset([check_seed(seed + i, "seed + episode") for i in range(num_episodes)])
         return env, info
     info = get_task(task or "navigation-dynamic")
-    if isinstance(scene, Scene | Mapping):
-        scenes = [scene] * num_episodes
-    elif isinstance(scene, Sequence) and scene:
-        if num_episodes != 1 and num_episodes != len(scene):
-            raise InvalidInputError("num_episodes must be 1 or len(scenes) when scenes are given")
-        scenes = list(scene)
-    else:
-        raise DTypeError(
-            f"scene must be a task name ({', '.join(TASKS)}), a Scene, or a non-empty list "
-            f"of Scenes, got {scene!r}"
-        )
-    scenes = [s if isinstance(s, Scene) else Scene.from_mapping(s) for s in scenes]
-    starts, goals, obstacles = stack_scenes(scenes)
-    env = _core.NavigationVecEnv(info.name, len(scenes), 0)
-    seeds = [check_seed(seed + i, "seed + episode") for i in range(len(scenes))]
-    env.reset_to_scenes(starts, goals, obstacles, seeds)
+    arrays = get_family(info.family).scene_arrays(scene, num_episodes, info)
+    batch = len(next(iter(arrays.values())))
+    env = _core.VecEnv(info.name, batch, 0)
+    seeds = [check_seed(seed + i, "seed + episode") for i in range(batch)]
+    env.reset_to_scenes(arrays, seeds)
     return env, info
 
 
 def plan(
-    scene: str
-    | Scene
-    | Mapping[str, Any]
-    | Sequence[Scene | Mapping[str, Any]] = "navigation-dynamic",
+    scene: str | Any = "navigation-dynamic",
     *,
     planner: str = "dualgf",
     task: str | None = None,
@@ -217,13 +206,14 @@ def plan(
 
     Args:
         scene: a task name (``num_episodes`` initial scenes are drawn; episode ``i`` uses
-            seed ``seed + i``, the same for every planner), a :class:`Scene` (or a mapping
-            with ``start``, ``goal``, ``obstacles``), or a list of scenes (one episode each).
+            seed ``seed + i``, the same for every planner), or a scene of the task's family
+            (Navigation: a :class:`dualgf.scenes.Scene` or a mapping with ``start``,
+            ``goal``, ``obstacles``), or a list of scenes (one episode each).
         planner: one of :data:`dualgf.planners.PLANNERS`.
         task: for user scenes, whose rules apply (default ``"navigation-dynamic"``; in
-            ``"tracking"`` the goal is re-drawn when reached).
+            ``"tracking"`` the goal is re-drawn when reached); it also names the family.
         fields: ``(target, support)`` fields for the DualGF planners: ScoreFields, paths
-            to field files, or callables ``float32[B, d] -> float32[B, 2]``. Default: the
+            to field files, or callables ``float32[B, d] -> float32[B, d_a]``. Default: the
             fields that ship with the package.
         params: planner settings; default :func:`dualgf.planners.default_params`.
         horizon: steps per episode (default: the task's).
@@ -240,6 +230,7 @@ def plan(
     num_episodes = check_count(num_episodes, "num_episodes")
     seed = check_seed(seed)
     env, info = _make_env(scene, task, num_episodes, seed)
+    get_family(info.family).check_planner(planner)
     steps = info.horizon if horizon is None else check_count(horizon, "horizon")
     if steps > MAX_HORIZON:
         raise InvalidInputError(f"horizon must be at most {MAX_HORIZON}, got {steps}")

@@ -61,10 +61,13 @@ def draw_scene(
 def render_scene_rgb(
     scene: Mapping[str, np.ndarray], info: TaskInfo, size: int = 256
 ) -> np.ndarray:
-    """The scene as an ``(size, size, 3)`` uint8 image."""
+    """The scene (as its family's ``one_scene`` gives it) as an ``(size, size, 3)`` uint8
+    image."""
+    from dualgf.families import get_family
+
     fig = plt.figure(figsize=(size / 100, size / 100), dpi=100)
     ax = fig.add_axes((0, 0, 1, 1))
-    draw_scene(ax, scene, info)
+    get_family(info.family).draw_scene(ax, scene, info)
     fig.canvas.draw()
     image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
     plt.close(fig)

@@ -1,4 +1,4 @@
-"""The tasks dualgf knows, their state layouts and their constants."""
+"""The tasks dualgf knows, the family of each, their state layouts and constants."""
 
 from __future__ import annotations
 
@@ -9,42 +9,21 @@ from types import MappingProxyType
 
 from dualgf import _core
 from dualgf.errors import DTypeError, UnknownTaskError
+from dualgf.layout import StateLayout
 
-__all__ = ["TASKS", "StateLayout", "TaskInfo", "get_task"]
+__all__ = ["TASKS", "StateLayout", "TaskInfo", "get_task", "tasks_of"]
 
-#: The family of tasks that share one world and state layout (and so one pair of fields).
-NAVIGATION_FAMILY = "navigation"
+#: ``task -> family`` for every task, in the paper's order.
+_FAMILY_OF: dict[str, str] = dict((task, family) for family, task in _core.tasks())
 
 #: Names of every task, in the paper's order.
-TASKS: tuple[str, ...] = tuple(_core.navigation_tasks())
-
-
-@dataclass(frozen=True)
-class StateLayout:
-    """How a flat state ``s = [s_a, s_c]`` is laid out (§4.4 of the paper).
-
-    The first ``agent_dim`` entries are the agent part that the planner moves; the rest is
-    the condition (goal, obstacles). ``blocks`` names each part in order.
-    """
-
-    agent_dim: int
-    blocks: tuple[tuple[str, int], ...]
-
-    @property
-    def dim(self) -> int:
-        """Full state dimension ``d``."""
-        return sum(width for _, width in self.blocks)
-
-    @property
-    def signature(self) -> str:
-        """A stable text form, stored in example and field files to refuse mismatches."""
-        return ",".join(f"{name}:{width}" for name, width in self.blocks)
+TASKS: tuple[str, ...] = tuple(_FAMILY_OF)
 
 
 @dataclass(frozen=True)
 class TaskInfo:
-    """A task: its name, its family (tasks of one family share a world, a state layout and
-    so score fields), its state layout and physical constants (SI units)."""
+    """A task: its name, its family (tasks of one family share a world, a scene type and
+    a state layout rule), its state layout and its physical constants (SI units)."""
 
     name: str
     family: str
@@ -73,14 +52,12 @@ class TaskInfo:
 
 
 @cache
-def _navigation_info(name: str) -> TaskInfo:
-    agent_dim, blocks = _core.navigation_layout()
-    layout = StateLayout(agent_dim=agent_dim, blocks=tuple((n, w) for n, w in blocks))
+def _info(name: str) -> TaskInfo:
     return TaskInfo(
         name=name,
-        family=NAVIGATION_FAMILY,
-        layout=layout,
-        config=MappingProxyType(_core.navigation_config()),
+        family=_FAMILY_OF[name],
+        layout=StateLayout.from_core(_core.task_layout(name)),
+        config=MappingProxyType(_core.task_config(name)),
     )
 
 
@@ -88,6 +65,11 @@ def get_task(name: str) -> TaskInfo:
     """The :class:`TaskInfo` of task ``name`` (one of :data:`TASKS`)."""
     if not isinstance(name, str):
         raise DTypeError(f"task must be a str, got {type(name).__name__} {name!r}")
-    if name not in TASKS:
+    if name not in _FAMILY_OF:
         raise UnknownTaskError(f"unknown task {name!r}; known tasks: {', '.join(TASKS)}")
-    return _navigation_info(name)
+    return _info(name)
+
+
+def tasks_of(family: str) -> tuple[str, ...]:
+    """The tasks of ``family``, in the paper's order."""
+    return tuple(task for task, f in _FAMILY_OF.items() if f == family)

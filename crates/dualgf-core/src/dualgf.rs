@@ -30,6 +30,26 @@ pub enum LambdaRule {
     Zero,
 }
 
+impl LambdaRule {
+    /// Every rule with its public name.
+    pub const NAMES: [(&'static str, LambdaRule); 3] = [
+        ("adaptive", LambdaRule::Adaptive),
+        ("fixed", LambdaRule::Fixed),
+        ("zero", LambdaRule::Zero),
+    ];
+
+    /// Looks a rule up by its public name (`adaptive`, `fixed`, `zero`).
+    pub fn from_name(name: &str) -> Result<Self, String> {
+        Self::NAMES
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, r)| *r)
+            .ok_or_else(|| {
+                format!("lambda rule must be 'adaptive', 'fixed' or 'zero', got {name:?}")
+            })
+    }
+}
+
 /// Settings of the DualGF planner.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DualGfConfig {

@@ -127,7 +127,7 @@ pub fn decode_states(task: &str, states: &[f32]) -> SimResult<SceneArrays> {
         let t = F::task_from_name(task)?;
         let config = <F as Family>::Config::default();
         let d = F::layout(&config, t).dim();
-        if states.len() % d != 0 {
+        if !states.len().is_multiple_of(d) {
             return Err(SimError::shape("states", format!("(N, {d})"), states.len()));
         }
         let scenes: Vec<_> = states.chunks_exact(d).map(|row| F::decode(&config, row)).collect();
@@ -168,6 +168,21 @@ impl AnyVecEnv {
     /// The family's name.
     pub fn family(&self) -> &'static str {
         with_family_env!(self, _e, F => F::NAME)
+    }
+
+    /// The names of the arrays that describe this family's scenes.
+    pub fn scene_array_names(&self) -> &'static [&'static str] {
+        with_family_env!(self, _e, F => F::SCENE_ARRAYS)
+    }
+
+    /// The Navigation batch, if this is one (for the planners that need its geometry).
+    #[allow(irrefutable_let_patterns)]
+    pub fn as_navigation_mut(&mut self) -> Option<&mut VecEnv<crate::navigation::NavigationEnv>> {
+        if let AnyVecEnv::Navigation(e) = self {
+            Some(e)
+        } else {
+            None
+        }
     }
 
     /// Number of environments `B`.

@@ -137,6 +137,9 @@ pub trait Family: 'static {
     /// The family's public name.
     const NAME: &'static str;
 
+    /// The names of the arrays of [`Family::scenes_to_arrays`], in order.
+    const SCENE_ARRAYS: &'static [&'static str];
+
     /// Every task, in the paper's order.
     fn tasks() -> &'static [Self::Task];
 

@@ -13,8 +13,8 @@ import numbers
 import numpy as np
 
 from dualgf.errors import DTypeError, InvalidInputError, NonFiniteError, ShapeError
+from dualgf.layout import StateLayout
 
-from ._layout import ParsedLayout
 from .constants import KINDS
 
 #: Largest seed accepted (seeds feed numpy's SeedSequence; dualgf's seeds are u64).
@@ -69,11 +69,11 @@ def check_task(task: object) -> str:
     return task
 
 
-def check_layout(layout: object, *, agent_dim: int, dim: int | None = None) -> ParsedLayout:
+def check_layout(layout: object, *, agent_dim: int, dim: int | None = None) -> StateLayout:
     """Parse ``layout`` and check that it agrees with ``agent_dim`` (and ``dim``)."""
     if not isinstance(layout, str):
         raise DTypeError(f"layout must be a signature str, got {type(layout).__name__}")
-    parsed = ParsedLayout.parse(layout)
+    parsed = StateLayout.parse(layout)
     if parsed.agent_dim != agent_dim:
         raise InvalidInputError(
             f"agent_dim {agent_dim} disagrees with layout {layout!r} "

@@ -5,7 +5,7 @@ A field file is what ``torch.jit.save`` writes, with one extra archive entry
 
     {"format": "dualgf-field", "format_version": 1, "task": "navigation",
      "kind": "target", "t": 0.01, "sigma": 25.0,
-     "layout": "agent:2,goal:2,obstacle0:5,...", "agent_dim": 2, "dim": 24,
+     "layout": "*agent:2,goal:2,obstacle0:5,...", "agent_dim": 2, "dim": 24,
      "torch_version": "...", "extra": {...training info...}}
 """
 
@@ -20,6 +20,7 @@ from typing import Any
 import torch
 
 from dualgf.errors import FieldFileError, InvalidInputError
+from dualgf.layout import StateLayout
 
 from . import _validate as v
 from ._torchscript import quiet_torchscript
@@ -183,7 +184,14 @@ def load_field(
     path = Path(path)
     module, meta = _load(path)
     for name, expected in (("task", task), ("kind", kind), ("layout", layout)):
-        if expected is not None and meta[name] != expected:
+        if expected is None:
+            continue
+        same = (
+            StateLayout.parse(meta[name]) == StateLayout.parse(expected)
+            if name == "layout"
+            else meta[name] == expected
+        )
+        if not same:
             raise FieldFileError(
                 f"field file {str(path)!r} was made for {name} {meta[name]!r}, "
                 f"but {name} {expected!r} was requested"

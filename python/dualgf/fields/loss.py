@@ -1,8 +1,9 @@
 """Multi-noise denoising score-matching loss (paper Eq. 14 and 16, App. C.1).
 
-Only the agent part ``s_a`` of a state ``s = [s_a, s_c]`` is perturbed; the condition
-``s_c`` (goal, obstacles) stays clean (Eq. 14).  With one t ~ U(ε, 1) and
-z ~ N(0, I) per sample, ``s̃_a = s_a + σ(t) z`` and the target score is
+Only the agent part ``s_a`` of a state is perturbed; the condition ``s_c`` (goal,
+obstacles, class labels) stays clean (Eq. 14). The agent columns are given by the state
+layout (``agent_columns``); by default they are the leading ``z.shape[1]`` columns.
+With one t ~ U(ε, 1) and z ~ N(0, I) per sample, ``s̃_a = s_a + σ(t) z`` and the target score is
 ``−z / σ(t)``.  Weighting by λ(t) = σ(t)² (as in the reference code) gives
 
     loss = mean_b ‖σ(t_b) · Φ(s̃_b, t_b) + z_b‖²   (sum over the agent dimensions).
@@ -18,7 +19,7 @@ from torch import Tensor
 from .constants import SIGMA, T_EPS
 from .sde import marginal_std_tensor
 
-__all__ = ["ScoreFn", "dsm_loss", "dsm_loss_with_noise", "sample_noise"]
+__all__ = ["ScoreFn", "dsm_loss", "dsm_loss_with_noise", "perturb", "sample_noise"]
 
 #: A score network: ``(states [B, d], t [B]) -> scores [B, d_a]``.
 ScoreFn = Callable[[Tensor, Tensor], Tensor]
@@ -42,6 +43,16 @@ def sample_noise(
     return t, z
 
 
+def perturb(states: Tensor, noise: Tensor, agent_columns: Tensor | None = None) -> Tensor:
+    """``states`` with ``noise`` [B, d_a] added to the agent columns (a new tensor)."""
+    if agent_columns is None:
+        agent_dim = noise.shape[1]
+        return torch.cat([states[:, :agent_dim] + noise, states[:, agent_dim:]], dim=1)
+    out = states.clone()
+    out[:, agent_columns] += noise
+    return out
+
+
 def dsm_loss_with_noise(
     score_fn: ScoreFn,
     states: Tensor,
@@ -49,15 +60,16 @@ def dsm_loss_with_noise(
     z: Tensor,
     *,
     sigma: float = SIGMA,
+    agent_columns: Tensor | None = None,
 ) -> Tensor:
     """The σ²-weighted DSM loss for given times ``t`` [B] and agent noise ``z`` [B, d_a].
 
-    ``states`` [B, d] are clean examples whose first ``z.shape[1]`` columns are the agent
-    part.  Returns a scalar: the batch mean of the per-sample squared error.
+    ``states`` [B, d] are clean examples; ``agent_columns`` (int64 [d_a]) are the columns of
+    the agent part (default: the leading ``z.shape[1]``).  Returns a scalar: the batch mean
+    of the per-sample squared error.
     """
-    agent_dim = z.shape[1]
     std = marginal_std_tensor(t, sigma)[:, None]
-    perturbed = torch.cat([states[:, :agent_dim] + std * z, states[:, agent_dim:]], dim=1)
+    perturbed = perturb(states, std * z, agent_columns)
     score = score_fn(perturbed, t)
     return torch.sum((score * std + z) ** 2, dim=1).mean()
 
@@ -71,10 +83,11 @@ def dsm_loss(
     sigma: float = SIGMA,
     t_eps: float = T_EPS,
     t_max: float = 1.0,
+    agent_columns: Tensor | None = None,
 ) -> Tensor:
     """The DSM loss of Eq. 16 on a batch, with ``t ~ U(t_eps, t_max)`` and ``z`` drawn
     from ``generator``."""
     t, z = sample_noise(
         states.shape[0], agent_dim, generator, t_eps=t_eps, t_max=t_max, dtype=states.dtype
     )
-    return dsm_loss_with_noise(score_fn, states, t, z, sigma=sigma)
+    return dsm_loss_with_noise(score_fn, states, t, z, sigma=sigma, agent_columns=agent_columns)

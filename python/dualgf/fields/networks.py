@@ -35,9 +35,10 @@ import torch
 from torch import Tensor, nn
 
 from dualgf.errors import InvalidInputError
+from dualgf.layout import StateLayout
 
-from ._layout import ParsedLayout
 from .constants import FOURIER_DIM, FOURIER_SCALE, HIDDEN_DIM, KINDS, SIGMA, STD_EPS
+from .registry import register_network
 from .sde import marginal_std_tensor
 
 __all__ = ["GaussianFourierProjection", "NavigationScoreNet"]
@@ -179,7 +180,7 @@ class NavigationScoreNet(nn.Module):
     @classmethod
     def from_layout(
         cls,
-        layout: str | ParsedLayout,
+        layout: str | StateLayout,
         kind: str,
         **kwargs: object,
     ) -> "NavigationScoreNet":
@@ -187,8 +188,12 @@ class NavigationScoreNet(nn.Module):
 
         Keyword arguments are passed to the constructor (``hidden_dim`` etc.).
         """
-        parsed = layout if isinstance(layout, ParsedLayout) else ParsedLayout.parse(layout)
-        rest = list(parsed.segments[1:])
+        parsed = layout if isinstance(layout, StateLayout) else StateLayout.parse(layout)
+        if not parsed.segments[0].agent or parsed.agent_dim != parsed.segments[0].width:
+            raise InvalidInputError(
+                f"NavigationScoreNet needs one leading agent segment, got {parsed.signature!r}"
+            )
+        rest = [(s.name, s.width) for s in parsed.segments[1:]]
         goal_dim = 0
         if rest and rest[0][0] == "goal":
             goal_dim = rest.pop(0)[1]
@@ -244,3 +249,8 @@ class NavigationScoreNet(nn.Module):
 
         out = self.fusion(torch.cat(feats, dim=1))
         return out / (marginal_std_tensor(t, self.sigma) + self.std_eps)[:, None]
+
+
+@register_network("navigation-mlp")
+def _navigation_mlp(layout: str | StateLayout, kind: str, **options: object) -> nn.Module:
+    return NavigationScoreNet.from_layout(layout, kind, **options)

@@ -28,6 +28,7 @@ import torch
 from tqdm.auto import tqdm
 
 from dualgf.errors import DTypeError, DualGFError, InvalidInputError
+from dualgf.layout import StateLayout
 
 from . import _validate as v
 from .constants import (
@@ -46,7 +47,7 @@ from .constants import (
 )
 from .export import export_field
 from .loss import dsm_loss, dsm_loss_with_noise, sample_noise
-from .networks import NavigationScoreNet
+from .registry import NETWORKS, build_network
 
 __all__ = ["TrainResult", "train_field", "train_field_from_examples"]
 
@@ -69,7 +70,7 @@ class TrainResult:
         config: the training configuration (seed, sizes, optimiser, data hash, ...).
     """
 
-    model: NavigationScoreNet
+    model: torch.nn.Module
     train_losses: list[float]
     held_out_losses: list[tuple[int, float]]
     steps_done: int
@@ -143,13 +144,19 @@ class _Batches:
 
 
 def _held_out_loss(
-    model: torch.nn.Module, states: torch.Tensor, t: torch.Tensor, z: torch.Tensor
+    model: torch.nn.Module,
+    states: torch.Tensor,
+    t: torch.Tensor,
+    z: torch.Tensor,
+    columns: torch.Tensor | None,
 ) -> float:
     total = 0.0
     with torch.no_grad():
         for start in range(0, states.shape[0], EVAL_CHUNK):
             sl = slice(start, start + EVAL_CHUNK)
-            loss = dsm_loss_with_noise(model, states[sl], t[sl], z[sl], sigma=SIGMA)
+            loss = dsm_loss_with_noise(
+                model, states[sl], t[sl], z[sl], sigma=SIGMA, agent_columns=columns
+            )
             total += loss.item() * (min(states.shape[0], start + EVAL_CHUNK) - start)
     return total / states.shape[0]
 
@@ -212,8 +219,9 @@ def train_field(
     num_threads: int | None = None,
     hidden_dim: int = HIDDEN_DIM,
     t_max: float = 1.0,
+    network: str | None = None,
 ) -> TrainResult:
-    """Train a ``NavigationScoreNet`` on examples ``states`` with the DSM loss of Eq. 16.
+    """Train a score network on examples ``states`` with the DSM loss of Eq. 16.
 
     Args:
         states: (N, d) float array of examples; columns follow ``layout``.
@@ -240,6 +248,8 @@ def train_field(
             and the reference code use 1; a smaller value (e.g. 0.2) spends the training
             budget near the read-out level FIELD_T = 0.01 at the cost of the fields at
             large t, which the planner does not use.  An option of ours, off by default.
+        network: the network's name in ``dualgf.fields.NETWORKS``; default: the network
+            of the family of ``task`` (a task or family name), else ``navigation-mlp``.
 
     Raises:
         DTypeError, ShapeError, NonFiniteError, InvalidInputError: on invalid arguments.
@@ -278,6 +288,12 @@ def train_field(
     )
     if num_threads is not None:
         num_threads = v.check_int("num_threads", num_threads, minimum=1)
+    if network is None:
+        network = _family_network(task)
+    if network not in NETWORKS:
+        raise InvalidInputError(
+            f"unknown score network {network!r}; known: {', '.join(sorted(NETWORKS))}"
+        )
     if resume and checkpoint_path is None:
         raise InvalidInputError("resume=True needs a checkpoint_path")
 
@@ -299,7 +315,7 @@ def train_field(
         "betas": list(beta_pair),
         "held_out_fraction": held_out_fraction,
         "hidden_dim": hidden_dim,
-        "network": NavigationScoreNet.__name__,
+        "network": network,
         "sigma": SIGMA,
         "t_eps": T_EPS,
         "t_max": t_max,
@@ -342,11 +358,13 @@ def _train(
     seeds = _seeds(config["seed"])
     n_held = config["n_held_out"]
     agent_dim = config["agent_dim"]
+    layout = StateLayout.parse(config["layout"])
+    columns = None if layout.agent_leads else torch.from_numpy(layout.agent_columns)
 
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seeds["init"])
-        model = NavigationScoreNet.from_layout(
-            config["layout"], config["kind"], hidden_dim=config["hidden_dim"]
+        model = build_network(
+            config["network"], config["layout"], config["kind"], hidden_dim=config["hidden_dim"]
         )
     optimiser = torch.optim.Adam(model.parameters(), lr=config["lr"], betas=tuple(config["betas"]))
 
@@ -416,7 +434,9 @@ def _train(
         model.train()
         while step < steps:
             batch = train_states[batches.next()]
-            loss = dsm_loss(model, batch, agent_dim, noise_gen, t_max=config["t_max"])
+            loss = dsm_loss(
+                model, batch, agent_dim, noise_gen, t_max=config["t_max"], agent_columns=columns
+            )
             optimiser.zero_grad(set_to_none=True)
             loss.backward()
             optimiser.step()
@@ -426,7 +446,8 @@ def _train(
             train_losses.append(value)
             step += 1
             if n_held and (step % eval_every == 0 or step == steps):
-                held_losses.append((step, _held_out_loss(model, held_states, held_t, held_z)))
+                held = _held_out_loss(model, held_states, held_t, held_z, columns)
+                held_losses.append((step, held))
                 postfix["held_out"] = f"{held_losses[-1][1]:.4f}"
             if checkpoint_path is not None and (step % checkpoint_every == 0 or step == steps):
                 save()
@@ -448,6 +469,23 @@ def _train(
         total_wall_time_s=past_wall + wall,
         config=config,
     )
+
+
+#: The network of tasks that belong to no registered family.
+DEFAULT_NETWORK = "navigation-mlp"
+
+
+def _family_network(task: str) -> str:
+    """The score network of the family of ``task`` (a task or family name)."""
+    from dualgf.families import FAMILIES, family_of
+    from dualgf.tasks import TASKS
+
+    if task in FAMILIES:
+        return FAMILIES[task].network
+    if task in TASKS:
+        return family_of(task).network
+    # A task of no known family: the MLP serves any layout `agent[,goal],object*`.
+    return DEFAULT_NETWORK
 
 
 def train_field_from_examples(examples: Any, **kwargs: Any) -> TrainResult:

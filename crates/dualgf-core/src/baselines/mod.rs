@@ -32,7 +32,7 @@ pub use follow::{FollowerConfig, VelocityController, WaypointFollower};
 pub use orca::{Infeasible, Orca, OrcaConfig};
 pub use potential_field::{PotentialField, PotentialFieldConfig};
 pub use prm::{NoPathReason, Prm, PrmConfig, PrmOutcome, PrmPath, RoadmapStats, SampleBounds};
-pub use prm_planner::{PlanningStats, PrmPlanner, PrmPlannerConfig};
+pub use prm_planner::{BatchReport, PlanningStats, PrmPlanner, PrmPlannerConfig};
 pub use speed_limit::scale_joint_inf_norm;
 
 /// A baseline's configuration holds a value it cannot work with.

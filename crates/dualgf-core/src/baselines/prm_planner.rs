@@ -151,6 +151,58 @@ impl PrmPlanner {
     pub fn stats(&self) -> PlanningStats {
         self.stats
     }
+
+    /// One planner per episode of a batch of `count`; episode `i`'s roadmaps are seeded
+    /// from `seed + i`.
+    pub fn batch(
+        config: &PrmPlannerConfig,
+        nav: &NavigationConfig,
+        count: usize,
+        seed: u64,
+    ) -> Result<Vec<PrmPlanner>, ConfigError> {
+        (0..count as u64)
+            .map(|i| {
+                let mut p = PrmPlanner::new(config.clone(), nav)?;
+                p.reset(seed.wrapping_add(i));
+                Ok(p)
+            })
+            .collect()
+    }
+}
+
+/// What a batch of planners spent, one entry per episode.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct BatchReport {
+    /// Plans made per episode.
+    pub plans: Vec<u64>,
+    /// Plans that found no path, per episode.
+    pub failures: Vec<u64>,
+    /// Wall time spent planning per episode, seconds.
+    pub planning_seconds: Vec<f64>,
+    /// Length of the latest plan's path per episode, metres (NaN when it found none).
+    pub path_lengths: Vec<f32>,
+}
+
+impl BatchReport {
+    /// The report of a batch of planners after their episodes.
+    pub fn of(planners: &[PrmPlanner]) -> Self {
+        BatchReport {
+            plans: planners.iter().map(|p| p.stats.plans as u64).collect(),
+            failures: planners.iter().map(|p| p.stats.failures as u64).collect(),
+            planning_seconds: planners
+                .iter()
+                .map(|p| p.stats.planning_time.as_secs_f64())
+                .collect(),
+            path_lengths: planners
+                .iter()
+                .map(|p| {
+                    p.last_outcome()
+                        .and_then(|o| o.path())
+                        .map_or(f32::NAN, |path| path.length)
+                })
+                .collect(),
+        }
+    }
 }
 
 #[cfg(test)]

@@ -107,6 +107,24 @@ impl CollisionChecker {
     }
 }
 
+/// Whether the agent disc at each point of `points` (`[x, y]` pairs, metres) touches none
+/// of the boxes `boxes` (rows `[x, y, yaw, side]`) nor a wall.
+pub fn collision_free(config: &NavigationConfig, boxes: &[f32], points: &[f32]) -> Vec<bool> {
+    let boxes: Vec<BoxObstacle> = boxes
+        .chunks_exact(4)
+        .map(|o| BoxObstacle {
+            center: [o[0], o[1]],
+            yaw: o[2],
+            side: o[3],
+        })
+        .collect();
+    let checker = CollisionChecker::new(config, &boxes);
+    points
+        .chunks_exact(2)
+        .map(|p| checker.is_free([p[0], p[1]]))
+        .collect()
+}
+
 /// The four wall boxes outside the arena, as `(centre, half-extents)` in metres.
 pub fn wall_boxes(config: &NavigationConfig) -> [([f32; 2], [f32; 2]); 4] {
     let h = config.arena_half_extent;

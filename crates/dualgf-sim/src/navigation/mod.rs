@@ -23,10 +23,10 @@ pub mod scene;
 pub mod task;
 pub mod world;
 
-pub use collision::CollisionChecker;
+pub use collision::{CollisionChecker, collision_free};
 pub use config::NavigationConfig;
 pub use env::NavigationEnv;
-pub use family::Navigation;
+pub use family::{BOX_ROW, Navigation};
 pub use scene::{BoxObstacle, Scene};
 pub use task::NavigationTask;
 pub use world::NavigationWorld;

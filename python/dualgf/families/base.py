@@ -1,0 +1,92 @@
+"""What every task family provides."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from dualgf.errors import InvalidInputError, UnsupportedError
+from dualgf.layout import StateLayout
+from dualgf.tasks import TaskInfo, tasks_of
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+    from dualgf.planning import PlanResult
+
+__all__ = ["TaskFamily"]
+
+
+class TaskFamily(ABC):
+    """A task family: its tasks, scenes, score network, planners, metrics and pictures.
+
+    Attributes:
+        name: the family's name (as the Rust core names it).
+        network: the score network's name in :data:`dualgf.fields.NETWORKS`.
+        planners: the planners of :data:`dualgf.planners.PLANNERS` that serve it.
+        gym_ids: Gymnasium id of each task.
+        support_group: support examples drawn per shared condition (Navigation: agents
+            per obstacle layout; 1 where the condition is not shared).
+        support_any_count: whether the support field accepts any object count.
+    """
+
+    name: str
+    network: str
+    planners: tuple[str, ...]
+    gym_ids: Mapping[str, str]
+    support_group: int = 1
+    support_any_count: bool = False
+
+    @property
+    def tasks(self) -> tuple[str, ...]:
+        """The family's tasks, in the paper's order."""
+        return tasks_of(self.name)
+
+    def check_planner(self, planner: str) -> None:
+        """Refuses a planner that does not serve this family."""
+        if planner not in self.planners:
+            raise UnsupportedError(
+                f"planner {planner!r} does not serve the {self.name!r} family; its planners: "
+                f"{', '.join(self.planners)}"
+            )
+
+    def shipped_field(self, task: str, kind: str) -> str:
+        """File name of the field of ``kind`` that ships for ``task``."""
+        return f"{self.name}-{kind}.pt"
+
+    def field_fits(self, field_layout: StateLayout, info: TaskInfo, kind: str) -> bool:
+        """Whether a field made for ``field_layout`` reads ``info``'s states."""
+        return field_layout == info.layout
+
+    @abstractmethod
+    def scene_arrays(self, scenes: Any, num_episodes: int, info: TaskInfo) -> dict[str, np.ndarray]:
+        """User scenes as the core's scene arrays (batch first), checked."""
+
+    @abstractmethod
+    def default_params(self, planner: str, task: str) -> Any:
+        """The default settings of ``planner`` on ``task``."""
+
+    @abstractmethod
+    def summarize(self, result: PlanResult) -> dict[str, float | None]:
+        """The family's metrics of a batch of episodes."""
+
+    @abstractmethod
+    def positions(self, result: PlanResult) -> np.ndarray:
+        """Positions of the moving parts in metres, ``(T + 1, B, ..., 2)``."""
+
+    @abstractmethod
+    def draw_scene(self, ax: Axes, scene: Mapping[str, np.ndarray], info: TaskInfo) -> None:
+        """Draws one scene (as :meth:`one_scene` gives it, SI units)."""
+
+    def goals(self, result: PlanResult) -> np.ndarray:
+        """Goal positions in metres ``(T + 1, B, 2)``, for families with a goal state."""
+        raise UnsupportedError(f"the {self.name!r} family has no goal state")
+
+    def one_scene(self, batch: Mapping[str, np.ndarray], index: int) -> dict[str, np.ndarray]:
+        """Episode ``index``'s scene, from a batch of scene arrays."""
+        if not 0 <= index < len(next(iter(batch.values()))):
+            raise InvalidInputError(f"no episode {index} in this batch")
+        return {k: np.asarray(v)[index] for k, v in batch.items()}

@@ -1,0 +1,202 @@
+"""Navigation and Tracking (App. A.1): a disc agent, box obstacles, a goal.
+
+The family's scene type (:class:`Box`, :class:`Scene`), its default planner settings
+(``benches/tune_dualgf.py``), its metrics (TRS, SR, TR, ACN; §5.2, App. D.10) and pictures.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from dualgf import _core
+from dualgf._validation import as_float32
+from dualgf.errors import DTypeError, InvalidInputError
+from dualgf.planners import DualGFParams, PotentialFieldParams, PRMParams
+from dualgf.tasks import TaskInfo
+
+from .base import TaskFamily
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+    from dualgf.planning import PlanResult
+
+__all__ = ["NAVIGATION", "Box", "NavigationFamily", "Scene"]
+
+
+@dataclass(frozen=True)
+class Box:
+    """A square box obstacle: centre ``(x, y)`` and ``side`` in metres, ``yaw`` in radians."""
+
+    x: float
+    y: float
+    yaw: float
+    side: float
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A Navigation / Tracking scene: obstacles, the agent's start and the goal (metres).
+
+    The arena is the task's (``get_task(name).config``): the agent centre must stay within
+    ``±position_scale`` and clear of every box; boxes take sides in the task's range.
+    """
+
+    obstacles: tuple[Box, ...]
+    start: tuple[float, float]
+    goal: tuple[float, float]
+
+    @classmethod
+    def from_mapping(cls, scene: Mapping[str, object]) -> Scene:
+        """From ``{"agent" | "start": (2,), "goal": (2,), "obstacles": (n, 4)}`` arrays."""
+        start = scene.get("start", scene.get("agent"))
+        if start is None or "goal" not in scene or "obstacles" not in scene:
+            raise InvalidInputError(
+                "a scene needs 'start' (or 'agent'), 'goal' and 'obstacles' (n, 4) rows "
+                "[x, y, yaw, side], in metres"
+            )
+        boxes = as_float32(scene["obstacles"], "obstacles", (None, 4))
+        s = as_float32(start, "start", (2,))
+        g = as_float32(scene["goal"], "goal", (2,))
+        return cls(
+            obstacles=tuple(Box(*map(float, row)) for row in boxes),
+            start=(float(s[0]), float(s[1])),
+            goal=(float(g[0]), float(g[1])),
+        )
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(start (2,), goal (2,), obstacles (n, 4))`` float32 arrays, validated."""
+        rows = [[b.x, b.y, b.yaw, b.side] for b in self.obstacles]
+        obstacles = as_float32(
+            np.array(rows, dtype=np.float64).reshape(-1, 4), "obstacles", (None, 4)
+        )
+        return (
+            as_float32(self.start, "start", (2,)),
+            as_float32(self.goal, "goal", (2,)),
+            obstacles,
+        )
+
+
+def _batch_mapping(scene: Mapping[str, Any], num_episodes: int) -> dict[str, np.ndarray] | None:
+    """A mapping that already holds a batch (``agent`` of shape (B, 2)), checked."""
+    start = scene.get("agent", scene.get("start"))
+    if start is None or np.asarray(start).ndim != 2:
+        return None
+    b = np.asarray(start).shape[0]
+    return {
+        "agents": as_float32(start, "scene['agent']", (b, 2)),
+        "goals": as_float32(scene.get("goal"), "scene['goal']", (b, 2)),
+        "obstacles": as_float32(scene.get("obstacles"), "scene['obstacles']", (b, None, 4)),
+    }
+
+
+def stack_scenes(scenes: Sequence[Scene]) -> dict[str, np.ndarray]:
+    """The core's scene arrays of a batch: ``agents (B, 2)``, ``goals (B, 2)``,
+    ``obstacles (B, n, 4)``."""
+    parts = [s.arrays() for s in scenes]
+    counts = {p[2].shape[0] for p in parts}
+    if len(counts) != 1:
+        raise InvalidInputError(
+            f"all scenes of a batch need the same number of boxes, got {sorted(counts)}"
+        )
+    agents, goals, obstacles = (np.ascontiguousarray(np.stack(x)) for x in zip(*parts, strict=True))
+    return {"agents": agents, "goals": goals, "obstacles": obstacles}
+
+
+#: DualGF settings per task (ours: chosen on 100 validation episodes of each task, seeds
+#: disjoint from evaluation, by ``benches/tune_dualgf.py``, which weighs SR and TRS equally;
+#: the paper gives c′ = 8, λ_0 ≥ 1 only for Clustering, App. D.1). μ_λ = 0.01 is the
+#: paper's (§4.1).
+_DUALGF: dict[str, DualGFParams] = {
+    "navigation-static": DualGFParams(lambda0=8.0, c_prime=-2.0),
+    "navigation-dynamic": DualGFParams(lambda0=4.0, c_prime=-2.0),
+    "tracking": DualGFParams(lambda0=16.0, c_prime=-2.0),
+}
+
+
+class NavigationFamily(TaskFamily):
+    """Navigation (static / dynamic) and Tracking."""
+
+    name = "navigation"
+    network = "navigation-mlp"
+    planners = ("dualgf", "dualgf-wo-sup", "dualgf-fixed", "prm", "potential-field")
+    gym_ids: ClassVar[Mapping[str, str]] = {
+        "navigation-static": "dualgf/NavigationStatic-v0",
+        "navigation-dynamic": "dualgf/NavigationDynamic-v0",
+        "tracking": "dualgf/Tracking-v0",
+    }
+    #: App. A.1: 1000 agents per layout (200 layouts).
+    support_group = 1000
+
+    def scene_arrays(self, scenes: Any, num_episodes: int, info: TaskInfo) -> dict[str, np.ndarray]:
+        if isinstance(scenes, Mapping):
+            batch = _batch_mapping(scenes, num_episodes)
+            if batch is not None:
+                if len(batch["agents"]) == 1 and num_episodes > 1:
+                    batch = {k: np.repeat(v, num_episodes, axis=0) for k, v in batch.items()}
+                return batch
+        if isinstance(scenes, Scene | Mapping):
+            scenes = [scenes] * num_episodes
+        elif isinstance(scenes, Sequence) and not isinstance(scenes, str) and scenes:
+            if num_episodes not in (1, len(scenes)):
+                raise InvalidInputError(
+                    "num_episodes must be 1 or len(scenes) when scenes are given"
+                )
+        else:
+            raise DTypeError(
+                f"a navigation scene is a dualgf.scenes.Scene, a mapping with 'start', 'goal' "
+                f"and 'obstacles', or a non-empty list of them, got {scenes!r}"
+            )
+        return stack_scenes([s if isinstance(s, Scene) else Scene.from_mapping(s) for s in scenes])
+
+    def default_params(self, planner: str, task: str) -> Any:
+        self.check_planner(planner)
+        if task not in _DUALGF:
+            raise InvalidInputError(f"no planner settings for task {task!r}")
+        if planner == "dualgf":
+            return _DUALGF[task]
+        if planner == "dualgf-fixed":
+            return replace(_DUALGF[task], rule="fixed")
+        if planner == "dualgf-wo-sup":
+            return replace(_DUALGF[task], rule="zero")
+        if planner == "prm":
+            return PRMParams()
+        return PotentialFieldParams()
+
+    def summarize(self, result: PlanResult) -> dict[str, float | None]:
+        """TRS, SR, TR (over successful episodes; ``None`` if none), ACN and ms per step."""
+        summary = _core.summarize_episodes(
+            np.ascontiguousarray(result.rewards, dtype=np.float32),
+            np.ascontiguousarray(result.collisions, dtype=np.uint32),
+        )
+        summary["ms_per_step"] = result.ms_per_step()
+        return summary
+
+    def positions(self, result: PlanResult) -> np.ndarray:
+        """``(T + 1, B, 2)`` agent positions in metres."""
+        info = result.task_info
+        return info.layout.agent_part(result.states).astype(np.float64) * info.position_scale
+
+    def goals(self, result: PlanResult) -> np.ndarray:
+        """``(T + 1, B, 2)`` goal positions in metres (they move in Tracking)."""
+        info = result.task_info
+        start = info.layout.offset("goal")
+        return result.states[..., start : start + 2].astype(np.float64) * info.position_scale
+
+    def one_scene(self, batch: Mapping[str, np.ndarray], index: int) -> dict[str, np.ndarray]:
+        """Episode ``index``'s scene: ``agent (2,)``, ``goal (2,)``, ``obstacles (n, 4)``."""
+        one = super().one_scene(batch, index)
+        return {"agent": one["agents"], "goal": one["goals"], "obstacles": one["obstacles"]}
+
+    def draw_scene(self, ax: Axes, scene: Mapping[str, np.ndarray], info: TaskInfo) -> None:
+        from dualgf.plotting import draw_scene
+
+        draw_scene(ax, scene, info)
+
+
+#: The Navigation family.
+NAVIGATION = NavigationFamily()

@@ -1,0 +1,284 @@
+//! Bindings of the simulation: tasks, layouts, samplers and one vector environment class
+//! over every family.
+
+use dualgf_sim::{AnyVecEnv, ExampleKind, ExampleSet, Role, StateLayout};
+use numpy::{PyArray1, PyArrayDyn};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::arrays::{f32_array, scenes_from_dict, scenes_to_dict, to_numpy};
+use crate::errors::{CoreResult, invalid_input};
+
+/// Registers this module's classes and functions.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<VecEnv>()?;
+    m.add_function(wrap_pyfunction!(tasks, m)?)?;
+    m.add_function(wrap_pyfunction!(task_config, m)?)?;
+    m.add_function(wrap_pyfunction!(task_layout, m)?)?;
+    m.add_function(wrap_pyfunction!(sample_examples, m)?)?;
+    m.add_function(wrap_pyfunction!(decode_states, m)?)?;
+    m.add_function(wrap_pyfunction!(navigation_collision_free, m)?)?;
+    Ok(())
+}
+
+/// `(family, task)` of every task, in the paper's order.
+#[pyfunction]
+fn tasks() -> Vec<(&'static str, &'static str)> {
+    dualgf_sim::all_tasks()
+}
+
+/// A task's constants (SI units) as a dict of floats.
+#[pyfunction]
+fn task_config<'py>(py: Python<'py>, task: &str) -> CoreResult<Bound<'py, PyDict>> {
+    let dict = PyDict::new(py);
+    for (name, value) in dualgf_sim::task_config(task)? {
+        dict.set_item(name, value)?;
+    }
+    Ok(dict)
+}
+
+/// A layout as Python sees it: `([(name, width, is_agent), ...], objects)`.
+type LayoutTuple = (Vec<(String, usize, bool)>, usize);
+
+/// A layout as a [`LayoutTuple`].
+fn layout_tuple(layout: &StateLayout) -> LayoutTuple {
+    let segments = layout
+        .segments
+        .iter()
+        .map(|s| (s.name.clone(), s.width, s.role == Role::Agent))
+        .collect();
+    (segments, layout.objects)
+}
+
+/// A task's state layout: `([(name, width, is_agent), ...], objects)`.
+#[pyfunction]
+fn task_layout(task: &str) -> CoreResult<LayoutTuple> {
+    Ok(layout_tuple(&dualgf_sim::task_layout(task)?))
+}
+
+fn rows<'py>(py: Python<'py>, set: ExampleSet) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+    let shape = [set.count(), set.layout.dim()];
+    to_numpy(py, &shape, set.states)
+}
+
+/// Examples `(count, d)` of `kind` (`target`, `support`, `initial`) for `task`; support
+/// examples come in groups of `group` sharing their condition (Navigation: one layout).
+/// Returns the states and their layout.
+#[pyfunction]
+#[pyo3(signature = (task, kind, count, seed, group=1))]
+fn sample_examples<'py>(
+    py: Python<'py>,
+    task: &str,
+    kind: &str,
+    count: usize,
+    seed: u64,
+    group: usize,
+) -> CoreResult<(Bound<'py, PyArrayDyn<f32>>, LayoutTuple)> {
+    let kind = match kind {
+        "target" => ExampleKind::Target,
+        "support" => ExampleKind::Support { group },
+        "initial" => ExampleKind::Initial,
+        other => {
+            return Err(invalid_input(format!(
+                "kind must be 'target', 'support' or 'initial', got {other:?}"
+            )));
+        }
+    };
+    let set = py.detach(|| dualgf_sim::sample_examples(task, kind, count, seed))?;
+    let layout = layout_tuple(&set.layout);
+    Ok((rows(py, set)?, layout))
+}
+
+/// Decodes normalised states `(N, d)` of `task` into scenes (dict of arrays, SI units).
+#[pyfunction]
+fn decode_states<'py>(
+    py: Python<'py>,
+    task: &str,
+    states: &Bound<'py, PyAny>,
+) -> CoreResult<Bound<'py, PyDict>> {
+    let d = dualgf_sim::task_layout(task)?.dim();
+    let view = f32_array("states", states, &[None, Some(d)])?;
+    let scenes = dualgf_sim::decode_states(task, view.as_slice()?)?;
+    Ok(scenes_to_dict(py, scenes)?)
+}
+
+/// Whether the Navigation agent disc at each of `points` `(N, 2)` touches none of the
+/// boxes `obstacles` `(n, 4)` (rows `[x, y, yaw, side]`) nor a wall; metres.
+#[pyfunction]
+fn navigation_collision_free<'py>(
+    py: Python<'py>,
+    obstacles: &Bound<'py, PyAny>,
+    points: &Bound<'py, PyAny>,
+) -> CoreResult<Bound<'py, PyArray1<bool>>> {
+    use dualgf_sim::navigation::{self, BOX_ROW, NavigationConfig};
+    let boxes = f32_array("obstacles", obstacles, &[None, Some(BOX_ROW)])?;
+    let points = f32_array("points", points, &[None, Some(2)])?;
+    let free = navigation::collision_free(
+        &NavigationConfig::default(),
+        boxes.as_slice()?,
+        points.as_slice()?,
+    );
+    Ok(numpy::IntoPyArray::into_pyarray(free, py))
+}
+
+/// `B` environments of one task of any family, stepped together in Rust with the GIL
+/// released. Environment `i` is seeded with `seed + i` (Gymnasium's convention).
+#[pyclass(name = "VecEnv", module = "dualgf._core")]
+pub struct VecEnv {
+    pub(crate) inner: AnyVecEnv,
+    task: String,
+}
+
+impl VecEnv {
+    fn state_array<'py>(
+        &self,
+        py: Python<'py>,
+        states: Vec<f32>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+        to_numpy(
+            py,
+            &[self.inner.num_envs(), self.inner.layout().dim()],
+            states,
+        )
+    }
+}
+
+#[pymethods]
+impl VecEnv {
+    #[new]
+    fn new(py: Python<'_>, task: &str, num_envs: usize, seed: u64) -> CoreResult<Self> {
+        let inner = py.detach(|| AnyVecEnv::new(task, num_envs, seed))?;
+        Ok(VecEnv {
+            inner,
+            task: task.to_string(),
+        })
+    }
+
+    /// The task name.
+    #[getter]
+    fn task(&self) -> &str {
+        &self.task
+    }
+
+    /// The family name.
+    #[getter]
+    fn family(&self) -> &'static str {
+        self.inner.family()
+    }
+
+    /// Number of environments `B`.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.inner.num_envs()
+    }
+
+    /// State dimension `d`.
+    #[getter]
+    fn state_dim(&self) -> usize {
+        self.inner.layout().dim()
+    }
+
+    /// Agent-state dimension `d_a`.
+    #[getter]
+    fn agent_dim(&self) -> usize {
+        self.inner.layout().agent_dim()
+    }
+
+    /// Action dimension (velocities of the agent part, m/s).
+    #[getter]
+    fn action_dim(&self) -> usize {
+        self.inner.action_dim()
+    }
+
+    /// The state layout: `([(name, width, is_agent), ...], objects)`.
+    #[getter]
+    fn layout(&self) -> LayoutTuple {
+        layout_tuple(self.inner.layout())
+    }
+
+    /// Steps taken in each environment's current episode, `(B,)`.
+    #[getter]
+    fn elapsed<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<u64>>> {
+        let v: Vec<u64> = self.inner.elapsed().into_iter().map(|e| e as u64).collect();
+        to_numpy(py, &[v.len()], v)
+    }
+
+    /// Resets the environments where `mask` is true (all by default); `seeds` gives one seed
+    /// per environment (`None` continues each environment's stream). Returns all states.
+    #[pyo3(signature = (seeds=None, mask=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seeds: Option<Vec<u64>>,
+        mask: Option<Vec<bool>>,
+    ) -> CoreResult<Bound<'py, PyArrayDyn<f32>>> {
+        let inner = &mut self.inner;
+        let states = py.detach(|| -> CoreResult<Vec<f32>> {
+            inner.reset(mask.as_deref(), seeds.as_deref())?;
+            Ok(inner.states())
+        })?;
+        Ok(self.state_array(py, states)?)
+    }
+
+    /// Starts every environment in a given scene: a dict of arrays with the batch first
+    /// (the family's names, as `scenes()` returns them; SI units). Returns all states.
+    #[pyo3(signature = (scenes, seeds=None))]
+    fn reset_to_scenes<'py>(
+        &mut self,
+        py: Python<'py>,
+        scenes: &Bound<'py, PyDict>,
+        seeds: Option<Vec<u64>>,
+    ) -> CoreResult<Bound<'py, PyArrayDyn<f32>>> {
+        let arrays = scenes_from_dict(scenes, self.inner.scene_array_names())?;
+        let inner = &mut self.inner;
+        let states = py.detach(|| -> CoreResult<Vec<f32>> {
+            inner.reset_to_scenes(&arrays, seeds.as_deref())?;
+            Ok(inner.states())
+        })?;
+        Ok(self.state_array(py, states)?)
+    }
+
+    /// The current states, `(B, d)` float32.
+    fn states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+        let states = py.detach(|| self.inner.states());
+        self.state_array(py, states)
+    }
+
+    /// The current scenes (dict of arrays, SI units).
+    fn scenes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        scenes_to_dict(py, self.inner.scenes())
+    }
+
+    /// Steps all environments with velocities `actions` (`(B, a)` float32, m/s; scaled
+    /// down to the family's speed limit). Where `active` is given, only those environments
+    /// step; the others keep their state. Returns `(states, rewards, collisions,
+    /// terminated, truncated)`.
+    #[allow(clippy::type_complexity)]
+    #[pyo3(signature = (actions, active=None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+        active: Option<Vec<bool>>,
+    ) -> CoreResult<(
+        Bound<'py, PyArrayDyn<f32>>,
+        Bound<'py, PyArrayDyn<f32>>,
+        Bound<'py, PyArrayDyn<u32>>,
+        Bound<'py, PyArrayDyn<bool>>,
+        Bound<'py, PyArrayDyn<bool>>,
+    )> {
+        let shape = [Some(self.inner.num_envs()), Some(self.inner.action_dim())];
+        let actions = f32_array("actions", actions, &shape)?;
+        let actions = actions.as_slice()?;
+        let inner = &mut self.inner;
+        let out = py.detach(|| inner.step_where(actions, active.as_deref()))?;
+        let b = out.rewards.len();
+        Ok((
+            self.state_array(py, out.states)?,
+            to_numpy(py, &[b], out.rewards)?,
+            to_numpy(py, &[b], out.collisions)?,
+            to_numpy(py, &[b], out.terminated)?,
+            to_numpy(py, &[b], out.truncated)?,
+        ))
+    }
+}
