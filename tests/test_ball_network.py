@@ -201,7 +201,7 @@ def test_from_layout() -> None:
         "",
         "agent:2",
         "agent:2,goal:2,obstacle0:5",
-        "ball0:2,class0:1",  # no agent mark
+        "*ball0:2,class0:2",  # no agent mark
         "*ball0:2",  # class segment missing
         "*ball0:3,class0:1",
         "*ball0:2,class0:2",

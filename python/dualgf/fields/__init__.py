@@ -11,6 +11,7 @@ Public API::
     scores = field(states_batch)                    # float32 (B, d) -> (B, d_a)
 """
 
+from .ball_network import BallScoreNet
 from .constants import FIELD_T, SIGMA, T_EPS
 from .export import export_field, load_field, read_field_metadata
 from .field import ScoreField
@@ -25,6 +26,7 @@ __all__ = [
     "NETWORKS",
     "SIGMA",
     "T_EPS",
+    "BallScoreNet",
     "GaussianFourierProjection",
     "NavigationScoreNet",
     "ScoreField",

@@ -23,16 +23,17 @@ building the ``[B, N, N, 2F]`` concatenation.  The parameters are stored exactly
 by adding −inf on the diagonal together with the second layer's bias.
 """
 
-import re
 from typing import Final
 
 import torch
 from torch import Tensor, nn
 
 from dualgf.errors import InvalidInputError
+from dualgf.layout import StateLayout
 
 from .constants import FOURIER_SCALE, KINDS, SIGMA, STD_EPS
 from .networks import GaussianFourierProjection
+from .registry import register_network
 from .sde import marginal_std_tensor
 
 __all__ = [
@@ -57,8 +58,6 @@ BALL_ACTIVATIONS: tuple[str, str] = ("relu", "silu")
 
 #: Per-ball width of the state: x, y, class.
 _BALL_WIDTH = 3
-_BALL_SEGMENT = re.compile(r"^\*ball([0-9]+):([0-9]+)$")
-_CLASS_SEGMENT = re.compile(r"^class([0-9]+):([0-9]+)$")
 
 
 def ball_layout(num_balls: int) -> str:
@@ -208,7 +207,7 @@ class BallScoreNet(nn.Module):
         self.conv3 = DenseEdgeConv(hidden_dim + embed_dim, hidden_dim, 2, activation)
 
     @classmethod
-    def from_layout(cls, layout: str, kind: str, **kwargs: object) -> "BallScoreNet":
+    def from_layout(cls, layout: str | StateLayout, kind: str, **kwargs: object) -> "BallScoreNet":
         """Build the network for a layout ``*ball0:2,class0:1,*ball1:2,class1:1,...``.
 
         The layout fixes nothing in the network (N is read at run time); it is checked
@@ -242,37 +241,19 @@ class BallScoreNet(nn.Module):
         return (h / std[:, None, None]).reshape(batch, 2 * n)
 
 
-def parse_ball_layout(layout: str) -> int:
-    """Check a ball layout signature and return its number of balls N.
-
-    The signature must be ``*ball{i}:2,class{i}:1`` repeated for i = 0..N-1 (N >= 1).
-    """
-    if not isinstance(layout, str) or not layout.strip():
-        raise InvalidInputError(f"layout must be a non-empty string, got {layout!r}")
-    parts = [part.strip() for part in layout.split(",")]
-    if len(parts) % 2:
+def parse_ball_layout(layout: str | StateLayout) -> int:
+    """Check a ball layout (``*ball{i}:2,class{i}:1`` for i = 0..N-1, N >= 1) and return
+    its number of balls N."""
+    parsed = layout if isinstance(layout, StateLayout) else StateLayout.parse(layout)
+    expected = StateLayout.parse(ball_layout(len(parsed.segments) // 2 or 1))
+    if parsed.segments != expected.segments:
         raise InvalidInputError(
-            f"ball layout {layout!r} has {len(parts)} segments; expected pairs "
-            "'*ball<i>:2,class<i>:1'"
+            f"ball layout {parsed.signature!r} is not '*ball<i>:2,class<i>:1' repeated for "
+            "i = 0..N-1"
         )
-    for k in range(0, len(parts), 2):
-        i = k // 2
-        ball = _BALL_SEGMENT.match(parts[k])
-        cls_ = _CLASS_SEGMENT.match(parts[k + 1])
-        if ball is None or int(ball.group(1)) != i or ball.group(1) != str(i):
-            raise InvalidInputError(
-                f"segment {parts[k]!r} of ball layout {layout!r} should be '*ball{i}:2'"
-            )
-        if int(ball.group(2)) != 2:
-            raise InvalidInputError(
-                f"segment {parts[k]!r} of ball layout {layout!r} must have width 2 (x, y)"
-            )
-        if cls_ is None or cls_.group(1) != str(i):
-            raise InvalidInputError(
-                f"segment {parts[k + 1]!r} of ball layout {layout!r} should be 'class{i}:1'"
-            )
-        if int(cls_.group(2)) != 1:
-            raise InvalidInputError(
-                f"segment {parts[k + 1]!r} of ball layout {layout!r} must have width 1"
-            )
-    return len(parts) // 2
+    return len(parsed.segments) // 2
+
+
+@register_network("ball-gnn")
+def _ball_gnn(layout: str | StateLayout, kind: str, **options: object) -> nn.Module:
+    return BallScoreNet.from_layout(layout, kind, **options)
