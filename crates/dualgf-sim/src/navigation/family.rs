@@ -73,7 +73,7 @@ impl Family for Navigation {
         group: usize,
         seed: u64,
     ) -> SimResult<ExampleSet> {
-        if group == 0 || count % group != 0 {
+        if group == 0 || !count.is_multiple_of(group) {
             return Err(SimError::out_of_range(
                 "count",
                 &format!("a positive multiple of the examples per layout ({group})"),
