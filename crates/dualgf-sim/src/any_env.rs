@@ -3,6 +3,7 @@
 
 use std::sync::Arc;
 
+use crate::balls::Balls;
 use crate::navigation::Navigation;
 use crate::{
     BatchTransition, ExampleSet, Family, FamilyEnv, SceneArrays, SimError, SimResult, StateLayout,
@@ -21,6 +22,11 @@ macro_rules! with_family_env {
                 type $family = $crate::navigation::Navigation;
                 $body
             }
+            $crate::AnyVecEnv::Balls($env) => {
+                #[allow(unused)]
+                type $family = $crate::balls::Balls;
+                $body
+            }
         }
     };
 }
@@ -34,13 +40,17 @@ macro_rules! with_family_named {
                 type $family = Navigation;
                 $body
             }
+            n if n == Balls::NAME => {
+                type $family = Balls;
+                $body
+            }
             other => Err(unknown_family(other)),
         }
     };
 }
 
 /// The public names of every family.
-pub const FAMILIES: &[&str] = &[Navigation::NAME];
+pub const FAMILIES: &[&str] = &[Navigation::NAME, Balls::NAME];
 
 fn unknown_family(name: &str) -> SimError {
     SimError::UnknownTask {
@@ -54,7 +64,7 @@ pub fn all_tasks() -> Vec<(&'static str, &'static str)> {
     fn of<F: Family>() -> impl Iterator<Item = (&'static str, &'static str)> {
         F::tasks().iter().map(|t| (F::NAME, F::task_name(*t)))
     }
-    of::<Navigation>().collect()
+    of::<Navigation>().chain(of::<Balls>()).collect()
 }
 
 /// The family a task belongs to.
@@ -127,7 +137,7 @@ pub fn decode_states(task: &str, states: &[f32]) -> SimResult<SceneArrays> {
         let t = F::task_from_name(task)?;
         let config = <F as Family>::Config::default();
         let d = F::layout(&config, t).dim();
-        if states.len() % d != 0 {
+        if !states.len().is_multiple_of(d) {
             return Err(SimError::shape("states", format!("(N, {d})"), states.len()));
         }
         let scenes: Vec<_> = states.chunks_exact(d).map(|row| F::decode(&config, row)).collect();
@@ -139,6 +149,8 @@ pub fn decode_states(task: &str, states: &[f32]) -> SimResult<SceneArrays> {
 pub enum AnyVecEnv {
     /// Navigation and Tracking.
     Navigation(VecEnv<crate::navigation::NavigationEnv>),
+    /// Ball Rearrangement (Circling, Clustering, Circling + Clustering).
+    Balls(VecEnv<crate::balls::BallEnv>),
 }
 
 fn build<F: Family>(task: &str, num_envs: usize, seed: u64) -> SimResult<VecEnv<F::Env>> {
@@ -161,6 +173,7 @@ impl AnyVecEnv {
             f if f == Navigation::NAME => Ok(AnyVecEnv::Navigation(build::<Navigation>(
                 task, num_envs, seed,
             )?)),
+            f if f == Balls::NAME => Ok(AnyVecEnv::Balls(build::<Balls>(task, num_envs, seed)?)),
             other => Err(unknown_family(other)),
         }
     }

@@ -9,15 +9,20 @@
 //! same arrays on any machine and any thread count.
 //!
 //! Tasks are grouped in *families* ([`Family`]): tasks that share a world, a scene type, a
-//! state layout rule and samplers. Implemented: *Navigation (static / dynamic)* and
-//! *Tracking* (App. A.1 of the DualGF paper), in [`navigation`]. [`AnyVecEnv`] holds a
-//! batch of any family's environments, so bindings are written once; [`StateLayout`] says
-//! which entries are the agent part (not necessarily the leading ones) and how many objects
-//! a scene holds; [`ContactCounter`] is the one collision-counting rule.
+//! state layout rule and samplers. Implemented (App. A of the DualGF paper):
+//! - *Navigation (static / dynamic)* and *Tracking* (A.1), in [`navigation`];
+//! - *Ball Rearrangement*: *Circling*, *Clustering* and *Circling + Clustering* (A.2), in
+//!   [`balls`].
+//!
+//! [`AnyVecEnv`] holds a batch of any family's environments, so bindings are written once;
+//! [`StateLayout`] says which entries are the agent part (not necessarily the leading ones)
+//! and how many objects a scene holds; [`ContactCounter`] is the one collision-counting
+//! rule.
 
 #![warn(missing_docs)]
 
 mod any_env;
+pub mod balls;
 pub mod contacts;
 pub mod environment;
 pub mod error;

@@ -1,0 +1,175 @@
+//! The episode logic of the ball rearrangement tasks.
+
+use std::sync::Arc;
+
+use rand::{RngExt, SeedableRng};
+
+use super::world::settle;
+use super::{BallConfig, BallScene, BallTask, BallWorld, encoding};
+use crate::seeding::Rng;
+use crate::{Environment, FamilyEnv, SimError, SimResult, StateLayout, Transition};
+
+/// One ball rearrangement environment (21 balls, App. A.2).
+///
+/// A reset draws every ball uniformly in the arena and removes overlaps by simulation
+/// ([`draw_initial_scene`]); a step sets every ball's velocity from the `2N`-dimensional
+/// action and runs the physics sub-steps, counting the ball pairs that touched. Episodes
+/// never terminate by themselves; they are truncated at the task's horizon.
+pub struct BallEnv {
+    config: Arc<BallConfig>,
+    task: BallTask,
+    layout: StateLayout,
+    rng: Rng,
+    classes: Vec<u8>,
+    world: BallWorld,
+    elapsed: usize,
+}
+
+impl BallEnv {
+    /// A new environment, reset with `seed`.
+    pub fn new(config: Arc<BallConfig>, task: BallTask, seed: u64) -> SimResult<Self> {
+        config.validate()?;
+        let mut rng = Rng::seed_from_u64(seed);
+        let scene = draw_initial_scene(&config, config.num_balls(), &mut rng)?;
+        let world = BallWorld::new(&config, &scene.positions, &scene.classes);
+        Ok(BallEnv {
+            layout: encoding::layout(config.num_balls()),
+            config,
+            task,
+            rng,
+            classes: scene.classes,
+            world,
+            elapsed: 0,
+        })
+    }
+
+    /// The task.
+    pub fn task(&self) -> BallTask {
+        self.task
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &BallConfig {
+        &self.config
+    }
+
+    /// Ball centres, in metres.
+    pub fn positions(&self) -> &[[f32; 2]] {
+        self.world.positions()
+    }
+
+    /// Ball classes.
+    pub fn classes(&self) -> &[u8] {
+        &self.classes
+    }
+
+    /// The physics world.
+    pub fn world(&self) -> &BallWorld {
+        &self.world
+    }
+
+    fn start(&mut self, scene: BallScene) {
+        self.world = BallWorld::new(&self.config, &scene.positions, &scene.classes);
+        self.classes = scene.classes;
+        self.elapsed = 0;
+    }
+
+    /// The reward of the state reached: 0 for now.
+    ///
+    /// This is the hook for a task reward; the pseudo-likelihood metrics of App. B.1 are
+    /// computed separately by the planner core from the states.
+    fn reward(&self) -> f32 {
+        0.0
+    }
+}
+
+/// `n` ball positions drawn as EbOR's random reset: each coordinate uniform in
+/// `±wall_bound`, then clipped to `±position_scale` (so ≈ 8 % of coordinates land on the
+/// clip line, as in the reference).
+pub fn draw_uniform_positions(config: &BallConfig, n: usize, rng: &mut Rng) -> Vec<[f32; 2]> {
+    let (b, s) = (config.wall_bound, config.position_scale());
+    (0..n)
+        .map(|_| {
+            [
+                rng.random_range(-b..=b).clamp(-s, s),
+                rng.random_range(-b..=b).clamp(-s, s),
+            ]
+        })
+        .collect()
+}
+
+/// An initial scene of `n` balls: uniform positions ([`draw_uniform_positions`]), classes
+/// in class-major order, then overlap removal by simulation.
+pub fn draw_initial_scene(config: &BallConfig, n: usize, rng: &mut Rng) -> SimResult<BallScene> {
+    let classes = config.classes(n);
+    let positions = settle(config, draw_uniform_positions(config, n, rng), &classes)?;
+    Ok(BallScene { positions, classes })
+}
+
+impl FamilyEnv for BallEnv {
+    type Scene = BallScene;
+
+    /// The current scene, with every ball where it is now.
+    fn scene(&self) -> BallScene {
+        BallScene {
+            positions: self.world.positions().to_vec(),
+            classes: self.classes.clone(),
+        }
+    }
+
+    /// Starts an episode in a given scene (validated first, never changed: overlapping
+    /// balls are refused, not separated). It must hold as many balls as the layout.
+    fn reset_to_scene(&mut self, scene: BallScene, seed: Option<u64>) -> SimResult<()> {
+        scene.validate(&self.config)?;
+        let n = self.config.num_balls();
+        if scene.len() != n {
+            return Err(SimError::InvalidScene(format!(
+                "the scene has {} balls; this task's state layout has {n}",
+                scene.len()
+            )));
+        }
+        if let Some(seed) = seed {
+            self.rng = Rng::seed_from_u64(seed);
+        }
+        self.start(scene);
+        Ok(())
+    }
+}
+
+impl Environment for BallEnv {
+    fn layout(&self) -> &StateLayout {
+        &self.layout
+    }
+
+    fn action_dim(&self) -> usize {
+        2 * self.config.num_balls()
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> SimResult<()> {
+        if let Some(seed) = seed {
+            self.rng = Rng::seed_from_u64(seed);
+        }
+        let scene = draw_initial_scene(&self.config, self.config.num_balls(), &mut self.rng)?;
+        self.start(scene);
+        Ok(())
+    }
+
+    fn observe(&self, out: &mut [f32]) {
+        encoding::encode(&self.config, self.world.positions(), &self.classes, out);
+    }
+
+    fn step(&mut self, action: &[f32]) -> Transition {
+        let collisions = self.world.step(action);
+        self.elapsed += 1;
+        Transition {
+            reward: self.reward(),
+            collisions,
+            terminated: false,
+            truncated: self.elapsed >= self.config.horizon(self.task),
+        }
+    }
+
+    fn elapsed(&self) -> usize {
+        self.elapsed
+    }
+}
