@@ -16,6 +16,8 @@ impl Family for Balls {
 
     const NAME: &'static str = "balls";
 
+    const SCENE_ARRAYS: &'static [&'static str] = &["positions", "classes"];
+
     fn tasks() -> &'static [BallTask] {
         &BallTask::ALL
     }
