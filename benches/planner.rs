@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use _core::planning::PyFields;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use dualgf_core::baselines::{PrmConfig, PrmPlanner, PrmPlannerConfig};
-use dualgf_core::{DualGfConfig, LambdaRule, run_dualgf, run_policies};
+use dualgf_core::{DualGfConfig, LambdaRule, StepNorm, run_dualgf, run_policies};
 use dualgf_sim::navigation::{NavigationConfig, NavigationEnv, NavigationTask};
 use dualgf_sim::{Environment, VecEnv};
 use pyo3::prelude::*;
@@ -47,6 +47,7 @@ fn load_fields(task: NavigationTask) -> PyResult<(PyFields, DualGfConfig)> {
             c_prime: params.getattr("c_prime")?.extract()?,
             lambda_grad_clip: params.getattr("lambda_grad_clip")?.extract()?,
             rule: LambdaRule::Adaptive,
+            step_norm: StepNorm::Euclidean,
         };
         Ok((
             PyFields::new(target.unbind(), support.unbind(), 24, 2),

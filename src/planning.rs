@@ -1,11 +1,13 @@
 //! Bindings of the planner loops: Python callables as the score fields.
 
 use dualgf_core::baselines::{
-    BatchReport, PotentialField, PotentialFieldConfig, PrmConfig, PrmPlanner, PrmPlannerConfig,
+    BatchReport, Infeasible, Orca, OrcaConfig, PotentialField, PotentialFieldConfig, PrmConfig,
+    PrmPlanner, PrmPlannerConfig,
 };
 use dualgf_core::metrics::EpisodeMetrics;
 use dualgf_core::{
-    DualGfConfig, EnvPolicy, FieldPair, LambdaRule, RolloutRecord, run_dualgf, run_policies,
+    DualGfConfig, EnvPolicy, FieldPair, LambdaRule, RolloutRecord, StepNorm, run_dualgf,
+    run_policies, run_targf_orca,
 };
 use dualgf_sim::navigation::NavigationEnv;
 use dualgf_sim::{VecEnv as SimVecEnv, with_family_env};
@@ -23,7 +25,9 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_dualgf_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(run_prm_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(run_potential_field_rollout, m)?)?;
+    m.add_function(wrap_pyfunction!(run_targf_orca_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(summarize_episodes, m)?)?;
+    m.add_function(wrap_pyfunction!(ball_likelihoods, m)?)?;
     Ok(())
 }
 
@@ -34,7 +38,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// their outputs in place.
 pub struct PyFields {
     target: Py<PyAny>,
-    support: Py<PyAny>,
+    support: Option<Py<PyAny>>,
     dim: usize,
     agent_dim: usize,
 }
@@ -45,7 +49,17 @@ impl PyFields {
     pub fn new(target: Py<PyAny>, support: Py<PyAny>, dim: usize, agent_dim: usize) -> Self {
         PyFields {
             target,
-            support,
+            support: Some(support),
+            dim,
+            agent_dim,
+        }
+    }
+
+    /// A target field alone (for planners that never ask for the support field).
+    pub fn target_only(target: Py<PyAny>, dim: usize, agent_dim: usize) -> Self {
+        PyFields {
+            target,
+            support: None,
             dim,
             agent_dim,
         }
@@ -110,7 +124,10 @@ impl FieldPair for PyFields {
             let out = self.target.bind(py).call1((input.clone(),))?;
             self.read_output("target", &out, batch, target)?;
             if let Some(support) = support {
-                let out = self.support.bind(py).call1((input,))?;
+                let field = self.support.as_ref().ok_or_else(|| {
+                    FieldOutputError::new_err("this planner was given no support field")
+                })?;
+                let out = field.bind(py).call1((input,))?;
                 self.read_output("support", &out, batch, support)?;
             }
             Ok(())
@@ -144,7 +161,7 @@ pub fn record_dict(py: Python<'_>, r: RolloutRecord) -> PyResult<Bound<'_, PyDic
 /// propagates unchanged; the loop stops cleanly at that step.
 #[pyfunction]
 #[pyo3(signature = (env, target, support, *, steps, v_max, lambda0,
-                    mu_lambda, c_prime, lambda_grad_clip, rule_name))]
+                    mu_lambda, c_prime, lambda_grad_clip, rule_name, step_norm="l2"))]
 #[allow(clippy::too_many_arguments)]
 fn run_dualgf_rollout<'py>(
     py: Python<'py>,
@@ -158,6 +175,7 @@ fn run_dualgf_rollout<'py>(
     c_prime: f32,
     lambda_grad_clip: f32,
     rule_name: &str,
+    step_norm: &str,
 ) -> CoreResult<Bound<'py, PyDict>> {
     let config = DualGfConfig {
         v_max,
@@ -166,6 +184,7 @@ fn run_dualgf_rollout<'py>(
         c_prime,
         lambda_grad_clip,
         rule: LambdaRule::from_name(rule_name).map_err(invalid_input)?,
+        step_norm: StepNorm::from_name(step_norm).map_err(invalid_input)?,
     };
     let layout = env.inner.layout();
     let mut fields = PyFields::new(target, support, layout.dim(), layout.agent_dim());
@@ -259,6 +278,48 @@ fn run_potential_field_rollout<'py>(
     run_baseline(py, inner, &mut policies, steps)
 }
 
+/// Runs TarGF(ORCA) (App. C.3) on a Ball Rearrangement batch for `steps` steps, calling
+/// `target` once per step on the whole batch.
+#[pyfunction]
+#[pyo3(signature = (env, target, *, steps, neighbours, time_horizon, radius, max_speed,
+                    least_violation))]
+#[allow(clippy::too_many_arguments)]
+fn run_targf_orca_rollout<'py>(
+    py: Python<'py>,
+    mut env: PyRefMut<'py, VecEnv>,
+    target: Py<PyAny>,
+    steps: usize,
+    neighbours: usize,
+    time_horizon: f32,
+    radius: f32,
+    max_speed: f32,
+    least_violation: bool,
+) -> CoreResult<Bound<'py, PyDict>> {
+    let family = env.inner.family();
+    let inner = env.inner.as_balls_mut().ok_or_else(|| {
+        unsupported(format!(
+            "planner \"targf-orca\" plans for the balls family only, not {family:?}"
+        ))
+    })?;
+    let dt = inner.envs()[0].config().dt;
+    let orca = Orca::new(OrcaConfig {
+        neighbours,
+        time_horizon,
+        dt,
+        radius,
+        max_speed,
+        infeasible: if least_violation {
+            Infeasible::LeastViolation
+        } else {
+            Infeasible::ZeroVelocity
+        },
+    })?;
+    let layout = inner.layout();
+    let mut fields = PyFields::target_only(target, layout.dim(), layout.agent_dim());
+    let record = py.detach(|| run_targf_orca(inner, &mut fields, &orca, steps))?;
+    Ok(record_dict(py, record)?)
+}
+
 /// TRS, SR, TR and ACN (§5.2, App. D.10) of episodes given `rewards` and `collisions`
 /// `(T, B)`.
 #[pyfunction]
@@ -278,4 +339,19 @@ fn summarize_episodes<'py>(
     dict.set_item("acn", summary.acn)?;
     dict.set_item("episodes", summary.episodes)?;
     Ok(dict)
+}
+
+/// The pseudo-likelihood of ball task `task` (App. B.1) of each state of `states` `(N, d)`.
+#[pyfunction]
+fn ball_likelihoods<'py>(
+    py: Python<'py>,
+    task: &str,
+    states: &Bound<'py, PyAny>,
+) -> CoreResult<Bound<'py, numpy::PyArrayDyn<f64>>> {
+    let task_id = dualgf_sim::balls::BallTask::from_name(task)?;
+    let d = dualgf_sim::task_layout(task)?.dim();
+    let view = f32_array("states", states, &[None, Some(d)])?;
+    let rows = view.as_slice()?;
+    let values = py.detach(|| dualgf_core::metrics::task_likelihoods(task_id, rows, d));
+    Ok(to_numpy(py, &[values.len()], values)?)
 }

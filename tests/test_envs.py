@@ -25,8 +25,8 @@ def test_gymnasium_make_vec() -> None:
     assert obs.shape == (3, 24)
 
 
-def _actions(rng: np.random.Generator, n: int, v_max: float) -> np.ndarray:
-    return rng.uniform(-v_max, v_max, size=(n, 2)).astype(np.float32)
+def _actions(rng: np.random.Generator, n: int, v_max: float, dim: int = 2) -> np.ndarray:
+    return rng.uniform(-v_max, v_max, size=(n, dim)).astype(np.float32)
 
 
 @pytest.mark.parametrize("task", dualgf.TASKS)
@@ -34,16 +34,17 @@ def test_batched_and_single_envs_agree_step_by_step(task: str) -> None:
     """Env i of a vector env reset with seed s is a single env reset with s + i, through an
     autoreset at the horizon."""
     num_envs, index, seed = 6, 4, 123
-    vec = NavigationVectorEnv(task, num_envs)
-    single = NavigationEnv(task)
+    vec = dualgf.DualGFVectorEnv(task, num_envs)
+    single = dualgf.DualGFEnv(task)
     obs_v, _ = vec.reset(seed=seed)
     obs_s, _ = single.reset(seed=seed + index)
     np.testing.assert_array_equal(obs_v[index], obs_s)
     rng = np.random.default_rng(0)
     horizon = vec.task_info.horizon
     single_done = False
+    dim = vec.single_action_space.shape[0]
     for step in range(horizon + 20):
-        actions = _actions(rng, num_envs, vec.task_info.v_max)
+        actions = _actions(rng, num_envs, vec.task_info.v_max, dim)
         obs_v, rew_v, term_v, trunc_v, info_v = vec.step(actions)
         if single_done:
             # Next-step autoreset: the vector env reset this env and ignored its action.

@@ -108,7 +108,7 @@ def test_every_planner_starts_from_the_same_initial_states() -> None:
         p: plan(
             "navigation-dynamic", planner=p, horizon=2, num_episodes=5, seed=7, fields=ANALYTIC
         ).states[0]
-        for p in dualgf.planners.PLANNERS
+        for p in dualgf.family_of("navigation-dynamic").planners
     }
     for s in starts.values():
         np.testing.assert_array_equal(s, starts["prm"])

@@ -67,7 +67,9 @@ def run_dualgf_rollout(
     c_prime: float,
     lambda_grad_clip: float,
     rule_name: str,
+    step_norm: str = "l2",
 ) -> dict[str, np.ndarray]: ...
+def ball_likelihoods(task: str, states: F32) -> npt.NDArray[np.float64]: ...
 def run_prm_rollout(
     env: VecEnv,
     *,

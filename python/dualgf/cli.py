@@ -38,13 +38,13 @@ def _sample(args: argparse.Namespace) -> None:
 
 def _train(args: argparse.Namespace) -> None:
     from dualgf.examples import load_examples
+    from dualgf.families import family_of
     from dualgf.fields import train_field_from_examples
-    from dualgf.tasks import get_task
 
     examples = load_examples(args.examples)
     result = train_field_from_examples(
         examples,
-        task=get_task(examples.task).family,
+        task=family_of(examples.task).field_task(examples.task, examples.kind),
         seed=args.seed,
         steps=args.steps,
         batch_size=args.batch_size,
@@ -146,7 +146,9 @@ def build_parser() -> argparse.ArgumentParser:
     sample.add_argument("--task", choices=TASKS, default="navigation-dynamic")
     sample.add_argument("--count", type=int, default=100_000, help="target / initial count")
     sample.add_argument("--layouts", type=int, default=200, help="support: layouts")
-    sample.add_argument("--per-layout", type=int, default=1000, help="support: agents each")
+    sample.add_argument(
+        "--per-layout", type=int, default=None, help="support: states per layout (family's)"
+    )
     sample.add_argument("--seed", type=int, default=0)
     sample.add_argument("--out", required=True)
     sample.set_defaults(run=_sample)

@@ -33,7 +33,8 @@ _SEED_RANGE = 2**63
 
 
 def _spaces(info: TaskInfo) -> tuple[spaces.Box, spaces.Box]:
-    obs = spaces.Box(-1.0, 1.0, shape=(info.layout.dim,), dtype=np.float32)
+    low, high = get_family(info.family).observation_bounds(info)
+    obs = spaces.Box(low, high, dtype=np.float32)
     act = spaces.Box(-info.v_max, info.v_max, shape=(info.layout.agent_dim,), dtype=np.float32)
     return obs, act
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from dualgf.families import family_of
 from dualgf.planning import PlanResult
 from dualgf.plotting import draw_field, draw_scene, field_grid, save_figure
 from dualgf.tasks import get_task
@@ -135,11 +136,11 @@ def plot_trajectories(
     task: str, path: str | os.PathLike[str], *, seed: int = 0, episodes: int = 3
 ) -> Path:
     """Every planner's trajectory on the same ``episodes`` initial scenes."""
-    from dualgf.planners import PLANNERS
     from dualgf.planning import plan
 
     info = get_task(task)
-    results = {p: plan(task, planner=p, num_episodes=episodes, seed=seed) for p in PLANNERS}
+    planners = family_of(task).planners
+    results = {p: plan(task, planner=p, num_episodes=episodes, seed=seed) for p in planners}
     fig, axes = plt.subplots(1, episodes, figsize=(5 * episodes, 5.4), squeeze=False)
     first = next(iter(results.values()))
     for i, ax in enumerate(axes[0]):

@@ -16,11 +16,19 @@ __all__ = [
     "DualGFParams",
     "PRMParams",
     "PotentialFieldParams",
+    "TarGFORCAParams",
     "default_params",
 ]
 
 #: Every planner ``dualgf.plan`` runs. The first three are DualGF and its ablations (§6.2).
-PLANNERS: tuple[str, ...] = ("dualgf", "dualgf-wo-sup", "dualgf-fixed", "prm", "potential-field")
+PLANNERS: tuple[str, ...] = (
+    "dualgf",
+    "dualgf-wo-sup",
+    "dualgf-fixed",
+    "prm",
+    "potential-field",
+    "targf-orca",
+)
 
 LambdaRule = Literal["adaptive", "fixed", "zero"]
 
@@ -35,6 +43,9 @@ class DualGFParams:
         mu_lambda: step size μ_λ of the λ update. Paper §4.1: 0.01.
         lambda_grad_clip: the λ update's gradient is clipped to ±this (App. D.7).
         rule: ``"adaptive"`` (Eq. 12), ``"fixed"`` (λ ≡ λ_0) or ``"zero"`` (λ ≡ 0).
+        step_norm: ``"l2"``: the controller of Eq. 11, ``v_max · g / ‖g‖₂`` over the joint
+            agent state (paper); ``"inf"``: the TarGF/EbOR reference code's scaling, the
+            largest component of the command at ``v_max``.
     """
 
     lambda0: float
@@ -42,12 +53,15 @@ class DualGFParams:
     mu_lambda: float = 0.01
     lambda_grad_clip: float = 10.0
     rule: LambdaRule = "adaptive"
+    step_norm: Literal["l2", "inf"] = "l2"
 
     def __post_init__(self) -> None:
         for name in ("lambda0", "c_prime", "mu_lambda", "lambda_grad_clip"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise DTypeError(f"{name} must be a number, got {value!r}")
+        if self.step_norm not in ("l2", "inf"):
+            raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {self.step_norm!r}")
         if self.rule not in ("adaptive", "fixed", "zero"):
             raise InvalidInputError(
                 f"rule must be 'adaptive', 'fixed' or 'zero', got {self.rule!r}"
@@ -85,7 +99,33 @@ class PotentialFieldParams:
     q_star: float = 0.1
 
 
-def default_params(planner: str, task: str) -> DualGFParams | PRMParams | PotentialFieldParams:
+@dataclass(frozen=True)
+class TarGFORCAParams:
+    """TarGF(ORCA) (App. C.3): the target gradient as ORCA's preferred velocities.
+
+    Attributes:
+        neighbours: nearest neighbours each ball avoids. Paper C.3: 2.
+        time_horizon: ORCA's τ, seconds. Paper C.3: 0.1 (the reference code uses 0.2).
+        radius: ORCA's disc radius, metres. Paper C.3: 1.1 × the ball radius (0.025 m).
+        infeasible: ``"zero"`` (the reference code: velocity 0 when the half-planes leave
+            no solution) or ``"least-violation"`` (RVO2's fallback).
+    """
+
+    neighbours: int = 2
+    time_horizon: float = 0.1
+    radius: float = 1.1 * 0.025
+    infeasible: Literal["zero", "least-violation"] = "zero"
+
+    def __post_init__(self) -> None:
+        if self.infeasible not in ("zero", "least-violation"):
+            raise InvalidInputError(
+                f"infeasible must be 'zero' or 'least-violation', got {self.infeasible!r}"
+            )
+
+
+def default_params(
+    planner: str, task: str
+) -> DualGFParams | PRMParams | PotentialFieldParams | TarGFORCAParams:
     """The default settings of ``planner`` on ``task`` (each family keeps its own, with
     how they were chosen)."""
     from dualgf.families import family_of

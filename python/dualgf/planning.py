@@ -21,6 +21,7 @@ from dualgf.planners import (
     DualGFParams,
     PotentialFieldParams,
     PRMParams,
+    TarGFORCAParams,
     default_params,
 )
 from dualgf.tasks import TaskInfo, get_task
@@ -197,7 +198,7 @@ def plan(
     planner: str = "dualgf",
     task: str | None = None,
     fields: Sequence[FieldLike] | None = None,
-    params: DualGFParams | PRMParams | PotentialFieldParams | None = None,
+    params: DualGFParams | PRMParams | PotentialFieldParams | TarGFORCAParams | None = None,
     horizon: int | None = None,
     num_episodes: int = 1,
     seed: int = 0,
@@ -266,6 +267,7 @@ def plan(
             c_prime=float(params.c_prime),
             lambda_grad_clip=float(params.lambda_grad_clip),
             rule_name=params.rule,
+            step_norm=params.step_norm,
         )
     elif planner == "prm":
         if not isinstance(params, PRMParams):
@@ -279,6 +281,25 @@ def plan(
             seed=seed,
         )
         details["planning"] = record.pop("planning")
+    elif planner == "targf-orca":
+        if not isinstance(params, TarGFORCAParams):
+            raise DTypeError(
+                f"planner 'targf-orca' takes TarGFORCAParams, got {type(params).__name__}"
+            )
+        target, _ = _fields(fields, info)
+        if hasattr(target, "warm_up"):
+            target.warm_up(env.num_envs)
+        details["fields"] = {"target": getattr(target, "metadata", repr(target))}
+        record = _core.run_targf_orca_rollout(
+            env,
+            target,
+            steps=steps,
+            neighbours=check_count(params.neighbours, "neighbours"),
+            time_horizon=float(params.time_horizon),
+            radius=float(params.radius),
+            max_speed=info.v_max,
+            least_violation=params.infeasible == "least-violation",
+        )
     else:
         if not isinstance(params, PotentialFieldParams):
             raise DTypeError(

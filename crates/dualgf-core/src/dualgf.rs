@@ -50,6 +50,35 @@ impl LambdaRule {
     }
 }
 
+/// How the dual gradient becomes a step of fixed size (the controller of Eq. 11).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StepNorm {
+    /// Eq. 8 / 11: `v_max · g / ‖g‖₂` over the joint agent state (the paper's rule; with 21
+    /// balls each ball moves at about `v_max / √21`).
+    #[default]
+    Euclidean,
+    /// The TarGF/EbOR reference code's rule: `v_max · g / max_k |g_k|`, so the largest
+    /// component of the joint command is exactly `v_max` (reference-environments.md §3).
+    LargestComponent,
+}
+
+impl StepNorm {
+    /// Every norm with its public name.
+    pub const NAMES: [(&'static str, StepNorm); 2] = [
+        ("l2", StepNorm::Euclidean),
+        ("inf", StepNorm::LargestComponent),
+    ];
+
+    /// Looks a norm up by its public name (`l2`, `inf`).
+    pub fn from_name(name: &str) -> Result<Self, String> {
+        Self::NAMES
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, r)| *r)
+            .ok_or_else(|| format!("step norm must be 'l2' or 'inf', got {name:?}"))
+    }
+}
+
 /// Settings of the DualGF planner.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DualGfConfig {
@@ -66,6 +95,8 @@ pub struct DualGfConfig {
     pub lambda_grad_clip: f32,
     /// How λ evolves.
     pub rule: LambdaRule,
+    /// How the dual gradient is scaled to a step.
+    pub step_norm: StepNorm,
 }
 
 impl DualGfConfig {
@@ -117,12 +148,27 @@ pub fn dual_step(
     length: f32,
     delta: &mut [f32],
 ) -> f32 {
+    dual_step_with(g_tar, g_sup, lambda, length, StepNorm::Euclidean, delta)
+}
+
+/// [`dual_step`] with the norm `step_norm` in place of `‖·‖₂`.
+pub fn dual_step_with(
+    g_tar: &[f32],
+    g_sup: Option<&[f32]>,
+    lambda: f32,
+    length: f32,
+    step_norm: StepNorm,
+    delta: &mut [f32],
+) -> f32 {
     let mut g = DVectorViewMut::from_slice(delta, g_tar.len());
     g.copy_from(&DVectorView::from_slice(g_tar, g_tar.len()));
     if let Some(g_sup) = g_sup {
         g.axpy(lambda, &DVectorView::from_slice(g_sup, g_sup.len()), 1.0);
     }
-    let norm = g.norm();
+    let norm = match step_norm {
+        StepNorm::Euclidean => g.norm(),
+        StepNorm::LargestComponent => g.amax(),
+    };
     if norm > ZERO_GRADIENT && norm.is_finite() {
         g.scale_mut(length / norm);
         norm
@@ -179,7 +225,14 @@ impl DualGfState {
             let sup = g_sup.map(|g| &g[rows.clone()]);
             // Controller (Eq. 11): a = (s_{t+1} − s_t)/Δt with ε = v_max·Δt, that is the
             // dual step of length v_max instead of ε: a = v_max · g_dual / ‖g_dual‖.
-            dual_step(&g_tar[rows], sup, self.lambda[i], config.v_max, action);
+            dual_step_with(
+                &g_tar[rows],
+                sup,
+                self.lambda[i],
+                config.v_max,
+                config.step_norm,
+                action,
+            );
         }
     }
 
@@ -222,6 +275,7 @@ mod tests {
             c_prime: 8.0,
             lambda_grad_clip: 100.0,
             rule,
+            step_norm: StepNorm::Euclidean,
         }
     }
 

@@ -16,8 +16,10 @@ pub mod field;
 pub mod metrics;
 pub mod policies;
 pub mod rollout;
+pub mod targf_orca;
 
-pub use dualgf::{DualGfConfig, DualGfState, LambdaRule};
+pub use dualgf::{DualGfConfig, DualGfState, LambdaRule, StepNorm};
 pub use error::PlanError;
 pub use field::{FieldPair, FnFields};
 pub use rollout::{EnvPolicy, RolloutRecord, StepTimes, run_dualgf, run_policies};
+pub use targf_orca::run_targf_orca;

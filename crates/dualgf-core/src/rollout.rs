@@ -49,7 +49,7 @@ pub struct RolloutRecord {
 }
 
 impl RolloutRecord {
-    fn new<E: Environment>(env: &VecEnv<E>, steps: usize) -> Self {
+    pub(crate) fn new<E: Environment>(env: &VecEnv<E>, steps: usize) -> Self {
         let (b, d, a) = (env.num_envs(), env.layout().dim(), env.action_dim());
         // Reserve for at most a few horizons up front; longer rollouts grow as they go.
         let steps = steps.min(RESERVE_STEPS);
@@ -69,7 +69,7 @@ impl RolloutRecord {
         }
     }
 
-    fn push_step<E: Environment>(
+    pub(crate) fn push_step<E: Environment>(
         &mut self,
         env: &mut VecEnv<E>,
         actions: &[f32],
@@ -95,7 +95,7 @@ impl RolloutRecord {
 }
 
 /// Checks a field's output: finite everywhere.
-fn check_output<E>(
+pub(crate) fn check_output<E>(
     which: &'static str,
     values: &[f32],
     agent_dim: usize,
@@ -231,6 +231,7 @@ mod tests {
             c_prime: 1.0,
             lambda_grad_clip: 10.0,
             rule,
+            step_norm: crate::StepNorm::Euclidean,
         }
     }
 

@@ -189,9 +189,17 @@ impl AnyVecEnv {
     }
 
     /// The Navigation batch, if this is one (for the planners that need its geometry).
-    #[allow(irrefutable_let_patterns)]
     pub fn as_navigation_mut(&mut self) -> Option<&mut VecEnv<crate::navigation::NavigationEnv>> {
         if let AnyVecEnv::Navigation(e) = self {
+            Some(e)
+        } else {
+            None
+        }
+    }
+
+    /// The Ball Rearrangement batch, if this is one.
+    pub fn as_balls_mut(&mut self) -> Option<&mut VecEnv<crate::balls::BallEnv>> {
+        if let AnyVecEnv::Balls(e) = self {
             Some(e)
         } else {
             None

@@ -14,13 +14,14 @@ from __future__ import annotations
 from dualgf.errors import UnknownTaskError
 from dualgf.tasks import get_task
 
+from .balls import BALLS
 from .base import TaskFamily
 from .navigation import NAVIGATION
 
 __all__ = ["FAMILIES", "TaskFamily", "family_of", "get_family"]
 
 #: Every family, by name (the one table new families are added to).
-FAMILIES: dict[str, TaskFamily] = {family.name: family for family in (NAVIGATION,)}
+FAMILIES: dict[str, TaskFamily] = {family.name: family for family in (NAVIGATION, BALLS)}
 
 
 def get_family(name: str) -> TaskFamily:

@@ -57,6 +57,16 @@ class TaskFamily(ABC):
         """File name of the field of ``kind`` that ships for ``task``."""
         return f"{self.name}-{kind}.pt"
 
+    def observation_bounds(self, info: TaskInfo) -> tuple[np.ndarray, np.ndarray]:
+        """Per-entry bounds of a state: ``[-1, 1]`` (normalised units) by default."""
+        dim = info.layout.dim
+        return np.full(dim, -1.0, dtype=np.float32), np.full(dim, 1.0, dtype=np.float32)
+
+    def field_task(self, task: str, kind: str) -> str:
+        """The task name a field of ``kind`` trained on ``task``'s examples records: the
+        family's name where its tasks share that field."""
+        return self.name
+
     def field_fits(self, field_layout: StateLayout, info: TaskInfo, kind: str) -> bool:
         """Whether a field made for ``field_layout`` reads ``info``'s states."""
         return field_layout == info.layout

@@ -422,6 +422,29 @@ fn mean_nearest_l1(from: &[[f64; 2]], to: &[[f64; 2]]) -> f64 {
     total / from.len() as f64
 }
 
+/// The pseudo-likelihood of `task` (App. B.1) of each normalised ball state in `states`
+/// (rows of `3N` values `[x, y, class]` per ball, as `dualgf_sim::balls::encoding` lays
+/// them out). Circling ignores the classes.
+pub fn task_likelihoods(task: dualgf_sim::balls::BallTask, states: &[f32], dim: usize) -> Vec<f64> {
+    use dualgf_sim::balls::BallTask;
+    use dualgf_sim::balls::encoding::BALL_WIDTH;
+    states
+        .chunks_exact(dim)
+        .map(|row| {
+            let (positions, classes): (Vec<[f32; 2]>, Vec<u8>) = row
+                .chunks_exact(BALL_WIDTH)
+                .map(|b| ([b[0], b[1]], b[2].round().clamp(0.0, 2.0) as u8))
+                .unzip();
+            let flat: Vec<f32> = positions.into_iter().flatten().collect();
+            match task {
+                BallTask::Circling => circling_likelihood(&flat),
+                BallTask::Clustering => clustering_likelihood(&flat, &classes),
+                BallTask::CirclingClustering => circling_clustering_likelihood(&flat, &classes),
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,0 +1,195 @@
+"""Ball Rearrangement (App. A.2): Circling, Clustering, Circling+Clustering.
+
+21 balls (3 classes × 7) in a walled 0.6 m × 0.6 m table; the planner moves all of them
+(the agent part is every ball's position, interleaved with its class label). The goal is
+a distribution, not a state: a circle anywhere, clusters by colour. The family's scene
+type (:class:`BallScene`), default planner settings, metrics (pseudo-likelihood, App. B.1;
+ACN over ball pairs; the relaxed SR of App. D.5) and pictures.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from dualgf import _core
+from dualgf._validation import as_float32
+from dualgf.errors import DTypeError, InvalidInputError
+from dualgf.layout import StateLayout
+from dualgf.planners import DualGFParams, TarGFORCAParams
+from dualgf.tasks import TaskInfo
+
+from .base import TaskFamily
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+    from dualgf.planning import PlanResult
+
+__all__ = ["BALLS", "BallFamily", "BallScene"]
+
+#: Colours of the three classes (red, green, blue as in EbOR).
+CLASS_COLORS: tuple[str, str, str] = ("#d62728", "#2ca02c", "#1f77b4")
+
+#: App. D.5: an episode succeeds with fewer than this many collisions (the paper reports
+#: SR over N; we report N = 10, 50 and 100 and pick none as "the" SR).
+SUCCESS_THRESHOLDS: tuple[int, ...] = (10, 50, 100)
+
+
+@dataclass(frozen=True)
+class BallScene:
+    """A ball scene: ``positions (n, 2)`` in metres and integer ``classes (n,)`` in 0..2.
+
+    Overlapping balls are refused (the overlap removal of App. A.2 applies to sampled
+    states only), as are balls outside the walls.
+    """
+
+    positions: np.ndarray
+    classes: np.ndarray
+
+    @classmethod
+    def from_mapping(cls, scene: Mapping[str, object]) -> BallScene:
+        """From ``{"positions": (n, 2), "classes": (n,)}``."""
+        if "positions" not in scene or "classes" not in scene:
+            raise InvalidInputError("a ball scene needs 'positions' (n, 2) and 'classes' (n,)")
+        return cls.of(scene["positions"], scene["classes"])
+
+    @classmethod
+    def of(cls, positions: object, classes: object) -> BallScene:
+        """A checked scene from arrays."""
+        pos = as_float32(positions, "positions", (None, 2))
+        labels = np.asarray(classes)
+        if not np.issubdtype(labels.dtype, np.integer):
+            raise DTypeError(f"classes must be integers, got dtype {labels.dtype}")
+        if labels.shape != (pos.shape[0],):
+            raise InvalidInputError(
+                f"classes must have shape ({pos.shape[0]},) to match positions, got {labels.shape}"
+            )
+        return cls(pos, labels.astype(np.int64))
+
+
+class BallFamily(TaskFamily):
+    """Circling, Clustering and Circling+Clustering."""
+
+    name = "balls"
+    network = "ball-gnn"
+    planners = ("dualgf", "dualgf-wo-sup", "dualgf-fixed", "targf-orca")
+    gym_ids: ClassVar[Mapping[str, str]] = {
+        "circling": "dualgf/Circling-v0",
+        "clustering": "dualgf/Clustering-v0",
+        "circling-clustering": "dualgf/CirclingClustering-v0",
+    }
+    support_group = 1
+    #: App. D.2: the support field is trained on 30 balls and used on 21.
+    support_any_count = True
+
+    def shipped_field(self, task: str, kind: str) -> str:
+        """A target field per task; one support field for the family."""
+        return f"{task}-target.pt" if kind == "target" else "balls-support.pt"
+
+    def observation_bounds(self, info: TaskInfo) -> tuple[np.ndarray, np.ndarray]:
+        """Positions in ``[-1, 1]``, class labels in ``[0, num_classes - 1]``."""
+        low = np.full(info.layout.dim, -1.0, dtype=np.float32)
+        high = np.full(info.layout.dim, 1.0, dtype=np.float32)
+        labels = np.ones(info.layout.dim, dtype=bool)
+        labels[info.layout.agent_columns] = False
+        low[labels] = 0.0
+        high[labels] = float(info.config["num_classes"]) - 1.0
+        return low, high
+
+    def field_task(self, task: str, kind: str) -> str:
+        """Targets differ per task; the support field serves the family."""
+        return task if kind == "target" else self.name
+
+    def field_fits(self, field_layout: StateLayout, info: TaskInfo, kind: str) -> bool:
+        """The support field reads any ball count; a target field its own count only."""
+        from dualgf.fields.ball_network import parse_ball_layout
+
+        if kind == "support":
+            try:
+                parse_ball_layout(field_layout)
+            except InvalidInputError:
+                return False
+            return True
+        return field_layout == info.layout
+
+    def scene_arrays(self, scenes: Any, num_episodes: int, info: TaskInfo) -> dict[str, np.ndarray]:
+        if isinstance(scenes, BallScene | Mapping):
+            scenes = [scenes] * num_episodes
+        elif not (isinstance(scenes, Sequence) and not isinstance(scenes, str) and scenes):
+            raise DTypeError(
+                f"a ball scene is a dualgf.families.balls.BallScene, a mapping with "
+                f"'positions' and 'classes', or a non-empty list of them, got {scenes!r}"
+            )
+        elif num_episodes not in (1, len(scenes)):
+            raise InvalidInputError("num_episodes must be 1 or len(scenes) when scenes are given")
+        parsed = [s if isinstance(s, BallScene) else BallScene.from_mapping(s) for s in scenes]
+        counts = {s.positions.shape[0] for s in parsed}
+        if counts != {info.layout.objects}:
+            raise InvalidInputError(
+                f"task {info.name!r} has {info.layout.objects} balls per scene, got "
+                f"{sorted(counts)}"
+            )
+        return {
+            "positions": np.ascontiguousarray(np.stack([s.positions for s in parsed])),
+            "classes": np.ascontiguousarray(np.stack([s.classes for s in parsed])),
+        }
+
+    def default_params(self, planner: str, task: str) -> Any:
+        """Paper App. D.1 (Clustering): c′ = 8 and λ_0 ≥ 1; we use λ_0 = 1 on every ball
+        task until a validation sweep chooses otherwise."""
+        self.check_planner(planner)
+        if planner == "targf-orca":
+            return TarGFORCAParams()
+        base = DualGFParams(lambda0=1.0, c_prime=8.0)
+        rule = {"dualgf": "adaptive", "dualgf-fixed": "fixed", "dualgf-wo-sup": "zero"}[planner]
+        return replace(base, rule=rule)
+
+    def likelihoods(self, result: PlanResult) -> np.ndarray:
+        """``(T + 1, B)``: the task's pseudo-likelihood of every state (App. B.1)."""
+        t1, b, d = result.states.shape
+        flat = np.ascontiguousarray(result.states.reshape(t1 * b, d))
+        return _core.ball_likelihoods(result.task, flat).reshape(t1, b)
+
+    def summarize(self, result: PlanResult) -> dict[str, float | None]:
+        """PL at the first and last step (mean over episodes), ACN (ball pairs per step),
+        the relaxed SR of App. D.5 for several thresholds, and ms per step."""
+        pl = self.likelihoods(result)
+        per_episode = result.collisions.sum(axis=0)
+        summary: dict[str, float | None] = {
+            "pl_start": float(pl[0].mean()),
+            "pl_final": float(pl[-1].mean()),
+            "acn": float(result.collisions.mean()),
+            "episodes": float(result.num_episodes),
+        }
+        for n in SUCCESS_THRESHOLDS:
+            summary[f"sr_{n}"] = float((per_episode < n).mean())
+        summary["ms_per_step"] = result.ms_per_step()
+        return summary
+
+    def positions(self, result: PlanResult) -> np.ndarray:
+        """``(T + 1, B, N, 2)`` ball positions in metres."""
+        info = result.task_info
+        agent = info.layout.agent_part(result.states).astype(np.float64)
+        return agent.reshape(*agent.shape[:-1], -1, 2) * info.position_scale
+
+    def draw_scene(self, ax: Axes, scene: Mapping[str, np.ndarray], info: TaskInfo) -> None:
+        from matplotlib.patches import Circle, Rectangle
+
+        half = float(info.config["wall_bound"])
+        radius = float(info.config["ball_radius"])
+        ax.add_patch(Rectangle((-half, -half), 2 * half, 2 * half, fill=False, lw=2, color="k"))
+        for (x, y), c in zip(scene["positions"], scene["classes"], strict=True):
+            ax.add_patch(Circle((x, y), radius, color=CLASS_COLORS[int(c)], ec="k", lw=0.5))
+        ax.set_xlim(-half - 0.01, half + 0.01)
+        ax.set_ylim(-half - 0.01, half + 0.01)
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+
+
+#: The Ball Rearrangement family.
+BALLS = BallFamily()

@@ -1,0 +1,128 @@
+"""Ball Rearrangement end to end through the public API (analytic fields: no training)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dualgf
+from dualgf import errors
+from dualgf.families.balls import BallScene
+from dualgf.planners import DualGFParams
+from dualgf.planning import plan
+
+#: Clustering mode 0 of Eq. 15 in normalised units: class k's centre on the 0.18 m circle.
+_CENTRES = (
+    np.array([[0.18 * np.cos(a), 0.18 * np.sin(a)] for a in (0.0, 2 * np.pi / 3, 4 * np.pi / 3)])
+    / 0.275
+)
+
+
+def cluster_score(states: np.ndarray) -> np.ndarray:
+    """The exact score of one Clustering mode, ``(c_k − x) / σ²`` (σ = 0.05 m)."""
+    balls = states.reshape(states.shape[0], -1, 3)
+    centres = _CENTRES[balls[:, :, 2].round().astype(int)]
+    sigma = 0.05 / 0.275
+    grad = (centres - balls[:, :, :2]) / sigma**2
+    return np.ascontiguousarray(grad.reshape(states.shape[0], -1), dtype=np.float32)
+
+
+def repel_score(states: np.ndarray) -> np.ndarray:
+    """A support-like field: push each ball away from balls closer than two radii."""
+    balls = states.reshape(states.shape[0], -1, 3)[:, :, :2]
+    diff = balls[:, :, None, :] - balls[:, None, :, :]
+    dist = np.linalg.norm(diff, axis=-1) + np.eye(balls.shape[1])
+    near = (dist < 2.5 * 0.025 / 0.275) & (dist > 0)
+    push = (diff / dist[..., None] ** 2 * near[..., None]).sum(axis=2)
+    return np.ascontiguousarray(push.reshape(states.shape[0], -1), dtype=np.float32)
+
+
+FIELDS = (cluster_score, repel_score)
+
+
+def test_ball_tasks_are_registered_with_their_family() -> None:
+    for task in ("circling", "clustering", "circling-clustering"):
+        info = dualgf.get_task(task)
+        assert info.family == "balls"
+        assert (info.layout.dim, info.layout.agent_dim, info.layout.objects) == (63, 42, 21)
+        assert not info.layout.agent_leads
+    assert dualgf.get_task("circling-clustering").horizon == 300
+    assert dualgf.get_task("clustering").horizon == 100
+
+
+def test_dualgf_raises_the_pseudo_likelihood_with_an_exact_target_field() -> None:
+    result = plan("clustering", planner="dualgf", fields=FIELDS, num_episodes=8, seed=3)
+    pl = dualgf.get_family("balls").likelihoods(result)
+    assert pl.shape == (101, 8)
+    log_pl = np.log(pl + 1e-300)
+    assert (log_pl[-1] > log_pl[0] + 20).all(), log_pl[[0, -1]]
+    summary = result.summary()
+    assert summary["pl_final"] > summary["pl_start"]
+    # All 42 entries move: the action is the joint 42-vector at speed v_max (Eq. 11).
+    speeds = np.linalg.norm(result.actions, axis=-1)
+    np.testing.assert_allclose(speeds[speeds > 0], 0.3, rtol=1e-4)
+
+
+def test_the_reference_step_norm_puts_the_largest_component_at_v_max() -> None:
+    params = DualGFParams(lambda0=1.0, c_prime=8.0, step_norm="inf")
+    result = plan("clustering", fields=FIELDS, params=params, num_episodes=2, horizon=5)
+    largest = np.abs(result.actions).max(axis=-1)
+    np.testing.assert_allclose(largest, 0.3, rtol=1e-5)
+
+
+def test_targf_orca_collides_less_than_the_target_field_alone() -> None:
+    orca = plan("clustering", planner="targf-orca", fields=FIELDS, num_episodes=6, seed=5)
+    alone = plan("clustering", planner="dualgf-wo-sup", fields=FIELDS, num_episodes=6, seed=5)
+    np.testing.assert_array_equal(orca.states[0], alone.states[0])
+    assert orca.collisions.sum() < alone.collisions.sum()
+    assert np.abs(orca.actions).max() <= 0.3 + 1e-6
+
+
+def test_same_seed_same_ball_episodes() -> None:
+    a = plan("circling", fields=FIELDS, num_episodes=3, seed=11, horizon=20)
+    b = plan("circling", fields=FIELDS, num_episodes=3, seed=11, horizon=20)
+    np.testing.assert_array_equal(a.states, b.states)
+    np.testing.assert_array_equal(a.lambdas, b.lambdas)
+
+
+def test_user_ball_scenes_plan_and_bad_ones_are_refused() -> None:
+    info = dualgf.get_task("clustering")
+    start = dualgf.sample_initial_states("clustering", 1, seed=0).states[0]
+    scene = dualgf.get_family("balls").one_scene(
+        dualgf._core.decode_states("clustering", start[None]), 0
+    )
+    result = plan(
+        BallScene.of(scene["positions"], scene["classes"]),
+        task="clustering",
+        fields=FIELDS,
+        horizon=3,
+    )
+    np.testing.assert_allclose(result.states[0, 0], start, atol=1e-6)
+    overlapping = scene["positions"].copy()
+    overlapping[1] = overlapping[0] + [0.01, 0.0]
+    with pytest.raises(errors.InvalidSceneError, match="overlap"):
+        plan(BallScene.of(overlapping, scene["classes"]), task="clustering", fields=FIELDS)
+    with pytest.raises(errors.InvalidInputError, match="21 balls"):
+        plan(
+            BallScene.of(scene["positions"][:5], scene["classes"][:5]),
+            task="clustering",
+            fields=FIELDS,
+        )
+    with pytest.raises(errors.DTypeError, match="integers"):
+        BallScene.of(scene["positions"], scene["classes"].astype(float))
+    assert info.layout.objects == 21
+
+
+def test_planners_refuse_families_they_do_not_serve() -> None:
+    with pytest.raises(errors.UnsupportedError, match="prm"):
+        plan("clustering", planner="prm")
+    with pytest.raises(errors.UnsupportedError, match="targf-orca"):
+        plan("navigation-dynamic", planner="targf-orca")
+
+
+def test_a_field_that_returns_the_wrong_ball_count_is_a_field_output_error() -> None:
+    def short(states: np.ndarray) -> np.ndarray:
+        return np.zeros((states.shape[0], 40), dtype=np.float32)
+
+    with pytest.raises(errors.FieldOutputError, match="42"):
+        plan("clustering", fields=(short, repel_score), horizon=2)
