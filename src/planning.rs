@@ -28,6 +28,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_targf_orca_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(summarize_episodes, m)?)?;
     m.add_function(wrap_pyfunction!(ball_likelihoods, m)?)?;
+    m.add_function(wrap_pyfunction!(ball_coverage, m)?)?;
     Ok(())
 }
 
@@ -354,4 +355,26 @@ fn ball_likelihoods<'py>(
     let rows = view.as_slice()?;
     let values = py.detach(|| dualgf_core::metrics::task_likelihoods(task_id, rows, d));
     Ok(to_numpy(py, &[values.len()], values)?)
+}
+
+/// The coverage score of ball task `task` (App. B.2) between terminal states
+/// `final_states` `(B, d)` and fixed target examples `reference` `(M, d)`.
+#[pyfunction]
+fn ball_coverage<'py>(
+    py: Python<'py>,
+    task: &str,
+    final_states: &Bound<'py, PyAny>,
+    reference: &Bound<'py, PyAny>,
+) -> CoreResult<f64> {
+    let task_id = dualgf_sim::balls::BallTask::from_name(task)?;
+    let d = dualgf_sim::task_layout(task)?.dim();
+    let finals = f32_array("final_states", final_states, &[None, Some(d)])?;
+    let refs = f32_array("reference", reference, &[None, Some(d)])?;
+    let (finals, refs) = (finals.as_slice()?, refs.as_slice()?);
+    if finals.is_empty() || refs.is_empty() {
+        return Err(invalid_input(
+            "coverage needs at least one final and one reference state",
+        ));
+    }
+    Ok(py.detach(|| dualgf_core::metrics::task_coverage(task_id, finals, refs, d)))
 }

@@ -48,7 +48,7 @@ def test_finished_runs_are_kept_and_resumed(tmp_path) -> None:
     # Simulate an interruption: one run is lost, another is marked so that a re-run shows.
     runs[0].unlink()
     data = json.loads(runs[1].read_text())
-    data["run"]["sr"] = 0.123
+    data["run"]["metrics"]["sr"] = 0.123
     runs[1].write_text(json.dumps(data))
     report = evaluate(**SMALL, episodes=2, horizon=5, out=tmp_path, progress=False)
     assert runs[0].exists(), "the lost run was run again"

@@ -24,7 +24,7 @@ import numpy as np
 
 from dualgf._validation import check_count, check_seed
 from dualgf.errors import DTypeError, InvalidInputError
-from dualgf.families import family_of
+from dualgf.families import FAMILIES, family_of
 from dualgf.planners import PLANNERS, default_params
 from dualgf.planning import load_shipped_fields, plan
 from dualgf.tasks import TASKS, get_task
@@ -35,27 +35,35 @@ __all__ = ["DEFAULT_SEEDS", "METRICS", "EvalReport", "RunMetrics", "evaluate"]
 #: (seeds ``s + i``) never overlap for up to 1000 episodes.
 DEFAULT_SEEDS: tuple[int, ...] = (0, 1000, 2000, 3000, 4000)
 
-#: The metrics of a run, in table order.
+#: The Navigation metrics of a run, in table order (other families name theirs in
+#: ``TaskFamily.tables``).
 METRICS: tuple[str, ...] = ("trs", "sr", "tr", "acn", "ms_per_step")
 
-_FORMAT_VERSION = 1
+_FORMAT_VERSION = 2
 
 
 @dataclass(frozen=True)
 class RunMetrics:
-    """The metrics of one (task, planner, seed) run of ``episodes`` episodes."""
+    """The metrics of one (task, planner, seed) run of ``episodes`` episodes.
+
+    ``metrics`` holds the family's summary (Navigation: ``trs``, ``sr``, ``tr``, ``acn``,
+    ``ms_per_step``; Ball Rearrangement: ``pl_start``, ``pl_final``, ``acn``, ``sr_<N>``,
+    ``ms_per_step``, ...); each is also readable as an attribute (``run.sr``).
+    """
 
     task: str
     planner: str
     seed: int
     episodes: int
     horizon: int
-    trs: float
-    sr: float
-    tr: float | None
-    acn: float
-    ms_per_step: float
+    metrics: dict[str, float | None]
     wall_seconds: float
+
+    def __getattr__(self, name: str) -> float | None:
+        metrics = self.__dict__.get("metrics", {})
+        if name in metrics:
+            return metrics[name]
+        raise AttributeError(name)
 
     @property
     def key(self) -> str:
@@ -84,7 +92,7 @@ class EvalReport:
 def _aggregate(
     runs: Sequence[RunMetrics], task: str, planner: str, metric: str
 ) -> tuple[float, float, int]:
-    values = [getattr(r, metric) for r in runs if r.task == task and r.planner == planner]
+    values = [r.metrics.get(metric) for r in runs if r.task == task and r.planner == planner]
     values = [v for v in values if v is not None]
     if not values:
         return math.nan, math.nan, 0
@@ -202,18 +210,15 @@ def evaluate(
                 seed=seed,
                 horizon=steps,
             )
-            s = result.summary()
+            summary = result.summary()
+            summary.pop("episodes", None)
             run = RunMetrics(
                 task=task,
                 planner=planner,
                 seed=seed,
                 episodes=episodes,
                 horizon=steps,
-                trs=s["trs"],
-                sr=s["sr"],
-                tr=s["tr"],
-                acn=s["acn"],
-                ms_per_step=s["ms_per_step"],
+                metrics={k: (None if v is None else float(v)) for k, v in summary.items()},
                 wall_seconds=time.perf_counter() - start,
             )
             payload = {"format_version": _FORMAT_VERSION, "settings": settings, "run": asdict(run)}
@@ -235,19 +240,10 @@ def _cell(runs: Sequence[RunMetrics], task: str, planner: str, metric: str, digi
     return f"{mean:.{digits}f} ± {std:.{digits}f}"
 
 
-_DIGITS = {"trs": 1, "sr": 2, "tr": 1, "acn": 3, "ms_per_step": 3}
-_TITLES = {
-    "trs": "TRS",
-    "sr": "SR",
-    "tr": "TR (successful episodes)",
-    "acn": "ACN",
-    "ms_per_step": "ms per step",
-}
-
-
 def _write_tables(
     runs: Sequence[RunMetrics], tasks: Sequence[str], planners: Sequence[str], out: Path
 ) -> tuple[Path, Path]:
+    """One set of tables per family (each family names its tables and metrics)."""
     n_seeds = len({r.seed for r in runs})
     n_eps = runs[0].episodes if runs else 0
     lines = [
@@ -255,21 +251,24 @@ def _write_tables(
         "time per step of a batch of all episodes, divided by the batch size.",
         "",
     ]
-    tables = (
-        ("Table 1", ("trs", "sr")),
-        ("Table 4", ("tr", "sr")),
-        ("ACN and time", ("acn", "ms_per_step")),
-    )
-    for title, metrics in tables:
-        header = ["planner"] + [f"{t} {_TITLES[m]}" for t in tasks for m in metrics]
-        lines.append(f"### {title}")
-        lines.append("")
-        lines.append("| " + " | ".join(header) + " |")
-        lines.append("|" + "---|" * len(header))
-        for p in planners:
-            cells = [_cell(runs, t, p, m, _DIGITS[m]) for t in tasks for m in metrics]
-            lines.append(f"| {p} | " + " | ".join(cells) + " |")
-        lines.append("")
+    families = [f for f in FAMILIES.values() if any(t in f.tasks for t in tasks)]
+    for family in families:
+        ftasks = [t for t in tasks if t in family.tasks]
+        fplanners = [p for p in planners if p in family.planners]
+        for title, metrics in family.tables:
+            header = ["planner"] + [
+                f"{t} {family.metric_titles[m]}" for t in ftasks for m in metrics
+            ]
+            lines.append(f"### {title}")
+            lines.append("")
+            lines.append("| " + " | ".join(header) + " |")
+            lines.append("|" + "---|" * len(header))
+            for p in fplanners:
+                cells = [
+                    _cell(runs, t, p, m, family.metric_digits[m]) for t in ftasks for m in metrics
+                ]
+                lines.append(f"| {p} | " + " | ".join(cells) + " |")
+            lines.append("")
     md = out / "results.md"
     md.write_text("\n".join(lines))
     csv_path = out / "results.csv"
@@ -278,7 +277,10 @@ def _write_tables(
         writer.writerow(["task", "planner", "metric", "mean", "std", "seeds"])
         for t in tasks:
             for p in planners:
-                for m in METRICS:
+                names = sorted(
+                    {m for r in runs if (r.task, r.planner) == (t, p) for m in r.metrics}
+                )
+                for m in names:
                     mean, std, n = _aggregate(runs, t, p, m)
                     writer.writerow([t, p, m, f"{mean:.6g}", f"{std:.6g}", n])
     return md, csv_path

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
+from functools import cache
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -34,9 +36,21 @@ __all__ = ["BALLS", "BallFamily", "BallScene"]
 #: Colours of the three classes (red, green, blue as in EbOR).
 CLASS_COLORS: tuple[str, str, str] = ("#d62728", "#2ca02c", "#1f77b4")
 
-#: App. D.5: an episode succeeds with fewer than this many collisions (the paper reports
-#: SR over N; we report N = 10, 50 and 100 and pick none as "the" SR).
-SUCCESS_THRESHOLDS: tuple[int, ...] = (10, 50, 100)
+#: App. B.2: the coverage score's fixed target examples, 50 for Clustering and 20 for the
+#: other tasks (reference code: ``len(trajs) // 2`` or ``// 5`` of 100), drawn with this
+#: seed (ours; the reference code seeds them with ``seed + 10``).
+COVERAGE_EXAMPLES: Mapping[str, int] = MappingProxyType(
+    {"circling": 20, "clustering": 50, "circling-clustering": 20}
+)
+COVERAGE_SEED = 10
+
+
+@cache
+def coverage_reference(task: str) -> np.ndarray:
+    """The fixed target examples of ``task``'s coverage score (App. B.2)."""
+    from dualgf.examples import sample_target_examples
+
+    return sample_target_examples(task, COVERAGE_EXAMPLES[task], seed=COVERAGE_SEED).states
 
 
 @dataclass(frozen=True)
@@ -83,6 +97,31 @@ class BallFamily(TaskFamily):
         "circling-clustering": "dualgf/CirclingClustering-v0",
     }
     support_group = 1
+    tables = (
+        ("Ball Rearrangement: pseudo-likelihood (Fig. 5)", ("pl_final", "log_pl_final")),
+        ("Ball Rearrangement: coverage and collisions (Fig. 5, Fig. 15)", ("cs", "acn", "sr")),
+        ("Ball Rearrangement: start and time", ("log_pl_start", "ms_per_step")),
+    )
+    metric_titles: ClassVar[Mapping[str, str]] = {
+        "pl_start": "PL (step 0)",
+        "pl_final": "PL (last step)",
+        "log_pl_start": "log PL (step 0)",
+        "log_pl_final": "log PL (last step)",
+        "cs": "CS",
+        "acn": "ACN (ball pairs)",
+        "sr": "SR (< 21 collisions)",
+        "ms_per_step": "ms per step",
+    }
+    metric_digits: ClassVar[Mapping[str, int]] = {
+        "pl_start": 3,
+        "pl_final": 3,
+        "log_pl_start": 1,
+        "log_pl_final": 1,
+        "cs": 3,
+        "acn": 3,
+        "sr": 2,
+        "ms_per_step": 3,
+    }
     #: App. D.2: the support field is trained on 30 balls and used on 21.
     support_any_count = True
 
@@ -155,20 +194,26 @@ class BallFamily(TaskFamily):
         return _core.ball_likelihoods(result.task, flat).reshape(t1, b)
 
     def summarize(self, result: PlanResult) -> dict[str, float | None]:
-        """PL at the first and last step (mean over episodes), ACN (ball pairs per step),
-        the relaxed SR of App. D.5 for several thresholds, and ms per step."""
+        """PL at the first and last step (mean over episodes; App. B.1), the coverage score
+        of the final states (App. B.2, lower is better), ACN (colliding ball pairs per
+        step), SR (App. D.5: fewer collisions in an episode than there are balls), and ms
+        per step."""
         pl = self.likelihoods(result)
         per_episode = result.collisions.sum(axis=0)
-        summary: dict[str, float | None] = {
+        final = np.ascontiguousarray(result.states[-1])
+        return {
             "pl_start": float(pl[0].mean()),
             "pl_final": float(pl[-1].mean()),
+            # Clustering's PL is a product of 42 unnormalised densities (reference code),
+            # so its mean is dominated by the best episode: the mean log PL shows more.
+            "log_pl_start": float(np.log(pl[0] + 1e-300).mean()),
+            "log_pl_final": float(np.log(pl[-1] + 1e-300).mean()),
+            "cs": float(_core.ball_coverage(result.task, final, coverage_reference(result.task))),
             "acn": float(result.collisions.mean()),
+            "sr": float((per_episode < result.task_info.layout.objects).mean()),
             "episodes": float(result.num_episodes),
+            "ms_per_step": result.ms_per_step(),
         }
-        for n in SUCCESS_THRESHOLDS:
-            summary[f"sr_{n}"] = float((per_episode < n).mean())
-        summary["ms_per_step"] = result.ms_per_step()
-        return summary
 
     def positions(self, result: PlanResult) -> np.ndarray:
         """``(T + 1, B, N, 2)`` ball positions in metres."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -31,6 +32,7 @@ class TaskFamily(ABC):
         support_group: support examples drawn per shared condition (Navigation: agents
             per obstacle layout; 1 where the condition is not shared).
         support_any_count: whether the support field accepts any object count.
+        tables, metric_titles, metric_digits: what ``dualgf eval`` writes.
     """
 
     name: str
@@ -39,6 +41,11 @@ class TaskFamily(ABC):
     gym_ids: Mapping[str, str]
     support_group: int = 1
     support_any_count: bool = False
+    #: ``(title, metrics)`` of the evaluation tables.
+    tables: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    #: Column title and decimals of each metric.
+    metric_titles: Mapping[str, str] = MappingProxyType({})
+    metric_digits: Mapping[str, int] = MappingProxyType({})
 
     @property
     def tasks(self) -> tuple[str, ...]:

@@ -131,6 +131,25 @@ class NavigationFamily(TaskFamily):
     }
     #: App. A.1: 1000 agents per layout (200 layouts).
     support_group = 1000
+    tables = (
+        ("Table 1", ("trs", "sr")),
+        ("Table 4", ("tr", "sr")),
+        ("ACN and time", ("acn", "ms_per_step")),
+    )
+    metric_titles: ClassVar[Mapping[str, str]] = {
+        "trs": "TRS",
+        "sr": "SR",
+        "tr": "TR (successful episodes)",
+        "acn": "ACN",
+        "ms_per_step": "ms per step",
+    }
+    metric_digits: ClassVar[Mapping[str, int]] = {
+        "trs": 1,
+        "sr": 2,
+        "tr": 1,
+        "acn": 3,
+        "ms_per_step": 3,
+    }
 
     def scene_arrays(self, scenes: Any, num_episodes: int, info: TaskInfo) -> dict[str, np.ndarray]:
         if isinstance(scenes, Mapping):

@@ -427,15 +427,10 @@ fn mean_nearest_l1(from: &[[f64; 2]], to: &[[f64; 2]]) -> f64 {
 /// them out). Circling ignores the classes.
 pub fn task_likelihoods(task: dualgf_sim::balls::BallTask, states: &[f32], dim: usize) -> Vec<f64> {
     use dualgf_sim::balls::BallTask;
-    use dualgf_sim::balls::encoding::BALL_WIDTH;
     states
         .chunks_exact(dim)
         .map(|row| {
-            let (positions, classes): (Vec<[f32; 2]>, Vec<u8>) = row
-                .chunks_exact(BALL_WIDTH)
-                .map(|b| ([b[0], b[1]], b[2].round().clamp(0.0, 2.0) as u8))
-                .unzip();
-            let flat: Vec<f32> = positions.into_iter().flatten().collect();
+            let (flat, classes) = split_states(row, dim);
             match task {
                 BallTask::Circling => circling_likelihood(&flat),
                 BallTask::Clustering => clustering_likelihood(&flat, &classes),
@@ -443,6 +438,40 @@ pub fn task_likelihoods(task: dualgf_sim::balls::BallTask, states: &[f32], dim: 
             }
         })
         .collect()
+}
+
+/// Positions (normalised, flat) and class labels of ball states laid out as
+/// `dualgf_sim::balls::encoding` does (`[x, y, class]` per ball), `dim` values a state.
+fn split_states(states: &[f32], dim: usize) -> (Vec<f32>, Vec<u8>) {
+    use dualgf_sim::balls::encoding::BALL_WIDTH;
+    let mut positions = Vec::with_capacity(states.len() / BALL_WIDTH * 2);
+    let mut classes = Vec::new();
+    for (k, row) in states.chunks_exact(dim).enumerate() {
+        for ball in row.chunks_exact(BALL_WIDTH) {
+            positions.extend_from_slice(&ball[..2]);
+            if k == 0 {
+                classes.push(ball[2].round().clamp(0.0, 2.0) as u8);
+            }
+        }
+    }
+    (positions, classes)
+}
+
+/// The coverage score (App. B.2) of `task` between terminal ball states `final_states` and
+/// the fixed target examples `reference` (both rows of `dim` values; the balls' classes
+/// are read from the first reference state). Chamfer distances are summed per class for
+/// Clustering and Circling+Clustering, one Chamfer over all balls for Circling (as the
+/// reference code does).
+pub fn task_coverage(
+    task: dualgf_sim::balls::BallTask,
+    final_states: &[f32],
+    reference: &[f32],
+    dim: usize,
+) -> f64 {
+    let (finals, _) = split_states(final_states, dim);
+    let (refs, classes) = split_states(reference, dim);
+    let per_class = task != dualgf_sim::balls::BallTask::Circling;
+    coverage_score(&finals, &refs, &classes, per_class)
 }
 
 #[cfg(test)]

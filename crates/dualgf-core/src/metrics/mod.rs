@@ -10,6 +10,6 @@ pub mod episodes;
 pub use balls::{
     chamfer_l1, circling_clustering_likelihood, circling_likelihood, clustering_likelihood,
     clustering_log_likelihood, coverage_score, state_distance, success_from_collisions,
-    task_likelihoods,
+    task_coverage, task_likelihoods,
 };
 pub use episodes::{EpisodeMetrics, Summary};
