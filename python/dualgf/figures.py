@@ -182,7 +182,8 @@ def plot_lambda(path: str | os.PathLike[str], *, seed: int = 0, episodes: int = 
 
 
 def make_figures(out: str | os.PathLike[str] = "out/figures", *, seed: int = 0) -> list[Path]:
-    """All pictures: fields and trajectories for every task, and the λ traces."""
+    """All pictures: Navigation's fields, trajectories and λ traces; Ball Rearrangement's
+    snapshots, PL curves and λ_0 sweep."""
     from dualgf.tasks import tasks_of
 
     tasks = tasks_of("navigation")
@@ -193,4 +194,7 @@ def make_figures(out: str | os.PathLike[str] = "out/figures", *, seed: int = 0) 
         paths.append(plot_fields(task, out / f"fields-{task}.png", seed=seed))
         paths.append(plot_trajectories(task, out / f"trajectories-{task}.png", seed=seed))
     paths.append(plot_lambda(out / "lambda.png", seed=seed))
+    from dualgf.ball_figures import make_ball_figures
+
+    paths.extend(make_ball_figures(out, seed=seed))
     return paths

@@ -1,0 +1,120 @@
+"""Pictures of Ball Rearrangement: snapshots (the paper's Fig. 7), PL curves (Fig. 5) and
+DualGF against fixed λ over λ_0 (Fig. 6)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from dualgf.families import get_family
+from dualgf.planners import DualGFParams
+from dualgf.planning import plan
+from dualgf.plotting import save_figure
+from dualgf.tasks import get_task, tasks_of
+
+__all__ = ["make_ball_figures", "plot_lambda_sweep", "plot_pl_curves", "plot_snapshots"]
+
+BALLS = get_family("balls")
+
+
+def plot_snapshots(
+    task: str, path: str | os.PathLike[str], *, seed: int = 0, episodes: int = 3
+) -> Path:
+    """Initial and final states of DualGF and TarGF(ORCA) on the same episodes (Fig. 7)."""
+    info = get_task(task)
+    results = {p: plan(task, planner=p, num_episodes=episodes, seed=seed) for p in BALLS.planners}
+    shown = ("dualgf", "targf-orca", "dualgf-wo-sup")
+    fig, axes = plt.subplots(
+        episodes, 1 + len(shown), figsize=(3.2 * (1 + len(shown)), 3.2 * episodes), squeeze=False
+    )
+    for i in range(episodes):
+        first = results["dualgf"]
+        start = BALLS.one_scene(_scenes(task, first.states[0]), i)
+        BALLS.draw_scene(axes[i, 0], start, info)
+        axes[i, 0].set_title(f"initial, seed {seed + i}")
+        for ax, planner in zip(axes[i, 1:], shown, strict=True):
+            r = results[planner]
+            BALLS.draw_scene(ax, BALLS.one_scene(_scenes(task, r.states[-1]), i), info)
+            hits = int(r.collisions[:, i].sum())
+            ax.set_title(f"{planner}: {hits} collisions")
+    return save_figure(fig, path)
+
+
+def _scenes(task: str, states: np.ndarray) -> dict[str, np.ndarray]:
+    from dualgf import _core
+
+    return _core.decode_states(task, np.ascontiguousarray(states))
+
+
+def plot_pl_curves(
+    task: str, path: str | os.PathLike[str], *, seed: int = 0, episodes: int = 20
+) -> Path:
+    """Mean log pseudo-likelihood over time and cumulative collisions of every ball planner
+    on the same episodes (Fig. 5)."""
+    fig, (ax_pl, ax_col) = plt.subplots(1, 2, figsize=(11, 4))
+    for planner in BALLS.planners:
+        r = plan(task, planner=planner, num_episodes=episodes, seed=seed)
+        log_pl = np.log(BALLS.likelihoods(r) + 1e-300)
+        ax_pl.plot(log_pl.mean(axis=1), label=planner)
+        ax_col.plot(np.cumsum(r.collisions.mean(axis=1)), label=planner)
+    ax_pl.set_title(f"{task}: mean log PL over {episodes} episodes")
+    ax_col.set_title("cumulative collisions per episode")
+    for ax in (ax_pl, ax_col):
+        ax.set_xlabel("step")
+        ax.legend()
+    return save_figure(fig, path)
+
+
+def plot_lambda_sweep(
+    path: str | os.PathLike[str],
+    *,
+    task: str = "clustering",
+    lambdas: Sequence[float] = (0.5, 1.0, 2.0, 4.0, 8.0),
+    seed: int = 0,
+    episodes: int = 20,
+) -> Path:
+    """Final log PL and ACN of adaptive and fixed λ over λ_0 (Fig. 6)."""
+    base = BALLS.default_params("dualgf", task)
+    rows = {"adaptive": [], "fixed": []}
+    for lam in lambdas:
+        for rule in rows:
+            params = DualGFParams(
+                lambda0=lam,
+                c_prime=base.c_prime,
+                mu_lambda=base.mu_lambda,
+                lambda_grad_clip=base.lambda_grad_clip,
+                rule=rule,
+                step_norm=base.step_norm,
+            )
+            planner = "dualgf" if rule == "adaptive" else "dualgf-fixed"
+            s = plan(
+                task, planner=planner, params=params, num_episodes=episodes, seed=seed
+            ).summary()
+            rows[rule].append((s["log_pl_final"], s["acn"]))
+    fig, (ax_pl, ax_acn) = plt.subplots(1, 2, figsize=(11, 4))
+    for rule, values in rows.items():
+        pl, acn = np.array(values).T
+        ax_pl.plot(lambdas, pl, marker="o", label=rule)
+        ax_acn.plot(lambdas, acn, marker="o", label=rule)
+    ax_pl.set_title(f"{task}: final mean log PL")
+    ax_acn.set_title("ACN")
+    for ax in (ax_pl, ax_acn):
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("λ_0")
+        ax.legend()
+    return save_figure(fig, path)
+
+
+def make_ball_figures(out: str | os.PathLike[str] = "out/figures", *, seed: int = 0) -> list[Path]:
+    """Every ball picture into ``out``."""
+    out = Path(out)
+    paths = []
+    for task in tasks_of("balls"):
+        paths.append(plot_snapshots(task, out / f"snapshots-{task}.png", seed=seed))
+        paths.append(plot_pl_curves(task, out / f"pl-{task}.png", seed=seed))
+    paths.append(plot_lambda_sweep(out / "lambda-sweep-clustering.png", seed=seed))
+    return paths
