@@ -173,3 +173,98 @@ impl Environment for BallEnv {
         self.elapsed
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env(task: BallTask, seed: u64) -> BallEnv {
+        BallEnv::new(Arc::new(BallConfig::default()), task, seed).unwrap()
+    }
+
+    fn run(e: &mut BallEnv, steps: usize) -> (Vec<f32>, u32) {
+        let mut states = Vec::new();
+        let mut collisions = 0;
+        for k in 0..steps {
+            let a: Vec<f32> = (0..42)
+                .map(|j| ((j * 5 + k) as f32 * 0.61).sin() * 0.3)
+                .collect();
+            collisions += e.step(&a).collisions;
+            let mut s = vec![0.0; 63];
+            e.observe(&mut s);
+            states.extend(s);
+        }
+        (states, collisions)
+    }
+
+    #[test]
+    fn same_seed_same_episode() {
+        let (a, ca) = run(&mut env(BallTask::Clustering, 3), 30);
+        let (b, cb) = run(&mut env(BallTask::Clustering, 3), 30);
+        assert_eq!((a.clone(), ca), (b, cb));
+        assert_ne!(a, run(&mut env(BallTask::Clustering, 4), 30).0);
+        // reset(seed) starts where new(seed) does; a scene replays identically.
+        let mut e = env(BallTask::Clustering, 9);
+        e.reset(Some(3)).unwrap();
+        let scene = e.scene();
+        assert_eq!(run(&mut e, 30).0, a);
+        e.reset_to_scene(scene, None).unwrap();
+        assert_eq!(run(&mut e, 30).0, a);
+    }
+
+    #[test]
+    fn episodes_are_truncated_at_the_task_horizon() {
+        for (task, horizon) in [
+            (BallTask::Circling, 100),
+            (BallTask::CirclingClustering, 300),
+        ] {
+            let mut e = env(task, 0);
+            assert_eq!(e.action_dim(), 42);
+            assert_eq!(e.layout().dim(), 63);
+            for k in 1..=horizon {
+                let t = e.step(&[0.0; 42]);
+                assert_eq!(t.truncated, k == horizon);
+                assert!(!t.terminated);
+                assert_eq!(t.reward, 0.0);
+            }
+            assert_eq!(e.elapsed(), horizon);
+            e.reset(None).unwrap();
+            assert_eq!(e.elapsed(), 0);
+        }
+    }
+
+    #[test]
+    fn user_scenes_are_validated_and_start_exactly_as_given() {
+        let c = BallConfig::default();
+        let mut e = env(BallTask::Circling, 0);
+        let positions: Vec<[f32; 2]> = (0..21)
+            .map(|i| [-0.25 + 0.06 * (i % 7) as f32, -0.2 + 0.1 * (i / 7) as f32])
+            .collect();
+        let scene = BallScene {
+            positions: positions.clone(),
+            classes: c.classes(21),
+        };
+        e.reset_to_scene(scene.clone(), Some(1)).unwrap();
+        assert_eq!(e.scene(), scene);
+        let mut bad = scene.clone();
+        bad.positions[4] = [bad.positions[3][0] + 0.03, bad.positions[3][1]];
+        let err = e.reset_to_scene(bad, None).unwrap_err().to_string();
+        assert!(err.contains("balls 3 at") && err.contains("4 at"), "{err}");
+        let mut bad = scene.clone();
+        bad.positions[20] = [0.0, 0.4];
+        let err = e.reset_to_scene(bad, None).unwrap_err().to_string();
+        assert!(
+            err.contains("ball 20") && err.contains("outside the walls"),
+            "{err}"
+        );
+        let mut bad = scene.clone();
+        bad.positions.pop();
+        bad.classes.pop();
+        let err = e.reset_to_scene(bad, None).unwrap_err().to_string();
+        assert!(err.contains("20 balls") && err.contains("21"), "{err}");
+        // A scene read back from a running episode is accepted.
+        run(&mut e, 50);
+        let now = e.scene();
+        e.reset_to_scene(now, None).unwrap();
+    }
+}

@@ -229,3 +229,217 @@ pub fn clustering_positions(config: &BallConfig, n: usize, rng: &mut Rng) -> Vec
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::balls::BallEnv;
+    use crate::balls::scene::closest_pair;
+    use crate::{Environment, StateLayout};
+    use std::sync::Arc;
+
+    fn cfg() -> BallConfig {
+        BallConfig::default()
+    }
+
+    /// Every row: no overlapping pair (gap ≥ −0.1 mm), positions in [-1, 1], classes in
+    /// class-major order.
+    fn check_rows(c: &BallConfig, set: &ExampleSet, n: usize) {
+        assert_eq!(set.layout, encoding::layout(n));
+        for i in 0..set.count() {
+            let row = set.row(i);
+            let scene = encoding::decode(c, row);
+            assert_eq!(scene.classes, c.classes(n), "row {i}");
+            for (k, v) in row.iter().enumerate() {
+                if k % 3 != 2 {
+                    assert!(v.abs() <= 1.0, "row {i}: {v}");
+                }
+            }
+            let (gap, a, b) = closest_pair(&scene.positions, c.ball_radius).unwrap();
+            assert!(gap >= -1e-4, "row {i}: balls {a}, {b} overlap by {}", -gap);
+        }
+    }
+
+    #[test]
+    fn same_seed_same_arrays_different_seed_different() {
+        let c = cfg();
+        for task in BallTask::ALL {
+            let a = target_examples(&c, task, 40, 1).unwrap();
+            assert_eq!(a, target_examples(&c, task, 40, 1).unwrap());
+            assert_ne!(a, target_examples(&c, task, 40, 2).unwrap());
+        }
+        let s = support_examples(&c, 20, 3).unwrap();
+        assert_eq!(s, support_examples(&c, 20, 3).unwrap());
+        assert_ne!(s, support_examples(&c, 20, 4).unwrap());
+        let task = BallTask::Circling;
+        let i = initial_states(&c, task, 20, 5).unwrap();
+        assert_eq!(i, initial_states(&c, task, 20, 5).unwrap());
+        assert_ne!(i, initial_states(&c, task, 20, 6).unwrap());
+    }
+
+    #[test]
+    fn sampled_states_are_apart_and_in_range() {
+        let c = cfg();
+        for task in BallTask::ALL {
+            check_rows(&c, &target_examples(&c, task, 150, 7).unwrap(), 21);
+        }
+        check_rows(
+            &c,
+            &initial_states(&c, BallTask::Clustering, 150, 7).unwrap(),
+            21,
+        );
+        let support = support_examples(&c, 150, 7).unwrap();
+        assert_eq!(support.layout.objects, 30);
+        assert_eq!(support.layout.dim(), 90);
+        check_rows(&c, &support, 30);
+    }
+
+    #[test]
+    fn initial_state_i_is_where_an_env_seeded_seed_plus_i_starts() {
+        let c = Arc::new(cfg());
+        let set = initial_states(&c, BallTask::CirclingClustering, 5, 40).unwrap();
+        let layout: &StateLayout = &set.layout;
+        for i in 0..5 {
+            let env = BallEnv::new(c.clone(), BallTask::CirclingClustering, 40 + i as u64).unwrap();
+            let mut s = vec![0.0; layout.dim()];
+            env.observe(&mut s);
+            assert_eq!(s, set.row(i), "state {i}");
+        }
+    }
+
+    /// Radii of `positions` around their centroid, and the angles, sorted.
+    fn polar(positions: &[[f32; 2]]) -> (Vec<f32>, Vec<f32>) {
+        let n = positions.len() as f32;
+        let cx = positions.iter().map(|p| p[0]).sum::<f32>() / n;
+        let cy = positions.iter().map(|p| p[1]).sum::<f32>() / n;
+        let radii = positions
+            .iter()
+            .map(|p| ((p[0] - cx).powi(2) + (p[1] - cy).powi(2)).sqrt())
+            .collect();
+        let mut angles: Vec<f32> = positions
+            .iter()
+            .map(|p| (p[1] - cy).atan2(p[0] - cx))
+            .collect();
+        angles.sort_by(f32::total_cmp);
+        (radii, angles)
+    }
+
+    #[test]
+    fn circles_have_equal_radii_and_even_spacing() {
+        let c = cfg();
+        let r_min = c.ball_radius / (PI / 21.0).sin();
+        let bound = c.wall_bound * (1.0 - c.circle_margin);
+        let mut spread = [f32::INFINITY, f32::NEG_INFINITY];
+        for i in 0..200 {
+            let rng = &mut stream(9, salt::TARGET, i);
+            let positions = circling_positions(&c, 21, rng).unwrap();
+            let (radii, angles) = polar(&positions);
+            let r = radii[0];
+            assert!(radii.iter().all(|x| (x - r).abs() < 2e-5), "{radii:?}");
+            assert!(
+                r >= r_min - 1e-5 && r <= bound - c.ball_radius + 1e-5,
+                "{r}"
+            );
+            for w in angles.windows(2) {
+                assert!((w[1] - w[0] - TAU / 21.0).abs() < 1e-4, "{angles:?}");
+            }
+            assert!(
+                positions
+                    .iter()
+                    .flatten()
+                    .all(|x| x.abs() <= bound - c.ball_radius)
+            );
+            spread = [spread[0].min(r), spread[1].max(r)];
+        }
+        assert!(
+            spread[0] < 0.18 && spread[1] > 0.23,
+            "radii drawn over the range"
+        );
+    }
+
+    #[test]
+    fn circling_clustering_puts_each_class_on_one_arc_in_both_orders() {
+        let c = cfg();
+        let classes = c.classes(21);
+        let mut orders = std::collections::HashSet::new();
+        for i in 0..100 {
+            let rng = &mut stream(11, salt::TARGET, i);
+            let positions = circling_clustering_positions(&c, 21, rng).unwrap();
+            let (radii, _) = polar(&positions);
+            assert!(radii.iter().all(|x| (x - radii[0]).abs() < 2e-5));
+            // Classes in angular order around the centroid: three cyclic runs of 7.
+            let n = positions.len() as f32;
+            let cx = positions.iter().map(|p| p[0]).sum::<f32>() / n;
+            let cy = positions.iter().map(|p| p[1]).sum::<f32>() / n;
+            let mut by_angle: Vec<(f32, u8)> = positions
+                .iter()
+                .zip(&classes)
+                .map(|(p, &k)| ((p[1] - cy).atan2(p[0] - cx), k))
+                .collect();
+            by_angle.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let seq: Vec<u8> = by_angle.iter().map(|x| x.1).collect();
+            let changes = (0..21).filter(|&k| seq[k] != seq[(k + 1) % 21]).count();
+            assert_eq!(changes, 3, "{seq:?}");
+            // The class after red, going counter-clockwise.
+            let last_red = (0..21)
+                .find(|&k| seq[k] == 0 && seq[(k + 1) % 21] != 0)
+                .unwrap();
+            orders.insert(seq[(last_red + 1) % 21]);
+        }
+        assert_eq!(orders.len(), 2, "both R-G-B and R-B-G occur");
+    }
+
+    #[test]
+    fn cluster_means_lie_near_one_of_the_six_modes() {
+        let c = cfg();
+        let modes = cluster_modes(&c);
+        let set = target_examples(&c, BallTask::Clustering, 300, 13).unwrap();
+        let mut seen = [0usize; 6];
+        for i in 0..set.count() {
+            let scene = encoding::decode(&c, set.row(i));
+            let mut means = [[0.0f32; 2]; 3];
+            for (p, &k) in scene.positions.iter().zip(&scene.classes) {
+                means[usize::from(k)][0] += p[0] / 7.0;
+                means[usize::from(k)][1] += p[1] / 7.0;
+            }
+            let error = |m: &[[f32; 2]; 3]| {
+                (0..3)
+                    .map(|k| {
+                        ((means[k][0] - m[k][0]).powi(2) + (means[k][1] - m[k][1]).powi(2)).sqrt()
+                    })
+                    .fold(0.0f32, f32::max)
+            };
+            let (best, err) = modes
+                .iter()
+                .enumerate()
+                .map(|(m, centres)| (m, error(centres)))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap();
+            // The mean of 7 draws has std 0.05/√7 ≈ 0.019 m per axis; overlap removal and
+            // clipping move it a little more.
+            assert!(err < 0.08, "example {i}: {err} m from mode {best}");
+            seen[best] += 1;
+        }
+        assert!(
+            seen.iter().all(|&k| k > 25),
+            "every mode about 1/6: {seen:?}"
+        );
+        // The modes: every assignment of the classes to 0°, 120°, 240° on the 0.18 m circle.
+        for m in &modes {
+            for p in m {
+                assert!(((p[0].powi(2) + p[1].powi(2)).sqrt() - 0.18).abs() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn zero_counts_are_refused() {
+        let c = cfg();
+        assert!(matches!(
+            target_examples(&c, BallTask::Circling, 0, 1),
+            Err(SimError::OutOfRange { .. })
+        ));
+        assert!(support_examples(&c, 0, 1).is_err());
+        assert!(initial_states(&c, BallTask::Circling, 0, 1).is_err());
+    }
+}

@@ -100,11 +100,17 @@ pub fn closest_pair(positions: &[[f32; 2]], radius: f32) -> Option<(f32, usize, 
     best.map(|(_, i, j)| (best_d2.sqrt() - 2.0 * radius, i, j))
 }
 
-/// Whether some pair of balls overlaps deeper than `tolerance` (metres).
-pub fn has_overlap(positions: &[[f32; 2]], radius: f32, tolerance: f32) -> bool {
+/// Whether some pair of balls of radius `radius` overlaps deeper than `tolerance`
+/// (metres), or some ball reaches more than `tolerance` past a wall (a centre coordinate
+/// beyond `±(limit + tolerance)`, `limit` the largest centre coordinate).
+pub fn has_overlap(positions: &[[f32; 2]], radius: f32, limit: f32, tolerance: f32) -> bool {
+    let outside = positions
+        .iter()
+        .flatten()
+        .any(|c| c.abs() > limit + tolerance);
     let reach = 2.0 * radius - tolerance;
-    if reach <= 0.0 {
-        return false;
+    if outside || reach <= 0.0 {
+        return outside;
     }
     let reach2 = reach * reach;
     positions.iter().enumerate().any(|(i, a)| {
@@ -129,8 +135,10 @@ mod tests {
         let (gap, i, j) = closest_pair(&p, 0.025).unwrap();
         assert_eq!((i, j), (0, 2));
         assert!((gap + 0.001).abs() < 1e-6, "{gap}");
-        assert!(has_overlap(&p, 0.025, 1e-5));
-        assert!(!has_overlap(&p, 0.025, 2e-3));
+        assert!(has_overlap(&p, 0.025, 0.275, 1e-5));
+        assert!(!has_overlap(&p, 0.025, 0.275, 2e-3));
+        assert!(has_overlap(&[[0.2751, 0.0]], 0.025, 0.275, 1e-5));
+        assert!(!has_overlap(&[[0.27501, 0.0]], 0.025, 0.275, 1e-5));
         assert!(closest_pair(&p[..1], 0.025).is_none());
     }
 

@@ -35,6 +35,7 @@ pub struct BallWorld {
     v_max: f32,
     substeps: usize,
     overlap_tolerance: f32,
+    limit: f32,
     max_overlap_substeps: usize,
     overlap_softness: SpringCoefficients<Real>,
     overlap_max_corrective_velocity: f32,
@@ -112,6 +113,7 @@ impl BallWorld {
             v_max: config.v_max,
             substeps: config.substeps,
             overlap_tolerance: config.overlap_tolerance,
+            limit: config.position_scale(),
             max_overlap_substeps: config.max_overlap_substeps,
             overlap_softness: SpringCoefficients::new(
                 config.overlap_contact_frequency,
@@ -183,6 +185,10 @@ impl BallWorld {
     /// solver pushes them apart; restitution and walls act as in any step), then stop every
     /// ball again. Returns the number of sub-steps run (0 when nothing overlapped).
     ///
+    /// Besides EbOR's ball–ball criterion, no ball may be pressed more than the tolerance
+    /// into a wall (crowded balls push each other into walls), so that every settled
+    /// position is within `±position_scale` and encodes without clamping.
+    ///
     /// EbOR checks for contacts every 20 steps; we check after every sub-step, which stops
     /// as soon as the balls are apart. After `max_overlap_substeps` sub-steps it gives up
     /// with [`SimError::SamplingFailed`], naming the closest pair.
@@ -202,14 +208,18 @@ impl BallWorld {
 
     fn separate(&mut self) -> SimResult<usize> {
         let mut substeps = 0;
-        while has_overlap(&self.positions, self.radius, self.overlap_tolerance) {
+        let (r, limit, tol) = (self.radius, self.limit, self.overlap_tolerance);
+        while has_overlap(&self.positions, r, limit, tol) {
             if substeps >= self.max_overlap_substeps {
-                let (gap, i, j) =
-                    closest_pair(&self.positions, self.radius).expect("an overlap needs two balls");
+                let what = match closest_pair(&self.positions, r) {
+                    Some((gap, i, j)) if gap < -tol => {
+                        format!("balls {i} and {j} overlapping by {:.6} m", -gap)
+                    }
+                    _ => "a ball pressed into a wall".to_string(),
+                };
                 return Err(SimError::SamplingFailed(format!(
-                    "overlap removal left balls {i} and {j} overlapping by {:.6} m after {} \
-                     sub-steps",
-                    -gap, self.max_overlap_substeps
+                    "overlap removal left {what} after {} sub-steps",
+                    self.max_overlap_substeps
                 )));
             }
             self.substep();
@@ -256,7 +266,13 @@ pub fn settle(
     positions: Vec<[f32; 2]>,
     classes: &[u8],
 ) -> SimResult<Vec<[f32; 2]>> {
-    if !has_overlap(&positions, config.ball_radius, config.overlap_tolerance) {
+    let limit = config.position_scale();
+    if !has_overlap(
+        &positions,
+        config.ball_radius,
+        limit,
+        config.overlap_tolerance,
+    ) {
         return Ok(positions);
     }
     let mut world = BallWorld::new(config, &positions, classes);
