@@ -15,11 +15,13 @@ fn config() -> BallConfig {
     if let Ok(v) = std::env::var("BALLS_LENGTH_UNIT") {
         c.length_unit = v.parse().unwrap();
     }
-    if let Ok(v) = std::env::var("BALLS_OVERLAP") {
+    if let Ok(v) = std::env::var("BALLS_CONTACT") {
         let v: Vec<f32> = v.split(',').map(|x| x.parse().unwrap()).collect();
-        c.overlap_contact_frequency = v[0];
-        c.overlap_contact_damping = v[1];
-        c.overlap_max_corrective_velocity = v[2];
+        c.contact_frequency = v[0];
+        c.contact_damping = v[1];
+        c.max_corrective_velocity = v[2];
+        c.solver_iterations = v[3] as usize;
+        c.prediction_distance = v[4];
     }
     if let Ok(v) = std::env::var("BALLS_TOL") {
         c.overlap_tolerance = v.parse().unwrap();
@@ -31,26 +33,43 @@ fn config() -> BallConfig {
 #[ignore]
 fn overlap_removal_statistics() {
     let c = config();
-    for task in BallTask::ALL {
-        let (mut steps, mut worst, mut max_steps) = (0usize, f32::INFINITY, 0usize);
-        let classes = c.classes(21);
+    let count: u64 = std::env::var("BALLS_COUNT")
+        .map(|v| v.parse().unwrap())
+        .unwrap_or(2000);
+    let kinds: [(&str, usize); 5] = [
+        ("circling", 21),
+        ("clustering", 21),
+        ("circling-clustering", 21),
+        ("initial", 21),
+        ("support", 30),
+    ];
+    for (kind, n) in kinds {
+        let classes = c.classes(n);
+        let mut steps = Vec::new();
+        let mut worst = f32::INFINITY;
         let t = Instant::now();
-        let count = 2000;
         for i in 0..count {
             let rng = &mut stream(1, salt::TARGET, i);
-            let p = target_positions(&c, task, 21, rng).unwrap();
+            let p = match kind {
+                "initial" | "support" => dualgf_sim::balls::env::draw_uniform_positions(&c, n, rng),
+                task => target_positions(&c, BallTask::from_name(task).unwrap(), n, rng).unwrap(),
+            };
             let mut w = BallWorld::new(&c, &p, &classes);
-            let s = w.remove_overlaps().unwrap();
-            steps += s;
-            max_steps = max_steps.max(s);
+            steps.push(w.remove_overlaps().unwrap());
             let (gap, _, _) = closest_pair(w.positions(), c.ball_radius).unwrap();
             worst = worst.min(gap);
         }
+        let per = t.elapsed().as_secs_f64() * 1e6 / count as f64;
+        let mean = steps.iter().sum::<usize>() as f64 / count as f64;
+        steps.sort();
+        let q = |f: f64| steps[((steps.len() - 1) as f64 * f) as usize];
         println!(
-            "{}: mean {:.1} sub-steps, max {max_steps}, worst gap {worst:e} m, {:.1} µs/example",
-            task.name(),
-            steps as f64 / count as f64,
-            t.elapsed().as_secs_f64() * 1e6 / count as f64
+            "{kind}: sub-steps mean {mean:.1}, median {}, p99 {}, p99.9 {}, max {}; worst gap \
+             {worst:e} m; {per:.1} µs/example",
+            q(0.5),
+            q(0.99),
+            q(0.999),
+            q(1.0)
         );
     }
 }
@@ -143,4 +162,48 @@ fn world_cost_breakdown() {
         first * 1e6 / count as f64,
         rest * 1e6 / nrest as f64
     );
+}
+
+#[test]
+#[ignore]
+fn penetration_during_episodes() {
+    use rand::RngExt;
+    let c = Arc::new(config());
+    for crowd in [true, false] {
+        let (mut deepest, mut outside, mut invalid) = (0.0f32, 0.0f32, 0);
+        let mut rng = stream(0, 99, 0);
+        let t = Instant::now();
+        for seed in 0..50 {
+            let mut env = BallEnv::new(c.clone(), BallTask::Clustering, seed).unwrap();
+            // Half the episodes: every ball driven towards the centre (a crowd); half random.
+            for _ in 0..100 {
+                let a: Vec<f32> = if crowd {
+                    env.positions()
+                        .iter()
+                        .flat_map(|p| [-p[0], -p[1]])
+                        .collect()
+                } else {
+                    (0..42).map(|_| rng.random_range(-0.3f32..0.3)).collect()
+                };
+                env.step(&a);
+                let (gap, _, _) = closest_pair(env.positions(), c.ball_radius).unwrap();
+                deepest = deepest.min(gap);
+                let o = env
+                    .positions()
+                    .iter()
+                    .flatten()
+                    .fold(0.0f32, |m, x| m.max(x.abs()));
+                outside = outside.max(o - c.position_scale());
+                if env.scene().validate(&c).is_err() {
+                    invalid += 1;
+                }
+            }
+        }
+        println!(
+            "crowd {crowd}: deepest overlap {:.6} m, furthest past the wall limit {:.6} m, invalid scenes {invalid}, {:.1} µs/step",
+            -deepest,
+            outside,
+            t.elapsed().as_secs_f64() * 1e6 / 5000.0
+        );
+    }
 }

@@ -50,7 +50,9 @@ pub struct BallConfig {
     pub dt: f32,
     /// Physics sub-steps per environment step; contacts are counted after each. EbOR: 4.
     pub substeps: usize,
-    /// rapier's `num_solver_iterations` per sub-step (rapier's default 4).
+    /// rapier's `num_solver_iterations` per sub-step (ours: 8; rapier's default 4 left chains
+    /// of a heavy ball, a light one and a wall overlapping by up to 2.3 mm, see
+    /// `contact_frequency`).
     pub solver_iterations: usize,
     /// Speed limit `v_max`, m/s. EbOR `max_action = 0.3`. It bounds the largest velocity
     /// component of the joint action: the whole `2N`-vector is scaled by
@@ -73,36 +75,45 @@ pub struct BallConfig {
     /// Two balls *touch* (a collision of §5.2) when their gap after a sub-step is at most
     /// this, in metres (ours: 0.5 mm). It is Bullet's contact-breaking threshold for these
     /// balls (`gContactBreakingThreshold` 0.02 × the 0.025 m radius), within which
-    /// PyBullet's `getContactPoints` reports a pair, and it equals rapier's prediction
-    /// distance (`0.02·length_unit`), so resting contact counts.
+    /// PyBullet's `getContactPoints` reports a pair; balls resting or pressed against each
+    /// other sit at a gap of about 0 (stiff contacts), so that contact counts.
     pub contact_tolerance: f32,
     /// Overlap removal stops once every ball pair has a gap of at least `−overlap_tolerance`
-    /// metres (ours: 10 µm, 0.04 % of a radius; rapier's soft contacts leave penetrations
-    /// of a few µm while they push balls apart).
+    /// metres and no ball is further than that into a wall (ours: 10 µm, 0.04 % of a
+    /// radius; the solver's push-out converges to 0 geometrically, so a positive tolerance
+    /// is needed to stop).
     pub overlap_tolerance: f32,
     /// Scenes given by a user are refused when two balls overlap deeper than this, in
-    /// metres, or a ball reaches this far past a wall (ours: 1 mm). Looser than
-    /// `overlap_tolerance` because rapier's soft contacts let balls pushed into each other
-    /// sink in slightly, and scenes read back from a running environment must be accepted.
+    /// metres, or a ball reaches this far past a wall (ours: 1 mm, 4 % of a radius). Looser
+    /// than `overlap_tolerance` because balls pushed into each other sink in slightly (at
+    /// most 0.5 mm in our test episodes), and scenes read back from a running environment
+    /// must be accepted.
     pub scene_overlap_tolerance: f32,
-    /// rapier's `length_unit` (ours: the ball radius, 0.025 m), which scales its prediction
-    /// distance (0.5 mm), its slop and its corrective velocity (0.075 m/s) to the balls.
+    /// rapier's `length_unit` (ours: the ball radius, 0.025 m), which scales its remaining
+    /// internal tolerances (slop `0.005·length_unit`, contact-recycling and sleep
+    /// thresholds) to centimetre balls; the prediction distance and corrective velocity are
+    /// set in metres above.
     pub length_unit: f32,
-    /// Natural frequency (Hz) of rapier's soft contacts during overlap removal (ours: 240).
-    /// rapier's default (30 Hz, damping ratio 10) pushes penetrations out at ≈ 9 /s, capped
-    /// at 0.075 m/s: a Clustering example took 237 sub-steps on average (2.2 ms). With
-    /// 240 Hz and damping ratio 1 the error reduction per 5 ms sub-step is ≈ 0.8 (a nearly
-    /// rigid push-out) and it takes ≈ 7 sub-steps (max 21 over 2000 examples). Episodes
-    /// keep rapier's default contacts.
-    pub overlap_contact_frequency: f32,
-    /// Damping ratio of rapier's soft contacts during overlap removal (ours: 1; see
-    /// `overlap_contact_frequency`).
-    pub overlap_contact_damping: f32,
-    /// Largest speed (m/s) at which overlap removal pushes penetrating balls apart (ours:
-    /// 2, at most 1 cm per sub-step, well under a radius, so no ball is pushed through
-    /// another; rapier's default is `3·length_unit` = 0.075 m/s). rapier takes this push
-    /// velocity back after each sub-step, so it does not fling balls.
-    pub overlap_max_corrective_velocity: f32,
+    /// Natural frequency (Hz) of rapier's soft contacts (ours: 1000). With rapier's
+    /// default (30 Hz, damping ratio 10), heavy red balls driven into a crowd sank up to
+    /// 4.6 cm into light ones and balls were pressed 6 mm into walls; at 1000 Hz and damping
+    /// ratio 1 the error reduction is ≈ 0.8 per solver iteration, a nearly rigid contact
+    /// as in Bullet. With `solver_iterations` 8 and `prediction_distance` 5 mm the deepest
+    /// overlap over 100 test episodes (random commands, or every ball driven to the centre)
+    /// was 0.5 mm and the deepest wall penetration 0.16 mm (it was 4.9 cm and 6 mm).
+    pub contact_frequency: f32,
+    /// Damping ratio of rapier's soft contacts (ours: 1; see `contact_frequency`).
+    pub contact_damping: f32,
+    /// Largest speed (m/s) at which rapier pushes penetrating bodies apart (ours: 2, at most
+    /// 1 cm per sub-step, 0.4 radius, so overlap removal pushes no ball past another;
+    /// rapier's default `3·length_unit` = 0.075 m/s made overlap removal take hundreds of
+    /// sub-steps).
+    pub max_corrective_velocity: f32,
+    /// Distance (m) within which rapier creates predictive contacts (ours: 5 mm). Two balls
+    /// approach by up to ≈ 4–6 mm per 5 ms sub-step (0.3 m/s per component each, more after a
+    /// bounce off a heavy ball); rapier's default `0.02·length_unit` = 0.5 mm let them
+    /// meet unseen and overlap by several mm before the solver saw the contact.
+    pub prediction_distance: f32,
     /// Overlap removal gives up with an error after this many sub-steps. EbOR: 10 000 (it
     /// only warns).
     pub max_overlap_substeps: usize,
@@ -126,7 +137,7 @@ impl Default for BallConfig {
             wall_restitution: 1.0,
             dt: 0.02,
             substeps: 4,
-            solver_iterations: 4,
+            solver_iterations: 8,
             v_max: 0.3,
             horizon: 100,
             horizon_circling_clustering: 300,
@@ -137,9 +148,10 @@ impl Default for BallConfig {
             overlap_tolerance: 1e-5,
             scene_overlap_tolerance: 1e-3,
             length_unit: 0.025,
-            overlap_contact_frequency: 240.0,
-            overlap_contact_damping: 1.0,
-            overlap_max_corrective_velocity: 2.0,
+            contact_frequency: 1000.0,
+            contact_damping: 1.0,
+            max_corrective_velocity: 2.0,
+            prediction_distance: 5e-3,
             max_overlap_substeps: 10_000,
         }
     }
@@ -233,18 +245,13 @@ impl BallConfig {
                 self.scene_overlap_tolerance.into(),
             ),
             ("length_unit", self.length_unit.into()),
+            ("contact_frequency", self.contact_frequency.into()),
+            ("contact_damping", self.contact_damping.into()),
             (
-                "overlap_contact_frequency",
-                self.overlap_contact_frequency.into(),
+                "max_corrective_velocity",
+                self.max_corrective_velocity.into(),
             ),
-            (
-                "overlap_contact_damping",
-                self.overlap_contact_damping.into(),
-            ),
-            (
-                "overlap_max_corrective_velocity",
-                self.overlap_max_corrective_velocity.into(),
-            ),
+            ("prediction_distance", self.prediction_distance.into()),
             ("max_overlap_substeps", self.max_overlap_substeps as f64),
             ("num_balls", self.num_balls() as f64),
             ("num_support_balls", self.num_support_balls() as f64),
@@ -266,11 +273,9 @@ impl BallConfig {
             ("v_max", self.v_max),
             ("cluster_std", self.cluster_std),
             ("length_unit", self.length_unit),
-            ("overlap_contact_frequency", self.overlap_contact_frequency),
-            (
-                "overlap_max_corrective_velocity",
-                self.overlap_max_corrective_velocity,
-            ),
+            ("contact_frequency", self.contact_frequency),
+            ("max_corrective_velocity", self.max_corrective_velocity),
+            ("prediction_distance", self.prediction_distance),
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {
@@ -289,7 +294,7 @@ impl BallConfig {
             ("contact_tolerance", self.contact_tolerance),
             ("overlap_tolerance", self.overlap_tolerance),
             ("scene_overlap_tolerance", self.scene_overlap_tolerance),
-            ("overlap_contact_damping", self.overlap_contact_damping),
+            ("contact_damping", self.contact_damping),
         ];
         for (name, value) in non_negative {
             if !(value.is_finite() && value >= 0.0) {

@@ -267,4 +267,21 @@ mod tests {
         let now = e.scene();
         e.reset_to_scene(now, None).unwrap();
     }
+
+    #[test]
+    fn balls_driven_into_a_crowd_stay_apart_and_their_scenes_validate() {
+        let c = BallConfig::default();
+        let mut e = env(BallTask::Clustering, 2);
+        let mut deepest = 0.0f32;
+        for _ in 0..60 {
+            // Every ball towards the centre: heavy red balls press light ones together.
+            let a: Vec<f32> = e.positions().iter().flat_map(|p| [-p[0], -p[1]]).collect();
+            e.step(&a);
+            let (gap, _, _) =
+                crate::balls::scene::closest_pair(e.positions(), c.ball_radius).unwrap();
+            deepest = deepest.min(gap);
+            e.scene().validate(&c).unwrap();
+        }
+        assert!(deepest > -c.scene_overlap_tolerance, "{deepest}");
+    }
 }

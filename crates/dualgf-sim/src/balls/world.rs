@@ -17,9 +17,12 @@ use crate::{ContactCounter, SimError, SimResult};
 /// - Gravity is zero: the scene is a top view of a frictionless floor, which exerts no
 ///   force in the plane (EbOR's floor friction multiplies to 0).
 /// - Friction and restitution combine by product, as in Bullet (see [`BallConfig`]).
-/// - No CCD: a ball moves at most ≈ 2 mm per 5 ms sub-step (0.3 m/s per component, a bounce
-///   of a light ball off a heavy one stays below 1 m/s), far less than its 25 mm radius or
-///   the 50 mm wall half-thickness.
+/// - No CCD (`max_ccd_substeps = 0`, which also turns off rapier's automatic CCD against
+///   fixed bodies): a ball moves at most ≈ 2 mm per 5 ms sub-step (0.3 m/s per component;
+///   a bounce of a light ball off a heavy one stays below 1 m/s), far less than its 25 mm
+///   radius or the 50 mm wall half-thickness. rapier's CCD clamp also held balls that
+///   slid along a wall 0.12 mm inside it (its slop), which overlap removal then never
+///   cleared.
 /// - Sleeping is off, so a resting ball always answers a new velocity, and rapier's contact
 ///   recycling is off, so contacts are recomputed from the current poses at every
 ///   sub-step (the recycling tolerance, `0.05·length_unit` = 1.25 mm, exceeds the contact
@@ -37,8 +40,6 @@ pub struct BallWorld {
     overlap_tolerance: f32,
     limit: f32,
     max_overlap_substeps: usize,
-    overlap_softness: SpringCoefficients<Real>,
-    overlap_max_corrective_velocity: f32,
     positions: Vec<[f32; 2]>,
 }
 
@@ -54,6 +55,13 @@ impl BallWorld {
         params.num_solver_iterations = config.solver_iterations;
         params.dt = config.dt / config.substeps as f32;
         params.contact_recycling = false;
+        params.max_ccd_substeps = 0;
+        let softness = SpringCoefficients::new(config.contact_frequency, config.contact_damping);
+        params.contact_softness = softness;
+        params.static_contact_softness = softness;
+        params.normalized_max_corrective_velocity =
+            config.max_corrective_velocity / config.length_unit;
+        params.normalized_prediction_distance = config.prediction_distance / config.length_unit;
 
         let r = config.ball_radius;
         let friction = config.collider_friction();
@@ -115,11 +123,6 @@ impl BallWorld {
             overlap_tolerance: config.overlap_tolerance,
             limit: config.position_scale(),
             max_overlap_substeps: config.max_overlap_substeps,
-            overlap_softness: SpringCoefficients::new(
-                config.overlap_contact_frequency,
-                config.overlap_contact_damping,
-            ),
-            overlap_max_corrective_velocity: config.overlap_max_corrective_velocity,
             positions: positions.to_vec(),
         }
     }
@@ -132,6 +135,16 @@ impl BallWorld {
     /// Ball centres, in metres.
     pub fn positions(&self) -> &[[f32; 2]] {
         &self.positions
+    }
+
+    /// The rapier world, for inspection.
+    pub fn physics(&self) -> &PhysicsWorld {
+        &self.world
+    }
+
+    /// The rapier body of each ball, in ball order.
+    pub fn ball_handles(&self) -> &[RigidBodyHandle] {
+        &self.balls
     }
 
     /// Ball linear velocities, in m/s.
@@ -181,27 +194,28 @@ impl BallWorld {
     }
 
     /// Separates overlapping balls by simulation (EbOR's procedure): stop every ball, run
-    /// sub-steps until no pair overlaps deeper than `overlap_tolerance` (rapier's contact
-    /// solver pushes them apart; restitution and walls act as in any step), then stop every
+    /// sub-steps of this world until no pair overlaps deeper than `overlap_tolerance`
+    /// (rapier's contact solver pushes them apart, the walls hold them in), then stop every
     /// ball again. Returns the number of sub-steps run (0 when nothing overlapped).
+    /// Deterministic: the same scene settles to the same positions.
     ///
-    /// Besides EbOR's ball–ball criterion, no ball may be pressed more than the tolerance
-    /// into a wall (crowded balls push each other into walls), so that every settled
-    /// position is within `±position_scale` and encodes without clamping.
+    /// Where we depart from EbOR, and why:
+    /// - every ball is stopped after each sub-step, so the push-out creates no momentum
+    ///   (what Bullet's split-impulse penetration recovery is for). Without it, push-out
+    ///   speeds became real velocities that restitution 0.99 turned into bounces, and light
+    ///   balls kept flying along the walls for up to 1500 sub-steps; restitution and
+    ///   friction therefore play no part in overlap removal;
+    /// - besides EbOR's ball–ball criterion, no ball may be pressed more than the tolerance
+    ///   into a wall (crowded balls push each other into walls), so that every settled
+    ///   position is within `±position_scale` and encodes without clamping;
+    /// - EbOR checks for contacts every 20 steps; we check after every sub-step, which stops
+    ///   as soon as the balls are apart.
     ///
-    /// EbOR checks for contacts every 20 steps; we check after every sub-step, which stops
-    /// as soon as the balls are apart. After `max_overlap_substeps` sub-steps it gives up
-    /// with [`SimError::SamplingFailed`], naming the closest pair.
+    /// After `max_overlap_substeps` sub-steps (EbOR's 10 000, which it only warns about) it
+    /// gives up with [`SimError::SamplingFailed`], naming the closest pair.
     pub fn remove_overlaps(&mut self) -> SimResult<usize> {
         self.zero_velocities();
-        let saved = self.world.integration_parameters;
-        let params = &mut self.world.integration_parameters;
-        params.contact_softness = self.overlap_softness;
-        params.static_contact_softness = self.overlap_softness;
-        params.normalized_max_corrective_velocity =
-            self.overlap_max_corrective_velocity / params.length_unit;
         let result = self.separate();
-        self.world.integration_parameters = saved;
         self.zero_velocities();
         result
     }
@@ -223,6 +237,7 @@ impl BallWorld {
                 )));
             }
             self.substep();
+            self.zero_velocities();
             substeps += 1;
         }
         Ok(substeps)
