@@ -278,6 +278,22 @@ mod tests {
     }
 
     #[test]
+    fn results_do_not_depend_on_the_thread_count() {
+        let c = cfg();
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let serial = one.install(|| target_examples(&c, BallTask::Clustering, 30, 8).unwrap());
+        assert_eq!(
+            serial,
+            target_examples(&c, BallTask::Clustering, 30, 8).unwrap()
+        );
+        let serial = one.install(|| support_examples(&c, 30, 8).unwrap());
+        assert_eq!(serial, support_examples(&c, 30, 8).unwrap());
+    }
+
+    #[test]
     fn sampled_states_are_apart_and_in_range() {
         let c = cfg();
         for task in BallTask::ALL {

@@ -46,6 +46,13 @@ pub struct BallWorld {
 impl BallWorld {
     /// Builds the world with ball `i` at `positions[i]` (metres), of class `classes[i]`
     /// (`< 3`); every ball starts at rest.
+    ///
+    /// # Panics
+    ///
+    /// When the lengths differ or a class is 3 or more ([`BallScene::validate`] checks
+    /// both for scenes from users).
+    ///
+    /// [`BallScene::validate`]: super::BallScene::validate
     pub fn new(config: &BallConfig, positions: &[[f32; 2]], classes: &[u8]) -> Self {
         assert_eq!(positions.len(), classes.len(), "one class per ball");
         let mut world = PhysicsWorld::new();
@@ -163,7 +170,8 @@ impl BallWorld {
     /// the number of ball pairs that touched in any sub-step (walls not counted).
     ///
     /// The velocity is set once per step, as PyBullet's `resetBaseVelocity` in EbOR;
-    /// collisions change it during the sub-steps, and spins are kept.
+    /// collisions change it during the sub-steps, and spins are kept. Panics unless
+    /// `velocities` holds 2 values per ball (callers check actions once per batch).
     pub fn step(&mut self, velocities: &[f32]) -> u32 {
         assert_eq!(velocities.len(), 2 * self.balls.len(), "2 values per ball");
         let scale = joint_scale(velocities, self.v_max);
