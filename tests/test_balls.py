@@ -126,3 +126,38 @@ def test_a_field_that_returns_the_wrong_ball_count_is_a_field_output_error() -> 
 
     with pytest.raises(errors.FieldOutputError, match="42"):
         plan("clustering", fields=(short, repel_score), horizon=2)
+
+
+def _ball_field(tmp_path, kind: str, balls: int, task: str) -> str:
+    from dualgf.fields import BallScoreNet, export_field
+    from dualgf.fields.ball_network import ball_layout
+
+    net = BallScoreNet(kind, hidden_dim=8, embed_dim=4)
+    path = tmp_path / f"{task}-{kind}-{balls}.pt"
+    export_field(
+        net,
+        path,
+        task=task,
+        kind=kind,
+        layout=ball_layout(balls),
+        agent_dim=2 * balls,
+        dim=3 * balls,
+        any_count=kind == "support",
+    )
+    return str(path)
+
+
+def test_field_files_check_the_ball_count_and_the_support_field_takes_any(tmp_path) -> None:
+    support30 = _ball_field(tmp_path, "support", 30, "balls")
+    target21 = _ball_field(tmp_path, "target", 21, "clustering")
+    target30 = _ball_field(tmp_path, "target", 30, "clustering")
+    result = plan("clustering", fields=(target21, support30), horizon=2, num_episodes=2)
+    assert result.states.shape == (3, 2, 63)
+    with pytest.raises(errors.FieldFileError, match="layout"):
+        plan("clustering", fields=(target30, support30), horizon=2)
+    other_task = _ball_field(tmp_path, "target", 21, "circling")
+    with pytest.raises(errors.FieldFileError, match="circling"):
+        plan("clustering", fields=(other_task, support30), horizon=2)
+    nav_support = dualgf.planning.load_shipped_fields("navigation-dynamic")[1]
+    with pytest.raises(errors.FieldFileError, match="layout"):
+        plan("clustering", fields=(target21, nav_support), horizon=2)

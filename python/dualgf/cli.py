@@ -42,9 +42,10 @@ def _train(args: argparse.Namespace) -> None:
     from dualgf.fields import train_field_from_examples
 
     examples = load_examples(args.examples)
+    family = family_of(examples.task)
     result = train_field_from_examples(
         examples,
-        task=family_of(examples.task).field_task(examples.task, examples.kind),
+        task=family.field_task(examples.task, examples.kind),
         seed=args.seed,
         steps=args.steps,
         batch_size=args.batch_size,
@@ -59,6 +60,7 @@ def _train(args: argparse.Namespace) -> None:
     path = result.export(
         args.out,
         extra={"examples": str(args.examples), "examples_meta": examples.metadata.get("sampler")},
+        any_count=examples.kind == "support" and family.support_any_count,
     )
     info = result.training_info()
     print(

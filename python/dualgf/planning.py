@@ -145,7 +145,7 @@ def _resolve_field(value: FieldLike, kind: str, info: TaskInfo) -> Any:
     from dualgf.fields import ScoreField, load_field
 
     if isinstance(value, str | os.PathLike):
-        value = load_field(value, kind=kind, layout=info.layout.signature)
+        value = load_field(value, kind=kind)
     if isinstance(value, ScoreField):
         if value.kind != kind:
             raise FieldFileError(f"the {kind} field slot got a {value.kind!r} field")

@@ -42,8 +42,13 @@ def export_field(
     t: float = FIELD_T,
     sigma: float = SIGMA,
     extra: dict[str, Any] | None = None,
+    any_count: bool = False,
 ) -> Path:
     """Script ``model`` and save it with its metadata to ``path``; return the path.
+
+    ``any_count`` declares that the network reads states with any number of objects of
+    ``layout``'s kind (the ball support field is trained on 30 balls and used on 21);
+    the file then records it and :class:`ScoreField` accepts any state width.
 
     ``model`` maps ``(states [B, dim], t [B])`` to ``[B, agent_dim]``; it is run once on
     a zero batch to check that.  ``extra`` (JSON-serialisable) is stored under
@@ -70,6 +75,7 @@ def export_field(
         "layout": layout,
         "agent_dim": agent_dim,
         "dim": dim,
+        "any_count": bool(any_count),
         "torch_version": torch.__version__,
         "extra": extra if extra is not None else {},
     }

@@ -36,7 +36,7 @@ class ScoreField:
             ``kind``, ``t``, ``agent_dim``, ``dim`` and ``layout``.
     """
 
-    __slots__ = ("_agent_dim", "_dim", "_metadata", "_module", "_t", "_t_scalar")
+    __slots__ = ("_agent_dim", "_any_count", "_dim", "_metadata", "_module", "_t", "_t_scalar")
 
     def __init__(self, module: torch.nn.Module, metadata: dict[str, Any]) -> None:
         self._module = module
@@ -44,6 +44,7 @@ class ScoreField:
         self._t = float(metadata["t"])
         self._dim = int(metadata["dim"])
         self._agent_dim = int(metadata["agent_dim"])
+        self._any_count = bool(metadata.get("any_count", False))
         # A one-element tensor that ``expand`` turns into a [B] view without allocating.
         self._t_scalar = torch.tensor([self._t], dtype=torch.float32)
 
@@ -58,7 +59,7 @@ class ScoreField:
             raise DTypeError(f"states must be a numpy.ndarray, got {type(states).__name__}")
         if states.dtype != np.float32:
             raise DTypeError(f"states must have dtype float32, got {states.dtype}")
-        if states.ndim != 2 or states.shape[1] != self._dim:
+        if states.ndim != 2 or (states.shape[1] != self._dim and not self._any_count):
             raise ShapeError(f"states must have shape (B, {self._dim}), got {states.shape}")
         if not states.flags.c_contiguous:
             raise InvalidInputError("states must be C-contiguous (use np.ascontiguousarray)")
@@ -117,6 +118,12 @@ class ScoreField:
     def dim(self) -> int:
         """Width d of the input state."""
         return self._dim
+
+    @property
+    def any_count(self) -> bool:
+        """Whether the field reads states with any number of objects (then ``dim`` and
+        ``agent_dim`` are those of the layout it was trained on)."""
+        return self._any_count
 
     @property
     def layout(self) -> str:

@@ -95,8 +95,10 @@ class TrainResult:
         *,
         t: float = FIELD_T,
         extra: dict[str, Any] | None = None,
+        any_count: bool = False,
     ) -> Path:
-        """Write the model as a field file (``export_field``) with the training info."""
+        """Write the model as a field file (``export_field``) with the training info;
+        ``any_count`` as in ``export_field``."""
         cfg = self.config
         return export_field(
             self.model,
@@ -109,6 +111,7 @@ class TrainResult:
             t=t,
             sigma=cfg["sigma"],
             extra={"training": self.training_info(), **(extra or {})},
+            any_count=any_count,
         )
 
 
