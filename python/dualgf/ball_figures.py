@@ -12,11 +12,17 @@ import numpy as np
 
 from dualgf.families import get_family
 from dualgf.planners import DualGFParams
-from dualgf.planning import plan
+from dualgf.planning import PlanResult, plan
 from dualgf.plotting import save_figure
 from dualgf.tasks import get_task, tasks_of
 
-__all__ = ["make_ball_figures", "plot_lambda_sweep", "plot_pl_curves", "plot_snapshots"]
+__all__ = [
+    "make_ball_figures",
+    "plot_ball_plan",
+    "plot_lambda_sweep",
+    "plot_pl_curves",
+    "plot_snapshots",
+]
 
 BALLS = get_family("balls")
 
@@ -41,6 +47,28 @@ def plot_snapshots(
             BALLS.draw_scene(ax, BALLS.one_scene(_scenes(task, r.states[-1]), i), info)
             hits = int(r.collisions[:, i].sum())
             ax.set_title(f"{planner}: {hits} collisions")
+    return save_figure(fig, path)
+
+
+def plot_ball_plan(result: PlanResult, path: str | os.PathLike[str], *, episode: int = 0) -> Path:
+    """One episode: initial and final scenes, the log PL curve and λ (a PNG at ``path``)."""
+    info = result.task_info
+    fig, axes = plt.subplots(1, 4, figsize=(17, 4))
+    BALLS.draw_scene(
+        axes[0], BALLS.one_scene(_scenes(result.task, result.states[0]), episode), info
+    )
+    axes[0].set_title("initial")
+    final = BALLS.one_scene(_scenes(result.task, result.states[-1]), episode)
+    BALLS.draw_scene(axes[1], final, info)
+    hits = int(result.collisions[:, episode].sum())
+    axes[1].set_title(f"{result.planner}, final ({hits} collisions)")
+    axes[2].plot(np.log(BALLS.likelihoods(result)[:, episode] + 1e-300))
+    axes[2].set_title(f"{result.task}: log PL")
+    axes[2].set_xlabel("step")
+    if result.lambdas is not None:
+        axes[3].plot(result.lambdas[:, episode], color="tab:purple")
+    axes[3].set_title("λ_t")
+    axes[3].set_xlabel("step")
     return save_figure(fig, path)
 
 

@@ -87,19 +87,24 @@ def _plan(args: argparse.Namespace) -> None:
         seed=args.seed,
         horizon=args.horizon,
     )
+    from dualgf.families import family_of
+
+    family = family_of(args.task)
     s = result.summary()
-    tr = "n/a" if s["tr"] is None else f"{s['tr']:.1f}"
+    metrics = ", ".join(
+        f"{family.metric_titles.get(k, k)} {'n/a' if v is None else f'{v:.3g}'}"
+        for k, v in s.items()
+        if k != "episodes"
+    )
     print(
         f"{args.planner} on {args.task}, {result.num_episodes} episodes (seed {args.seed}): "
-        f"SR {s['sr']:.2f}, TRS {s['trs']:.1f}, TR {tr}, ACN {s['acn']:.3f}, "
-        f"{s['ms_per_step']:.3f} ms per step"
+        f"{metrics}"
     )
     if args.out:
         from dualgf.figures import plot_plan
-        from dualgf.tasks import get_task
 
         if fields is None:
-            target, support = load_shipped_fields(get_task(args.task).family)
+            target, support = load_shipped_fields(args.task)
         else:
             from dualgf.fields import load_field
 

@@ -26,11 +26,17 @@ def plot_plan(
     lam: float | None = None,
 ) -> Path:
     """Target, support and dual fields over the episode's initial scene, the trajectory on
-    the dual field, and the λ trace; written as a PNG to ``path``.
+    the dual field, and the λ trace; written as a PNG to ``path``. Ball Rearrangement
+    draws the initial and final scenes, the PL curve and λ instead
+    (:func:`dualgf.ball_figures.plot_ball_plan`).
 
     ``lam`` mixes the dual field shown (default: the episode's mean λ).
     """
     info = get_task(result.task)
+    if info.family == "balls":
+        from dualgf.ball_figures import plot_ball_plan
+
+        return plot_ball_plan(result, path, episode=episode)
     scene = {
         "agent": result.scenes["agents"][episode],
         "goal": result.scenes["goals"][episode],
