@@ -74,3 +74,24 @@ def test_bad_arguments_fail_before_any_work(tmp_path) -> None:
     blocked.write_text("")
     with pytest.raises(errors.InvalidInputError, match="cannot write"):
         evaluate(out=blocked / "sub")
+
+
+def test_ball_tasks_get_their_own_tables_and_the_oracle_row(tmp_path) -> None:
+    report = evaluate(
+        ["clustering"],
+        ["dualgf-wo-sup", "targf-orca", "prm"],
+        [0, 1],
+        episodes=2,
+        horizon=3,
+        out=tmp_path,
+        progress=False,
+    )
+    planners = {r.planner for r in report.runs}
+    assert planners == {"dualgf-wo-sup", "targf-orca", "oracle"}, "prm does not serve balls"
+    md = report.markdown_path.read_text()
+    assert "clustering CS" in md and "| oracle |" in md and "Table 1" not in md
+    oracle = [r for r in report.runs if r.planner == "oracle"]
+    assert all(r.cs is not None and r.log_pl_final > -1e6 for r in oracle)
+    # The Oracle's perturbed examples look far more like targets than the random starts.
+    start = next(r for r in report.runs if r.planner == "targf-orca").log_pl_start
+    assert oracle[0].log_pl_final > start + 50

@@ -127,8 +127,10 @@ def _write_json(path: Path, payload: dict[str, Any]) -> None:
 
 def _settings(planner: str, task: str, fields: Any) -> dict[str, Any]:
     """What a run depends on besides its seed: planner settings and the fields' training."""
+    if planner in family_of(task).references:
+        return {"reference": planner}
     settings: dict[str, Any] = {"params": repr(default_params(planner, task))}
-    if planner.startswith("dualgf") and fields is not None:
+    if fields is not None:
         settings["fields"] = [
             f.metadata.get("extra", {}).get("training", {}).get("data_sha256") for f in fields
         ]
@@ -197,9 +199,19 @@ def evaluate(
     for task, planner, seed in jobs:
         steps = get_task(task).horizon if horizon is None else horizon
         path = out / "runs" / f"{run_key(task, planner, seed)}.json"
-        fields = fields_of(task) if planner.startswith("dualgf") else None
+        uses_fields = planner.startswith("dualgf") or planner == "targf-orca"
+        fields = fields_of(task) if uses_fields else None
         settings = _settings(planner, task, fields)
         run = _load_run(path, episodes, steps, settings) if resume and path.exists() else None
+        if run is None and planner in family_of(task).references:
+            start = time.perf_counter()
+            metrics = family_of(task).reference_metrics(planner, task, episodes, seed)
+            run = RunMetrics(
+                task, planner, seed, episodes, steps, metrics, time.perf_counter() - start
+            )
+            _write_json(
+                path, {"format_version": _FORMAT_VERSION, "settings": settings, "run": asdict(run)}
+            )
         if run is None:
             start = time.perf_counter()
             result = plan(
@@ -254,7 +266,7 @@ def _write_tables(
     families = [f for f in FAMILIES.values() if any(t in f.tasks for t in tasks)]
     for family in families:
         ftasks = [t for t in tasks if t in family.tasks]
-        fplanners = [p for p in planners if p in family.planners]
+        fplanners = [p for p in planners if p in family.planners] + list(family.references)
         for title, metrics in family.tables:
             header = ["planner"] + [
                 f"{t} {family.metric_titles[m]}" for t in ftasks for m in metrics

@@ -44,6 +44,10 @@ COVERAGE_EXAMPLES: Mapping[str, int] = MappingProxyType(
 )
 COVERAGE_SEED = 10
 
+#: The Oracle's perturbation of target examples, normalised units (ours: 0.01, i.e.
+#: 2.75 mm, a tenth of a ball radius; the paper's "small Gaussian noise" has no size).
+ORACLE_NOISE = 0.01
+
 
 @cache
 def coverage_reference(task: str) -> np.ndarray:
@@ -97,6 +101,7 @@ class BallFamily(TaskFamily):
         "circling-clustering": "dualgf/CirclingClustering-v0",
     }
     support_group = 1
+    references = ("oracle",)
     tables = (
         ("Ball Rearrangement: pseudo-likelihood (Fig. 5)", ("pl_final", "log_pl_final")),
         ("Ball Rearrangement: coverage and collisions (Fig. 5, Fig. 15)", ("cs", "acn", "sr")),
@@ -214,6 +219,34 @@ class BallFamily(TaskFamily):
             "episodes": float(result.num_episodes),
             "ms_per_step": result.ms_per_step(),
         }
+
+    def reference_metrics(
+        self, name: str, task: str, episodes: int, seed: int
+    ) -> dict[str, float | None]:
+        """The Oracle (§5.3): ``episodes`` target examples (drawn with ``seed``) with
+        Gaussian noise of ``ORACLE_NOISE`` on every position, scored as final states."""
+        from dualgf.examples import sample_target_examples
+
+        if name != "oracle":
+            return super().reference_metrics(name, task, episodes, seed)
+        info = self.info(task)
+        states = sample_target_examples(task, episodes, seed=seed).states.copy()
+        rng = np.random.default_rng(seed)
+        columns = info.layout.agent_columns
+        states[:, columns] += rng.normal(0.0, ORACLE_NOISE, (episodes, columns.size))
+        states = np.ascontiguousarray(states, dtype=np.float32)
+        pl = _core.ball_likelihoods(task, states)
+        return {
+            "pl_final": float(pl.mean()),
+            "log_pl_final": float(np.log(pl + 1e-300).mean()),
+            "cs": float(_core.ball_coverage(task, states, coverage_reference(task))),
+        }
+
+    @staticmethod
+    def info(task: str) -> TaskInfo:
+        from dualgf.tasks import get_task
+
+        return get_task(task)
 
     def positions(self, result: PlanResult) -> np.ndarray:
         """``(T + 1, B, N, 2)`` ball positions in metres."""

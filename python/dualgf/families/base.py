@@ -41,6 +41,8 @@ class TaskFamily(ABC):
     gym_ids: Mapping[str, str]
     support_group: int = 1
     support_any_count: bool = False
+    #: Reference rows of the evaluation that are not planners (Ball Rearrangement's Oracle).
+    references: tuple[str, ...] = ()
     #: ``(title, metrics)`` of the evaluation tables.
     tables: tuple[tuple[str, tuple[str, ...]], ...] = ()
     #: Column title and decimals of each metric.
@@ -81,6 +83,12 @@ class TaskFamily(ABC):
     @abstractmethod
     def scene_arrays(self, scenes: Any, num_episodes: int, info: TaskInfo) -> dict[str, np.ndarray]:
         """User scenes as the core's scene arrays (batch first), checked."""
+
+    def reference_metrics(
+        self, name: str, task: str, episodes: int, seed: int
+    ) -> dict[str, float | None]:
+        """The metrics of reference row ``name`` (one of :attr:`references`)."""
+        raise UnsupportedError(f"the {self.name!r} family has no reference {name!r}")
 
     @abstractmethod
     def default_params(self, planner: str, task: str) -> Any:
