@@ -19,10 +19,10 @@ from typing import Any
 
 import torch
 
+from dualgf import _validation as v
 from dualgf.errors import FieldFileError, InvalidInputError
 from dualgf.layout import StateLayout
 
-from . import _validate as v
 from ._torchscript import quiet_torchscript
 from .constants import FIELD_EXTRA_FILE, FIELD_FORMAT, FIELD_FORMAT_VERSION, FIELD_T, SIGMA
 from .field import ScoreField

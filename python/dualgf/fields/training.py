@@ -27,10 +27,10 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from dualgf import _validation as v
 from dualgf.errors import DTypeError, DualGFError, InvalidInputError
 from dualgf.layout import StateLayout
 
-from . import _validate as v
 from .constants import (
     ADAM_BETAS,
     BATCH_SIZE,
