@@ -85,3 +85,48 @@ pub fn check_finite(what: &str, values: &[f32]) -> SimResult<()> {
         None => Ok(()),
     }
 }
+
+/// Checks that every `(name, value)` is finite and `> 0`, naming the first that is not.
+pub fn check_positive(values: &[(&str, f32)]) -> SimResult<()> {
+    check_each(values, "finite and > 0", |v| v.is_finite() && v > 0.0)
+}
+
+/// Checks that every `(name, value)` is finite and `>= 0`, naming the first that is not.
+pub fn check_non_negative(values: &[(&str, f32)]) -> SimResult<()> {
+    check_each(values, "finite and >= 0", |v| v.is_finite() && v >= 0.0)
+}
+
+/// Checks that every `(name, count)` is at least 1, naming the first that is not.
+pub fn check_at_least_one(values: &[(&str, usize)]) -> SimResult<()> {
+    check_each(values, ">= 1", |v| v >= 1)
+}
+
+/// The first `(name, value)` for which `ok` fails, as a [`SimError::OutOfRange`] saying
+/// `requirement`.
+fn check_each<T: Copy + std::fmt::Display>(
+    values: &[(&str, T)],
+    requirement: &str,
+    ok: impl Fn(T) -> bool,
+) -> SimResult<()> {
+    match values.iter().find(|(_, v)| !ok(*v)) {
+        Some((name, value)) => Err(SimError::out_of_range(name, requirement, *value)),
+        None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn range_checks_name_the_first_bad_value() {
+        assert_eq!(check_positive(&[("a", 1.0), ("b", 0.5)]), Ok(()));
+        let err = check_positive(&[("a", 1.0), ("b", 0.0), ("c", -1.0)]).unwrap_err();
+        assert_eq!(err.to_string(), "b must be finite and > 0, got 0");
+        let err = check_non_negative(&[("a", 0.0), ("b", f32::NAN)]).unwrap_err();
+        assert_eq!(err.to_string(), "b must be finite and >= 0, got NaN");
+        assert_eq!(check_at_least_one(&[("n", 1), ("m", 7)]), Ok(()));
+        let err = check_at_least_one(&[("n", 1), ("m", 0)]).unwrap_err();
+        assert_eq!(err.to_string(), "m must be >= 1, got 0");
+    }
+}

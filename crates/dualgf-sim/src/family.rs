@@ -112,6 +112,18 @@ fn check_shape(array: &NamedArray, shape: &[Option<usize>]) -> SimResult<()> {
     }
 }
 
+/// The task of `all` whose public name (`name(task)`) is `wanted`, or
+/// [`SimError::UnknownTask`] listing every name of `all`, in order.
+pub fn task_by_name<T: Copy>(all: &[T], name: fn(T) -> &'static str, wanted: &str) -> SimResult<T> {
+    all.iter()
+        .copied()
+        .find(|&t| name(t) == wanted)
+        .ok_or_else(|| SimError::UnknownTask {
+            name: wanted.to_string(),
+            known: all.iter().map(|&t| name(t)).collect::<Vec<_>>().join(", "),
+        })
+}
+
 /// An environment of a family: a [`Environment`] whose episodes start from scenes.
 pub trait FamilyEnv: Environment {
     /// The geometry of one episode, in SI units.
@@ -148,18 +160,7 @@ pub trait Family: 'static {
 
     /// Looks a task up by its public name.
     fn task_from_name(name: &str) -> SimResult<Self::Task> {
-        Self::tasks()
-            .iter()
-            .copied()
-            .find(|t| Self::task_name(*t) == name)
-            .ok_or_else(|| SimError::UnknownTask {
-                name: name.to_string(),
-                known: Self::tasks()
-                    .iter()
-                    .map(|t| Self::task_name(*t))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            })
+        task_by_name(Self::tasks(), Self::task_name, name)
     }
 
     /// Every constant as `(name, value)`, for metadata stored with examples and fields.

@@ -22,6 +22,7 @@
 #![warn(missing_docs)]
 
 mod any_env;
+pub mod arena;
 pub mod balls;
 pub mod contacts;
 pub mod environment;

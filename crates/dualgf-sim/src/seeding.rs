@@ -27,6 +27,14 @@ pub fn stream(seed: u64, salt: u64, index: u64) -> Rng {
     Rng::seed_from_u64(derive_seed(seed, salt, index))
 }
 
+/// Re-seeds `rng` with `seed` when one is given; with `None` it goes on with its stream
+/// (the `seed` argument of the environments' resets).
+pub fn reseed(rng: &mut Rng, seed: Option<u64>) {
+    if let Some(seed) = seed {
+        *rng = Rng::seed_from_u64(seed);
+    }
+}
+
 /// Salts that keep the sampler families apart (changing one changes that family's draws).
 pub mod salt {
     /// Target examples.

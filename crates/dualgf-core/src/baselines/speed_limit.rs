@@ -7,19 +7,22 @@
 //! score that becomes the preferred velocities (the `'inf'` normalisation), and to ORCA's
 //! outputs before they are sent to the environment.
 
+use dualgf_sim::balls::world::joint_scale;
+
 /// Scales all of `v` (any number of agents, flat) by `min(1, limit / (max_k |v_k| + 1e-7))`.
 ///
-/// The rule of the reference code, computed in `f64` as numpy does: the factor only ever
-/// shrinks, a `v` whose largest component is below `limit` is returned unchanged, and
-/// because of the `1e-7` one whose largest component is exactly `limit` is still shrunk by a
-/// relative `1e-7 / limit`. Empty and all-zero slices are left as they are. `limit` should
-/// be positive and `v` finite; a NaN component is ignored when looking for the largest.
+/// The factor is the ball environment's [`joint_scale`] (the one definition of the rule, in
+/// `f32`), so that a planner's limited command is the one the environment applies. The
+/// factor only ever shrinks, a `v` whose largest component is below `limit` is returned
+/// unchanged, and because of the `1e-7` one whose largest component is exactly `limit` is
+/// still shrunk by a relative `1e-7 / limit`. Empty and all-zero slices are left as they
+/// are. `limit` should be positive and `v` finite; a NaN component is ignored when looking
+/// for the largest.
 pub fn scale_joint_inf_norm(v: &mut [f32], limit: f32) {
-    let largest = v.iter().fold(0.0f32, |m, x| m.max(x.abs())) as f64;
-    let factor = (limit as f64 / (largest + 1e-7)).min(1.0);
+    let factor = joint_scale(v, limit);
     if factor < 1.0 {
         for x in v.iter_mut() {
-            *x = (*x as f64 * factor) as f32;
+            *x *= factor;
         }
     }
 }

@@ -22,29 +22,33 @@
 
 use std::f64::consts::{PI, TAU};
 
-/// Metres per normalised unit: the wall half-width 0.3 m less the ball radius 0.025 m.
+// The six modes `c_k` of Eq. 15 (the simulation's table, shared with its Clustering
+// sampler): `ASSIGNMENTS[k][class]` is the index of the centre (at angle `index · 120°`)
+// that the class occupies in mode `k`.
+use dualgf_sim::balls::CLUSTER_ASSIGNMENTS as ASSIGNMENTS;
+/// Number of ball classes (red, green, blue), the simulation's.
+pub use dualgf_sim::balls::NUM_CLASSES;
+
+/// Metres per normalised unit: the wall half-width 0.3 m less the ball radius 0.025 m, that
+/// is [`BallConfig::position_scale`] of the default configuration.
+///
+/// A literal, not the config's value: the config computes it in `f32` (widened, it would be
+/// 0.275 + 6·10⁻⁹), and `0.3 − 0.025` in `f64` is 0.27499999999999997, while the metrics
+/// follow the reference code's `f64` 0.275. A test checks that it rounds to the config's
+/// value.
+///
+/// [`BallConfig::position_scale`]: dualgf_sim::balls::BallConfig::position_scale
 pub const POSITION_SCALE: f64 = 0.275;
 
-/// Number of ball classes (red, green, blue).
-pub const NUM_CLASSES: usize = 3;
-
-/// Radius, in metres, of the circle that carries the three cluster centres of Eq. 15.
-pub const CLUSTER_CENTRE_RADIUS: f64 = 0.18;
+/// Radius, in metres, of the circle that carries the three cluster centres of Eq. 15: the
+/// simulation's [`CLUSTER_RADIUS`](dualgf_sim::balls::CLUSTER_RADIUS), the default
+/// `cluster_radius` of its Clustering sampler.
+pub const CLUSTER_CENTRE_RADIUS: f64 = dualgf_sim::balls::CLUSTER_RADIUS;
 
 /// Standard deviation, in metres per coordinate, of a ball about its cluster centre (Eq. 15's
-/// `0.05 I`, read as the reference code reads it: σ = 0.05 m, not a variance).
-pub const CLUSTER_STD: f64 = 0.05;
-
-/// The six modes `c_k` of Eq. 15: `ASSIGNMENTS[k][class]` is the index of the centre (at
-/// angle `index · 120°`) that the class occupies in mode `k`.
-const ASSIGNMENTS: [[usize; NUM_CLASSES]; 6] = [
-    [0, 1, 2],
-    [0, 2, 1],
-    [1, 0, 2],
-    [1, 2, 0],
-    [2, 0, 1],
-    [2, 1, 0],
-];
+/// `0.05 I`, read as the reference code reads it: σ = 0.05 m, not a variance): the
+/// simulation's [`CLUSTER_STD`](dualgf_sim::balls::CLUSTER_STD).
+pub const CLUSTER_STD: f64 = dualgf_sim::balls::CLUSTER_STD;
 
 /// `log p_GMM(s)` of Eq. 15, the log of [`clustering_likelihood`], without underflow.
 ///
@@ -625,6 +629,15 @@ mod tests {
                 .collect();
             assert!((clustering_log_likelihood(&p, &classes) - best).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn the_constants_are_the_default_ball_configs() {
+        let c = dualgf_sim::balls::BallConfig::default();
+        assert_eq!(POSITION_SCALE as f32, c.position_scale());
+        assert_eq!(CLUSTER_CENTRE_RADIUS as f32, c.cluster_radius);
+        assert_eq!(CLUSTER_STD as f32, c.cluster_std);
+        assert_eq!(NUM_CLASSES, c.num_classes);
     }
 
     #[test]

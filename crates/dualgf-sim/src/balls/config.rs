@@ -5,7 +5,37 @@
 //! §9); *ours* our choice where both are silent, with the reason beside it.
 
 use super::BallTask;
+use crate::error::{check_at_least_one, check_non_negative, check_positive};
 use crate::{SimError, SimResult};
+
+/// Number of ball classes (red, green, blue). A.2: three. [`BallConfig::num_classes`]
+/// defaults to it and must equal it: the per-class arrays ([`BallConfig::masses`],
+/// [`CLUSTER_ASSIGNMENTS`], the metrics' tables) have this many entries.
+pub const NUM_CLASSES: usize = 3;
+
+/// Radius, in metres, of the circle that carries the three cluster centres of Eq. 15.
+/// EbOR: 0.18. [`BallConfig::cluster_radius`] defaults to it (rounded to `f32`); it is
+/// kept in `f64` for the metrics, which evaluate Eq. 15 in `f64` as the reference code
+/// (numpy) does: widening the `f32` field would move it by 6·10⁻⁹ m.
+pub const CLUSTER_RADIUS: f64 = 0.18;
+
+/// Standard deviation, in metres per coordinate, of a ball about its cluster centre. EbOR:
+/// 0.05 (the paper's "N(C, 0.05 I)" read as a std, §9). [`BallConfig::cluster_std`]
+/// defaults to it (rounded to `f32`); `f64` for the metrics, as [`CLUSTER_RADIUS`].
+pub const CLUSTER_STD: f64 = 0.05;
+
+/// The six modes of Eq. 15: every assignment of the three classes to the cluster centres
+/// at angles 0°, 120° and 240°. `CLUSTER_ASSIGNMENTS[k][class]` is the index of the centre
+/// (at angle `index · 120°`) that the class occupies in mode `k`; the order is EbOR's.
+/// Used by the Clustering target sampler and by the Clustering pseudo-likelihood.
+pub const CLUSTER_ASSIGNMENTS: [[usize; NUM_CLASSES]; 6] = [
+    [0, 1, 2],
+    [0, 2, 1],
+    [1, 0, 2],
+    [1, 2, 0],
+    [2, 0, 1],
+    [2, 1, 0],
+];
 
 /// Physical and task constants of the ball rearrangement tasks.
 #[derive(Debug, Clone, PartialEq)]
@@ -18,7 +48,7 @@ pub struct BallConfig {
     pub wall_half_thickness: f32,
     /// Ball radius, in metres. A.2 and EbOR: 0.025 m.
     pub ball_radius: f32,
-    /// Number of ball classes (red, green, blue). A.2: three.
+    /// Number of ball classes (red, green, blue): [`NUM_CLASSES`].
     pub num_classes: usize,
     /// Balls per class in the tasks' states. A.2: 7, so 21 balls.
     pub balls_per_class: usize,
@@ -28,10 +58,10 @@ pub struct BallConfig {
     /// and watched pairs, well above the 30 of support examples).
     pub max_balls: usize,
     /// Mass per class, in kg. A.2 and EbOR URDFs: red 10, green and blue 0.1.
-    pub masses: [f32; 3],
+    pub masses: [f32; NUM_CLASSES],
     /// Restitution per class. A.2 and EbOR URDFs: red 0.1, green and blue 0.99. Bullet
     /// multiplies the two bodies' restitutions; so do we (`CoefficientCombineRule::Multiply`).
-    pub restitutions: [f32; 3],
+    pub restitutions: [f32; NUM_CLASSES],
     /// Friction coefficient of every ball. A.2 and EbOR URDFs: 100.
     pub ball_friction: f32,
     /// Bullet multiplies the friction coefficients of two bodies and clamps the product to
@@ -67,10 +97,10 @@ pub struct BallConfig {
     /// circle: the usable bound is `wall_bound·(1 − margin)`. EbOR (2023) `center_margin`:
     /// 0.1, so 0.27 m.
     pub circle_margin: f32,
-    /// Radius of the circle the three cluster centres lie on, in metres. EbOR: 0.18.
+    /// Radius of the circle the three cluster centres lie on, in metres: [`CLUSTER_RADIUS`].
     pub cluster_radius: f32,
     /// Standard deviation of each ball around its cluster centre, per coordinate, in
-    /// metres. EbOR: 0.05 (the paper's "N(C, 0.05 I)" read as a std, §9).
+    /// metres: [`CLUSTER_STD`].
     pub cluster_std: f32,
     /// Two balls *touch* (a collision of §5.2) when their gap after a sub-step is at most
     /// this, in metres (ours: 0.5 mm). It is Bullet's contact-breaking threshold for these
@@ -125,7 +155,7 @@ impl Default for BallConfig {
             wall_bound: 0.3,
             wall_half_thickness: 0.05,
             ball_radius: 0.025,
-            num_classes: 3,
+            num_classes: NUM_CLASSES,
             balls_per_class: 7,
             support_balls_per_class: 10,
             max_balls: 64,
@@ -142,8 +172,8 @@ impl Default for BallConfig {
             horizon: 100,
             horizon_circling_clustering: 300,
             circle_margin: 0.1,
-            cluster_radius: 0.18,
-            cluster_std: 0.05,
+            cluster_radius: CLUSTER_RADIUS as f32,
+            cluster_std: CLUSTER_STD as f32,
             contact_tolerance: 5e-4,
             overlap_tolerance: 1e-5,
             scene_overlap_tolerance: 1e-3,
@@ -262,7 +292,7 @@ impl BallConfig {
 
     /// Checks that the constants describe a world that can be built.
     pub fn validate(&self) -> SimResult<()> {
-        let positive = [
+        check_positive(&[
             ("wall_bound", self.wall_bound),
             ("wall_half_thickness", self.wall_half_thickness),
             ("ball_radius", self.ball_radius),
@@ -276,13 +306,8 @@ impl BallConfig {
             ("contact_frequency", self.contact_frequency),
             ("max_corrective_velocity", self.max_corrective_velocity),
             ("prediction_distance", self.prediction_distance),
-        ];
-        for (name, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(SimError::out_of_range(name, "finite and > 0", value));
-            }
-        }
-        let non_negative = [
+        ])?;
+        check_non_negative(&[
             ("restitution_red", self.restitutions[0]),
             ("restitution_green", self.restitutions[1]),
             ("restitution_blue", self.restitutions[2]),
@@ -295,12 +320,7 @@ impl BallConfig {
             ("overlap_tolerance", self.overlap_tolerance),
             ("scene_overlap_tolerance", self.scene_overlap_tolerance),
             ("contact_damping", self.contact_damping),
-        ];
-        for (name, value) in non_negative {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(SimError::out_of_range(name, "finite and >= 0", value));
-            }
-        }
+        ])?;
         if !(0.0..1.0).contains(&self.circle_margin) {
             return Err(SimError::out_of_range(
                 "circle_margin",
@@ -315,14 +335,14 @@ impl BallConfig {
                 self.ball_radius,
             ));
         }
-        if self.num_classes != 3 {
+        if self.num_classes != NUM_CLASSES {
             return Err(SimError::out_of_range(
                 "num_classes",
                 "3 (red, green, blue)",
                 self.num_classes,
             ));
         }
-        for (name, value) in [
+        check_at_least_one(&[
             ("balls_per_class", self.balls_per_class),
             ("support_balls_per_class", self.support_balls_per_class),
             ("substeps", self.substeps),
@@ -333,11 +353,7 @@ impl BallConfig {
                 self.horizon_circling_clustering,
             ),
             ("max_overlap_substeps", self.max_overlap_substeps),
-        ] {
-            if value == 0 {
-                return Err(SimError::out_of_range(name, ">= 1", value));
-            }
-        }
+        ])?;
         let most = self.num_balls().max(self.num_support_balls());
         if self.max_balls < most {
             return Err(SimError::out_of_range(
@@ -359,6 +375,8 @@ mod tests {
         let c = BallConfig::default();
         c.validate().unwrap();
         assert!((c.position_scale() - 0.275).abs() < 1e-7);
+        // The f64 constants round to the f32 literals EbOR's values give.
+        assert_eq!((c.cluster_radius, c.cluster_std), (0.18, 0.05));
         assert_eq!((c.num_balls(), c.num_support_balls()), (21, 30));
         assert!((c.collider_friction().powi(2) - 10.0).abs() < 1e-4);
         assert_eq!(c.horizon(BallTask::Clustering), 100);

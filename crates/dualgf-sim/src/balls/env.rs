@@ -6,7 +6,7 @@ use rand::{RngExt, SeedableRng};
 
 use super::world::settle;
 use super::{BallConfig, BallScene, BallTask, BallWorld, encoding};
-use crate::seeding::Rng;
+use crate::seeding::{self, Rng};
 use crate::{Environment, FamilyEnv, SimError, SimResult, StateLayout, Transition};
 
 /// One ball rearrangement environment (21 balls, App. A.2).
@@ -128,9 +128,7 @@ impl FamilyEnv for BallEnv {
                 scene.len()
             )));
         }
-        if let Some(seed) = seed {
-            self.rng = Rng::seed_from_u64(seed);
-        }
+        seeding::reseed(&mut self.rng, seed);
         self.start(scene);
         Ok(())
     }
@@ -146,9 +144,7 @@ impl Environment for BallEnv {
     }
 
     fn reset(&mut self, seed: Option<u64>) -> SimResult<()> {
-        if let Some(seed) = seed {
-            self.rng = Rng::seed_from_u64(seed);
-        }
+        seeding::reseed(&mut self.rng, seed);
         let scene = draw_initial_scene(&self.config, self.config.num_balls(), &mut self.rng)?;
         self.start(scene);
         Ok(())

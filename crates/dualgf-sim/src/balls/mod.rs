@@ -6,7 +6,9 @@
 //! class (condition): `*ball0:2,class0:1,*ball1:2,class1:1,...` (see [`encoding`]); the
 //! action is the joint `2N`-vector of ball velocities.
 //!
-//! - [`BallConfig`]: every physical and task constant, with its source;
+//! - [`BallConfig`]: every physical and task constant, with its source ([`NUM_CLASSES`] and
+//!   the Eq. 15 constants [`CLUSTER_RADIUS`], [`CLUSTER_STD`] and [`CLUSTER_ASSIGNMENTS`],
+//!   which the metrics share, stand beside it);
 //! - [`BallTask`]: the three tasks;
 //! - [`BallScene`]: positions and classes of one episode;
 //! - [`BallWorld`]: the rapier2d world, contact counting and overlap removal;
@@ -23,7 +25,7 @@ pub mod scene;
 pub mod task;
 pub mod world;
 
-pub use config::BallConfig;
+pub use config::{BallConfig, CLUSTER_ASSIGNMENTS, CLUSTER_RADIUS, CLUSTER_STD, NUM_CLASSES};
 pub use env::BallEnv;
 pub use family::Balls;
 pub use scene::BallScene;

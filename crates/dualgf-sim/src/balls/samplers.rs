@@ -14,7 +14,7 @@ use rayon::prelude::*;
 
 use super::env::draw_initial_scene;
 use super::world::settle;
-use super::{BallConfig, BallScene, BallTask, encoding};
+use super::{BallConfig, BallScene, BallTask, CLUSTER_ASSIGNMENTS, NUM_CLASSES, encoding};
 use crate::seeding::{Rng, salt, stream};
 use crate::{ExampleSet, SimError, SimResult};
 
@@ -187,19 +187,11 @@ pub fn circling_clustering_positions(
     Ok(positions)
 }
 
-/// The six cluster configurations of Eq. 15: every assignment of the three classes to the
-/// centres at 0°, 120° and 240° on the `cluster_radius` circle. Entry `[m][c]` is class
-/// `c`'s centre in mode `m`, in metres.
-pub fn cluster_modes(config: &BallConfig) -> [[[f32; 2]; 3]; 6] {
-    const PERMUTATIONS: [[usize; 3]; 6] = [
-        [0, 1, 2],
-        [0, 2, 1],
-        [1, 0, 2],
-        [1, 2, 0],
-        [2, 0, 1],
-        [2, 1, 0],
-    ];
-    PERMUTATIONS.map(|p| {
+/// The six cluster configurations of Eq. 15 ([`CLUSTER_ASSIGNMENTS`]): every assignment of
+/// the three classes to the centres at 0°, 120° and 240° on the `cluster_radius` circle.
+/// Entry `[m][c]` is class `c`'s centre in mode `m`, in metres.
+pub fn cluster_modes(config: &BallConfig) -> [[[f32; 2]; NUM_CLASSES]; 6] {
+    CLUSTER_ASSIGNMENTS.map(|p| {
         p.map(|slot| {
             let a = TAU * slot as f32 / 3.0;
             [

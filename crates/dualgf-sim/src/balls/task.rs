@@ -1,6 +1,7 @@
 //! The three ball rearrangement tasks (App. A.2).
 
-use crate::{SimError, SimResult};
+use crate::SimResult;
+use crate::family::task_by_name;
 
 /// Which pattern the 21 balls are to form (App. A.2, Fig. 7).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -32,13 +33,7 @@ impl BallTask {
 
     /// Looks a task up by its public name.
     pub fn from_name(name: &str) -> SimResult<Self> {
-        Self::ALL
-            .into_iter()
-            .find(|task| task.name() == name)
-            .ok_or_else(|| SimError::UnknownTask {
-                name: name.to_string(),
-                known: Self::ALL.map(|t| t.name()).join(", "),
-            })
+        task_by_name(&Self::ALL, Self::name, name)
     }
 }
 

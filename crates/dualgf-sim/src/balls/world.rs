@@ -4,6 +4,7 @@ use rapier2d::prelude::*;
 
 use super::BallConfig;
 use super::scene::{closest_pair, has_overlap};
+use crate::arena::wall_boxes;
 use crate::{ContactCounter, SimError, SimResult};
 
 /// The physics of one ball scene.
@@ -97,7 +98,7 @@ impl BallWorld {
                 handle
             })
             .collect();
-        for (center, half) in wall_boxes(config) {
+        for (center, half) in wall_boxes(config.wall_bound, config.wall_half_thickness) {
             world.insert_collider(
                 ColliderBuilder::cuboid(half[0], half[1])
                     .translation(Vector::new(center[0], center[1]))
@@ -266,19 +267,6 @@ impl BallWorld {
 pub fn joint_scale(velocities: &[f32], v_max: f32) -> f32 {
     let largest = velocities.iter().fold(0.0f32, |m, v| m.max(v.abs()));
     (v_max / (largest + 1e-7)).min(1.0)
-}
-
-/// The four wall boxes outside `±wall_bound`, as `(centre, half-extents)` in metres.
-pub fn wall_boxes(config: &BallConfig) -> [([f32; 2], [f32; 2]); 4] {
-    let h = config.wall_bound;
-    let t = config.wall_half_thickness;
-    let long = h + 2.0 * t;
-    [
-        ([h + t, 0.0], [t, long]),
-        ([-(h + t), 0.0], [t, long]),
-        ([0.0, h + t], [long, t]),
-        ([0.0, -(h + t)], [long, t]),
-    ]
 }
 
 /// `positions` with overlaps removed by simulation ([`BallWorld::remove_overlaps`]); when

@@ -5,6 +5,7 @@ use crate::parry::query::{self, PointQuery};
 use crate::parry::shape::{Capsule, Cuboid};
 
 use super::{BoxObstacle, NavigationConfig};
+use crate::arena::wall_boxes;
 
 /// The static geometry of one scene, for point and swept-disc queries.
 ///
@@ -28,7 +29,8 @@ impl CollisionChecker {
                 (pose, Cuboid::new(Vector::splat(o.side / 2.0)))
             })
             .collect();
-        shapes.extend(wall_boxes(config).into_iter().map(|(center, half)| {
+        let walls = wall_boxes(config.arena_half_extent, config.wall_half_thickness);
+        shapes.extend(walls.into_iter().map(|(center, half)| {
             (
                 Pose::from_translation(Vector::new(center[0], center[1])),
                 Cuboid::new(Vector::new(half[0], half[1])),
@@ -123,19 +125,6 @@ pub fn collision_free(config: &NavigationConfig, boxes: &[f32], points: &[f32]) 
         .chunks_exact(2)
         .map(|p| checker.is_free([p[0], p[1]]))
         .collect()
-}
-
-/// The four wall boxes outside the arena, as `(centre, half-extents)` in metres.
-pub fn wall_boxes(config: &NavigationConfig) -> [([f32; 2], [f32; 2]); 4] {
-    let h = config.arena_half_extent;
-    let t = config.wall_half_thickness;
-    let long = h + 2.0 * t;
-    [
-        ([h + t, 0.0], [t, long]),
-        ([-(h + t), 0.0], [t, long]),
-        ([0.0, h + t], [long, t]),
-        ([0.0, -(h + t)], [long, t]),
-    ]
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 //! Values marked *A.1* are the paper's (App. A.1); values marked *ours* are our choice where
 //! the paper is silent, with the reason beside them.
 
+use crate::error::{check_at_least_one, check_non_negative, check_positive};
 use crate::{SimError, SimResult};
 
 /// Physical and task constants of Navigation and Tracking.
@@ -139,7 +140,7 @@ impl NavigationConfig {
 
     /// Checks that the constants describe a world that can be built.
     pub fn validate(&self) -> SimResult<()> {
-        let positive = [
+        check_positive(&[
             ("arena_half_extent", self.arena_half_extent),
             ("wall_half_thickness", self.wall_half_thickness),
             ("agent_radius", self.agent_radius),
@@ -149,23 +150,13 @@ impl NavigationConfig {
             ("target_std", self.target_std),
             ("reward_width", self.reward_width),
             ("length_unit", self.length_unit),
-        ];
-        for (name, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(SimError::out_of_range(name, "finite and > 0", value));
-            }
-        }
-        let non_negative = [
+        ])?;
+        check_non_negative(&[
             ("friction", self.friction),
             ("wall_friction", self.wall_friction),
             ("goal_reach_radius", self.goal_reach_radius),
             ("contact_tolerance", self.contact_tolerance),
-        ];
-        for (name, value) in non_negative {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err(SimError::out_of_range(name, "finite and >= 0", value));
-            }
-        }
+        ])?;
         if self.obstacle_side_max < self.obstacle_side_min {
             return Err(SimError::out_of_range(
                 "obstacle_side_max",
@@ -180,16 +171,11 @@ impl NavigationConfig {
                 self.agent_radius,
             ));
         }
-        for (name, value) in [
+        check_at_least_one(&[
             ("substeps", self.substeps),
             ("solver_iterations", self.solver_iterations),
             ("horizon", self.horizon),
             ("max_rejection_tries", self.max_rejection_tries),
-        ] {
-            if value == 0 {
-                return Err(SimError::out_of_range(name, ">= 1", value));
-            }
-        }
-        Ok(())
+        ])
     }
 }

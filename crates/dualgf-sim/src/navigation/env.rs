@@ -126,9 +126,7 @@ impl FamilyEnv for NavigationEnv {
     /// come from the environment's stream, re-seeded with `seed` when given.
     fn reset_to_scene(&mut self, scene: Scene, seed: Option<u64>) -> SimResult<()> {
         scene.validate(&self.config)?;
-        if let Some(seed) = seed {
-            self.rng = Rng::seed_from_u64(seed);
-        }
+        seeding::reseed(&mut self.rng, seed);
         self.start(scene);
         Ok(())
     }
@@ -144,9 +142,7 @@ impl Environment for NavigationEnv {
     }
 
     fn reset(&mut self, seed: Option<u64>) -> SimResult<()> {
-        if let Some(seed) = seed {
-            self.rng = Rng::seed_from_u64(seed);
-        }
+        seeding::reseed(&mut self.rng, seed);
         let scene = draw_scene(&self.config, self.task, &mut self.rng)?;
         self.start(scene);
         Ok(())

@@ -1,6 +1,7 @@
 //! The three task variants that share the navigation world.
 
-use crate::{SimError, SimResult};
+use crate::SimResult;
+use crate::family::task_by_name;
 
 /// Which variant of the navigation world (App. A.1, Table 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -32,13 +33,7 @@ impl NavigationTask {
 
     /// Looks a task up by its public name.
     pub fn from_name(name: &str) -> SimResult<Self> {
-        Self::ALL
-            .into_iter()
-            .find(|task| task.name() == name)
-            .ok_or_else(|| SimError::UnknownTask {
-                name: name.to_string(),
-                known: Self::ALL.map(|t| t.name()).join(", "),
-            })
+        task_by_name(&Self::ALL, Self::name, name)
     }
 
     /// Whether the obstacles are re-drawn at every reset.

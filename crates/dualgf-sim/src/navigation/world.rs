@@ -2,9 +2,9 @@
 
 use rapier2d::prelude::*;
 
-use super::collision::wall_boxes;
 use super::{BoxObstacle, CollisionChecker, NavigationConfig};
 use crate::ContactCounter;
+use crate::arena::wall_boxes;
 
 /// The physics of one scene.
 ///
@@ -57,7 +57,7 @@ impl NavigationWorld {
                 ),
             );
         }
-        for (center, half) in wall_boxes(config) {
+        for (center, half) in wall_boxes(config.arena_half_extent, config.wall_half_thickness) {
             bodies.push(
                 world.insert_collider(
                     ColliderBuilder::cuboid(half[0], half[1])

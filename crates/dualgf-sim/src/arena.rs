@@ -1,0 +1,34 @@
+//! Geometry shared by every family's arena: a square floor between four fixed walls.
+
+/// The four wall boxes outside a square arena `[−half_extent, half_extent]²`, as
+/// `(centre, half-extents)` in metres, in the order `+x`, `−x`, `+y`, `−y`.
+///
+/// Each wall is `2·half_thickness` thick with its inner face on the arena's edge, and long
+/// enough (`half_extent + 2·half_thickness` each way) to close the corners.
+pub fn wall_boxes(half_extent: f32, half_thickness: f32) -> [([f32; 2], [f32; 2]); 4] {
+    let (h, t) = (half_extent, half_thickness);
+    let long = h + 2.0 * t;
+    [
+        ([h + t, 0.0], [t, long]),
+        ([-(h + t), 0.0], [t, long]),
+        ([0.0, h + t], [long, t]),
+        ([0.0, -(h + t)], [long, t]),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn walls_start_at_the_arena_edge_and_close_the_corners() {
+        let walls = wall_boxes(0.3, 0.05);
+        for (centre, half) in walls {
+            // The inner face of each wall lies on the edge.
+            let inner = (centre[0].abs() - half[0]).max(centre[1].abs() - half[1]);
+            assert!((inner - 0.3).abs() < 1e-6, "{centre:?} {half:?}");
+        }
+        // The ±x walls reach past the ±y walls' outer faces.
+        assert!(walls[0].1[1] >= 0.3 + 2.0 * 0.05);
+    }
+}
