@@ -32,7 +32,7 @@ import pybullet as p
 
 import dualgf
 import dualgf.planning
-from dualgf import errors
+from dualgf import analytic, errors
 
 TASK = "clustering"
 HORIZON = 100  # steps per episode (Clustering)
@@ -43,34 +43,6 @@ MASSES = (10.0, 0.1, 0.1)
 RESTITUTIONS = (0.1, 0.99, 0.99)
 FRICTION = 100.0
 SUBSTEPS = 4
-
-
-# --- analytic fields (the same as tests/test_balls.py), used when no fields are shipped ---
-
-#: Clustering mode 0 in normalised units: class k's centre on the 0.18 m circle.
-_CENTRES = (
-    np.array([[0.18 * np.cos(a), 0.18 * np.sin(a)] for a in (0.0, 2 * np.pi / 3, 4 * np.pi / 3)])
-    / 0.275
-)
-
-
-def cluster_score(states: np.ndarray) -> np.ndarray:
-    """The exact score of one Clustering mode, ``(c_k − x) / σ²`` (σ = 0.05 m)."""
-    balls = states.reshape(states.shape[0], -1, 3)
-    centres = _CENTRES[balls[:, :, 2].round().astype(int)]
-    sigma = 0.05 / 0.275
-    grad = (centres - balls[:, :, :2]) / sigma**2
-    return np.ascontiguousarray(grad.reshape(states.shape[0], -1), dtype=np.float32)
-
-
-def repel_score(states: np.ndarray) -> np.ndarray:
-    """A support-like field: push each ball away from balls closer than two radii."""
-    balls = states.reshape(states.shape[0], -1, 3)[:, :, :2]
-    diff = balls[:, :, None, :] - balls[:, None, :, :]
-    dist = np.linalg.norm(diff, axis=-1) + np.eye(balls.shape[1])
-    near = (dist < 2.5 * 0.025 / 0.275) & (dist > 0)
-    push = (diff / dist[..., None] ** 2 * near[..., None]).sum(axis=2)
-    return np.ascontiguousarray(push.reshape(states.shape[0], -1), dtype=np.float32)
 
 
 # --- PyBullet, as the reference env ---
@@ -235,7 +207,10 @@ def ball_fields() -> tuple[tuple, str]:
     try:
         fields = dualgf.planning.load_shipped_fields(TASK)
     except errors.FieldFileError:
-        return (cluster_score, repel_score), "analytic numpy fields (no shipped ball fields)"
+        return (
+            analytic.clustering_mode_score,
+            analytic.repulsion_score,
+        ), "analytic numpy fields (no shipped ball fields)"
     import torch
 
     torch.set_num_threads(1)

@@ -6,37 +6,13 @@ import numpy as np
 import pytest
 
 import dualgf
-from dualgf import errors
+from dualgf import analytic, errors
 from dualgf.families.balls import BallScene
 from dualgf.planners import DualGFParams
 from dualgf.planning import plan
 
-#: Clustering mode 0 of Eq. 15 in normalised units: class k's centre on the 0.18 m circle.
-_CENTRES = (
-    np.array([[0.18 * np.cos(a), 0.18 * np.sin(a)] for a in (0.0, 2 * np.pi / 3, 4 * np.pi / 3)])
-    / 0.275
-)
-
-
-def cluster_score(states: np.ndarray) -> np.ndarray:
-    """The exact score of one Clustering mode, ``(c_k − x) / σ²`` (σ = 0.05 m)."""
-    balls = states.reshape(states.shape[0], -1, 3)
-    centres = _CENTRES[balls[:, :, 2].round().astype(int)]
-    sigma = 0.05 / 0.275
-    grad = (centres - balls[:, :, :2]) / sigma**2
-    return np.ascontiguousarray(grad.reshape(states.shape[0], -1), dtype=np.float32)
-
-
-def repel_score(states: np.ndarray) -> np.ndarray:
-    """A support-like field: push each ball away from balls closer than two radii."""
-    balls = states.reshape(states.shape[0], -1, 3)[:, :, :2]
-    diff = balls[:, :, None, :] - balls[:, None, :, :]
-    dist = np.linalg.norm(diff, axis=-1) + np.eye(balls.shape[1])
-    near = (dist < 2.5 * 0.025 / 0.275) & (dist > 0)
-    push = (diff / dist[..., None] ** 2 * near[..., None]).sum(axis=2)
-    return np.ascontiguousarray(push.reshape(states.shape[0], -1), dtype=np.float32)
-
-
+cluster_score = analytic.clustering_mode_score
+repel_score = analytic.repulsion_score
 FIELDS = (cluster_score, repel_score)
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import dualgf
-from dualgf import errors
+from dualgf import analytic, errors
 from dualgf.planners import DualGFParams, PRMParams
 from dualgf.planning import plan
 from dualgf.scenes import Box, Scene
@@ -14,13 +14,8 @@ from dualgf.scenes import Box, Scene
 SCALE = dualgf.get_task("navigation-dynamic").position_scale
 
 
-def goal_score(states: np.ndarray) -> np.ndarray:
-    """The exact score of N(g, 0.1² I) in normalised units."""
-    return ((states[:, 2:4] - states[:, :2]) / 0.01).astype(np.float32)
-
-
-def zero_field(states: np.ndarray) -> np.ndarray:
-    return np.zeros((states.shape[0], 2), dtype=np.float32)
+goal_score = analytic.navigation_goal_score
+zero_field = analytic.zero_score
 
 
 ANALYTIC = (goal_score, zero_field)
