@@ -83,6 +83,17 @@ def run_prm_rollout(
 def run_potential_field_rollout(
     env: VecEnv, *, steps: int, zeta: float, eta: float, q_star: float
 ) -> dict[str, np.ndarray]: ...
+def run_targf_orca_rollout(
+    env: VecEnv,
+    target: Field,
+    *,
+    steps: int,
+    neighbours: int,
+    time_horizon: float,
+    radius: float,
+    max_speed: float,
+    least_violation: bool,
+) -> dict[str, np.ndarray]: ...
 def summarize_episodes(
     rewards: F32, collisions: npt.NDArray[np.uint32]
 ) -> dict[str, float | int | None]: ...

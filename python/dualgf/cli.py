@@ -8,7 +8,7 @@ import time
 from collections.abc import Sequence
 
 from dualgf.errors import DualGFError
-from dualgf.tasks import TASKS
+from dualgf.tasks import TASKS, tasks_of
 
 
 def _demo(args: argparse.Namespace) -> None:
@@ -143,7 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     demo = sub.add_parser("demo", help="sample examples, roll out a policy, write a PNG")
-    demo.add_argument("--task", choices=TASKS, default="navigation-dynamic")
+    demo.add_argument("--task", choices=tasks_of("navigation"), default="navigation-dynamic")
     demo.add_argument("--seed", type=int, default=0)
     demo.add_argument("--out", default="out/navigation.png")
     demo.set_defaults(run=_demo)
@@ -152,7 +152,9 @@ def build_parser() -> argparse.ArgumentParser:
     sample.add_argument("kind", choices=["target", "support", "initial"])
     sample.add_argument("--task", choices=TASKS, default="navigation-dynamic")
     sample.add_argument("--count", type=int, default=100_000, help="target / initial count")
-    sample.add_argument("--layouts", type=int, default=200, help="support: layouts")
+    sample.add_argument(
+        "--layouts", type=int, default=200, help="support: layouts (families without: states)"
+    )
     sample.add_argument(
         "--per-layout", type=int, default=None, help="support: states per layout (family's)"
     )
