@@ -125,6 +125,7 @@ def _eval(args: argparse.Namespace) -> None:
         horizon=args.horizon,
         resume=not args.no_resume,
         progress=not args.quiet,
+        step_norm=args.step_norm,
     )
     print(report.markdown_path.read_text())
     print(f"wrote {report.markdown_path} and {report.csv_path}")
@@ -187,6 +188,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--out", default="out/eval")
     ev.add_argument("--no-resume", action="store_true", help="re-run finished runs too")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
+    ev.add_argument(
+        "--step-norm", choices=["l2", "inf"], default=None, help="DualGF's controller (Eq. 11: l2)"
+    )
     ev.set_defaults(run=_eval)
 
     figs = sub.add_parser("figures", help="fields, trajectories of all planners, λ traces")

@@ -16,7 +16,7 @@ import os
 import tempfile
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +25,7 @@ import numpy as np
 from dualgf._validation import check_count, check_seed
 from dualgf.errors import DTypeError, InvalidInputError
 from dualgf.families import FAMILIES, family_of
-from dualgf.planners import PLANNERS, default_params
+from dualgf.planners import PLANNERS, DualGFParams, default_params
 from dualgf.planning import load_shipped_fields, plan
 from dualgf.tasks import TASKS, get_task
 
@@ -125,11 +125,20 @@ def _write_json(path: Path, payload: dict[str, Any]) -> None:
     os.replace(tmp, path)
 
 
-def _settings(planner: str, task: str, fields: Any) -> dict[str, Any]:
+def _params(planner: str, task: str, step_norm: str | None) -> Any:
+    """The planner's settings on ``task``: the family's defaults, with DualGF's step norm
+    replaced by ``step_norm`` when given."""
+    params = default_params(planner, task)
+    if step_norm is not None and isinstance(params, DualGFParams):
+        params = replace(params, step_norm=step_norm)
+    return params
+
+
+def _settings(planner: str, task: str, fields: Any, step_norm: str | None = None) -> dict[str, Any]:
     """What a run depends on besides its seed: planner settings and the fields' training."""
     if planner in family_of(task).references:
         return {"reference": planner}
-    settings: dict[str, Any] = {"params": repr(default_params(planner, task))}
+    settings: dict[str, Any] = {"params": repr(_params(planner, task, step_norm))}
     if fields is not None:
         settings["fields"] = [
             f.metadata.get("extra", {}).get("training", {}).get("data_sha256") for f in fields
@@ -163,12 +172,17 @@ def evaluate(
     horizon: int | None = None,
     resume: bool = True,
     progress: bool = True,
+    step_norm: str | None = None,
 ) -> EvalReport:
     """Runs every planner on every task for every seed and writes the tables.
 
     Arguments are all checked before any work is done. With ``resume``, runs whose files
-    exist (same episodes and horizon) are read instead of run again.
+    exist (same episodes, horizon and settings) are read instead of run again.
+    ``step_norm`` (``"l2"`` or ``"inf"``) overrides the DualGF planners' controller (see
+    :class:`dualgf.planners.DualGFParams`); by default each family's setting is used.
     """
+    if step_norm not in (None, "l2", "inf"):
+        raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {step_norm!r}")
     tasks = _check_names(tasks, TASKS, "tasks")
     planners = _check_names(planners, PLANNERS, "planners")
     if isinstance(seeds, str | int) or not isinstance(seeds, Sequence) or not seeds:
@@ -179,8 +193,14 @@ def evaluate(
         horizon = check_count(horizon, "horizon")
     out = Path(out)
     _check_writable(out)
-    # Each family runs the planners that serve it; fields load once per shipped file.
-    jobs = [(t, p, s) for t in tasks for p in planners if p in family_of(t).planners for s in seeds]
+    # Each family runs the planners that serve it, and its reference rows (the Oracle).
+    jobs = [
+        (t, p, s)
+        for t in tasks
+        for p in [*planners, *family_of(t).references]
+        if p in family_of(t).planners or p in family_of(t).references
+        for s in seeds
+    ]
     loaded: dict[tuple[str, ...], Any] = {}
 
     def fields_of(task: str) -> Any:
@@ -201,7 +221,7 @@ def evaluate(
         path = out / "runs" / f"{run_key(task, planner, seed)}.json"
         uses_fields = planner.startswith("dualgf") or planner == "targf-orca"
         fields = fields_of(task) if uses_fields else None
-        settings = _settings(planner, task, fields)
+        settings = _settings(planner, task, fields, step_norm)
         run = _load_run(path, episodes, steps, settings) if resume and path.exists() else None
         if run is None and planner in family_of(task).references:
             start = time.perf_counter()
@@ -218,6 +238,7 @@ def evaluate(
                 task,
                 planner=planner,
                 fields=fields,
+                params=_params(planner, task, step_norm),
                 num_episodes=episodes,
                 seed=seed,
                 horizon=steps,
