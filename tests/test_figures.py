@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dualgf.cli import main
-from dualgf.figures import plot_fields, plot_lambda, plot_trajectories
+from dualgf.navigation_figures import plot_fields, plot_lambda, plot_trajectories
 
 
 def _is_png(path) -> bool:

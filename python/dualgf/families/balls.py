@@ -254,6 +254,20 @@ class BallFamily(TaskFamily):
         agent = info.layout.agent_part(result.states).astype(np.float64)
         return agent.reshape(*agent.shape[:-1], -1, 2) * info.position_scale
 
+    def plot_plan(
+        self, result: PlanResult, target: Any, support: Any, path: Any, **options: Any
+    ) -> Any:
+        """The initial and final scenes, the log PL curve and λ (the fields are not drawn:
+        they live in 42 dimensions)."""
+        from dualgf.ball_figures import plot_ball_plan
+
+        return plot_ball_plan(result, path, **options)
+
+    def make_figures(self, out: Any, seed: int) -> list[Any]:
+        from dualgf.ball_figures import make_ball_figures
+
+        return make_ball_figures(out, seed=seed)
+
     def draw_scene(self, ax: Axes, scene: Mapping[str, np.ndarray], info: TaskInfo) -> None:
         from matplotlib.patches import Circle, Rectangle
 

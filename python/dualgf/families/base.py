@@ -106,6 +106,16 @@ class TaskFamily(ABC):
     def draw_scene(self, ax: Axes, scene: Mapping[str, np.ndarray], info: TaskInfo) -> None:
         """Draws one scene (as :meth:`one_scene` gives it, SI units)."""
 
+    @abstractmethod
+    def plot_plan(
+        self, result: PlanResult, target: Any, support: Any, path: Any, **options: Any
+    ) -> Any:
+        """One episode of ``result`` as a PNG at ``path``; returns the path."""
+
+    @abstractmethod
+    def make_figures(self, out: Any, seed: int) -> list[Any]:
+        """The family's pictures (``dualgf figures``) into folder ``out``."""
+
     def goals(self, result: PlanResult) -> np.ndarray:
         """Goal positions in metres ``(T + 1, B, 2)``, for families with a goal state."""
         raise UnsupportedError(f"the {self.name!r} family has no goal state")

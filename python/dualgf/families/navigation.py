@@ -206,6 +206,18 @@ class NavigationFamily(TaskFamily):
         start = info.layout.offset("goal")
         return result.states[..., start : start + 2].astype(np.float64) * info.position_scale
 
+    def plot_plan(
+        self, result: PlanResult, target: Any, support: Any, path: Any, **options: Any
+    ) -> Any:
+        from dualgf.navigation_figures import plot_plan
+
+        return plot_plan(result, target, support, path, **options)
+
+    def make_figures(self, out: Any, seed: int) -> list[Any]:
+        from dualgf.navigation_figures import make_navigation_figures
+
+        return make_navigation_figures(out, seed=seed)
+
     def one_scene(self, batch: Mapping[str, np.ndarray], index: int) -> dict[str, np.ndarray]:
         """Episode ``index``'s scene: ``agent (2,)``, ``goal (2,)``, ``obstacles (n, 4)``."""
         one = super().one_scene(batch, index)
