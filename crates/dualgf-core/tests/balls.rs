@@ -40,14 +40,9 @@ fn log_likelihoods(states: &[f32]) -> Vec<f64> {
         .collect()
 }
 
-#[test]
-fn dualgf_moves_all_42_coordinates_towards_the_target() {
-    let mut env = batch(4, 0);
-    let mut fields = FnFields {
-        target: to_centres,
-        support: no_field,
-    };
-    let config = DualGfConfig {
+/// DualGF without the support field, with the reference code's step norm.
+fn target_only() -> DualGfConfig {
+    DualGfConfig {
         v_max: 0.3,
         lambda0: 0.0,
         mu_lambda: 0.01,
@@ -55,7 +50,17 @@ fn dualgf_moves_all_42_coordinates_towards_the_target() {
         lambda_grad_clip: 10.0,
         rule: LambdaRule::Zero,
         step_norm: StepNorm::LargestComponent,
+    }
+}
+
+#[test]
+fn dualgf_moves_all_42_coordinates_towards_the_target() {
+    let mut env = batch(4, 0);
+    let mut fields = FnFields {
+        target: to_centres,
+        support: no_field,
     };
+    let config = target_only();
     let record = run_dualgf(&mut env, &mut fields, &config, 60).unwrap();
     let (start, end) = (
         log_likelihoods(record.states_at(0)),
@@ -80,15 +85,7 @@ fn targf_orca_avoids_the_collisions_of_the_bare_target_field() {
         support: no_field,
     };
     let with_orca = run_targf_orca(&mut batch(6, 3), &mut fields, &orca, steps).unwrap();
-    let config = DualGfConfig {
-        v_max: 0.3,
-        lambda0: 0.0,
-        mu_lambda: 0.01,
-        c_prime: 8.0,
-        lambda_grad_clip: 10.0,
-        rule: LambdaRule::Zero,
-        step_norm: StepNorm::LargestComponent,
-    };
+    let config = target_only();
     let bare = run_dualgf(&mut batch(6, 3), &mut fields, &config, steps).unwrap();
     assert_eq!(with_orca.states_at(0), bare.states_at(0));
     let hits = |r: &dualgf_core::RolloutRecord| r.collisions.iter().map(|c| *c as u64).sum::<u64>();
