@@ -48,15 +48,17 @@ def final_distance(result: dualgf.planning.PlanResult) -> np.ndarray:
 
 @pytest.mark.parametrize("task", dualgf.TASKS)
 def test_plan_with_the_shipped_fields_runs_a_short_episode(task: str) -> None:
+    info = dualgf.get_task(task)
     result = plan(task, horizon=10, num_episodes=3, seed=1)
-    assert result.states.shape == (11, 3, 24)
-    assert result.actions.shape == (10, 3, 2)
+    assert result.states.shape == (11, 3, info.layout.dim)
+    assert result.actions.shape == (10, 3, info.layout.agent_dim)
     assert result.lambdas.shape == (10, 3)
     assert np.isfinite(result.states).all() and np.isfinite(result.lambdas).all()
     speeds = np.linalg.norm(result.actions, axis=-1)
-    assert np.all(speeds <= dualgf.get_task(task).v_max * 1.0001)
+    assert np.all(speeds <= info.v_max * 1.0001)
     summary = result.summary()
-    assert set(summary) >= {"trs", "sr", "tr", "acn", "ms_per_step"}
+    family = dualgf.get_family(info.family)
+    assert {m for _, metrics in family.tables for m in metrics} <= set(summary)
     assert result.info["fields"]["target"]["kind"] == "target"
 
 
