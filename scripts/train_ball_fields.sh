@@ -1,15 +1,27 @@
 #!/usr/bin/env bash
-# Background training of the ball fields (resumable: re-run the same command).
+# Trains the ball fields that ship (resumable: run the same command again after an
+# interruption; each run checkpoints every 500 steps under data/ckpt/).
+#   scripts/train_ball_fields.sh targets [STEPS]   # the three target fields, one after another
+#   scripts/train_ball_fields.sh support [STEPS]   # the support field (30 balls)
+# The examples come from `dualgf sample` (see the README). One torch thread each, so the
+# two commands can run side by side on two cores.
+set -euo pipefail
 cd "$(dirname "$0")/.."  # the repository root
-train() {  # name examples steps
-  nice -n 10 python3 -m dualgf train --examples "$2" --out "data/fields/$1.pt" --steps "$3" \
-    --batch-size 256 --hidden 64 --t-max 0.2 --seed 0 --threads 1 \
-    --checkpoint "data/ckpt/$1.ckpt" --resume --quiet
+train() {  # name examples steps extra-options...
+  local name=$1 examples=$2 steps=$3
+  shift 3
+  nice -n 10 python3 -m dualgf train --examples "$examples" --out "data/fields/$name.pt" \
+    --steps "$steps" --batch-size 256 --hidden 64 --seed 0 --threads 1 \
+    --checkpoint "data/ckpt/$name.ckpt" --resume --quiet "$@"
 }
-if [ "$1" = support ]; then
-  train balls-support data/balls-support.npz "${2:-6000}"
-else
-  for t in clustering circling circling-clustering; do
-    train "$t-target" "data/$t-target.npz" "${2:-4000}"
-  done
-fi
+case "${1:-}" in
+  targets)
+    for t in clustering circling circling-clustering; do
+      train "$t-target" "data/$t-target.npz" "${2:-4000}" --t-max 0.2
+    done ;;
+  support)
+    # t ~ U(ε, 0.05): σ(0.05) = 0.26 (7 cm), so training noise stays at the scale of ball
+    # contacts that the planner reads at t = 0.01; lr 5e-4 for the short CPU budget.
+    train balls-support data/balls-support.npz "${2:-3500}" --t-max 0.05 --lr 5e-4 ;;
+  *) echo "usage: $0 targets|support [STEPS]" >&2; exit 2 ;;
+esac
