@@ -22,7 +22,7 @@ from dualgf._validation import as_float32
 from dualgf.errors import DTypeError, InvalidInputError
 from dualgf.layout import StateLayout
 from dualgf.planners import DualGFParams, TarGFORCAParams
-from dualgf.tasks import TaskInfo
+from dualgf.tasks import TaskInfo, get_task
 
 from .base import TaskFamily
 
@@ -229,7 +229,7 @@ class BallFamily(TaskFamily):
 
         if name != "oracle":
             return super().reference_metrics(name, task, episodes, seed)
-        info = self.info(task)
+        info = get_task(task)
         states = sample_target_examples(task, episodes, seed=seed).states.copy()
         rng = np.random.default_rng(seed)
         columns = info.layout.agent_columns
@@ -241,12 +241,6 @@ class BallFamily(TaskFamily):
             "log_pl_final": float(np.log(pl + 1e-300).mean()),
             "cs": float(_core.ball_coverage(task, states, coverage_reference(task))),
         }
-
-    @staticmethod
-    def info(task: str) -> TaskInfo:
-        from dualgf.tasks import get_task
-
-        return get_task(task)
 
     def positions(self, result: PlanResult) -> np.ndarray:
         """``(T + 1, B, N, 2)`` ball positions in metres."""
