@@ -1,11 +1,12 @@
 """Does a ball support field push touching balls apart?
 
-Places ball 1 at a gap ``g`` to the right of ball 0 in 50 random 21-ball scenes (the other
-19 balls where the initial-state sampler put them) and prints the median x-component of
-the support score of both balls at t = 0.01. The exact score of a Gaussian-smoothed
-hard-core density points away from the contact (ball 0 negative, ball 1 positive) with a
-magnitude of several units at a gap of 0 and falls off over σ(0.01) ≈ 2.8 cm; a field that
-has not learned the exclusion shows no dependence on the gap.
+In 50 random 21-ball scenes, puts ball 0 at the centre of the table and ball 1 at a gap
+``g`` to its right, moves any other ball within 10 cm of the pair away, and prints the
+median of ``score(ball 1).x − score(ball 0).x`` at t = 0.01: the part of the support score
+that pushes the pair apart (positive) or together (negative); wall effects cancel in it.
+The exact score of a Gaussian-smoothed hard-core density gives a repulsion of several units
+at a gap of 0 that falls off over σ(0.01) ≈ 2.8 cm; a field that has not learned the
+exclusion shows no dependence on the gap.
 
 Run: ``python benches/probe_ball_support.py [FIELD.pt]`` (default: the shipped field).
 """
@@ -30,17 +31,20 @@ def main() -> None:
     info = dualgf.get_task("clustering")
     scale, radius = info.position_scale, info.config["ball_radius"]
     states = dualgf.sample_initial_states("clustering", 50, seed=5).states
-    print("| gap (m) | ball 0 x-score (median) | ball 1 x-score (median) | other balls |score| |")
-    print("|---|---|---|---|")
+    print("| gap (m) | repulsion: score(1).x − score(0).x (median) | other balls' |score| |")
+    print("|---|---|---|")
     for gap in GAPS_M:
         s = states.copy()
-        s[:, 3] = s[:, 0] + (2 * radius + gap) / scale
-        s[:, 4] = s[:, 1]
+        half = (2 * radius + gap) / scale / 2
+        s[:, 0:2] = (-half, 0.0)
+        s[:, 3:5] = (half, 0.0)
+        others = s[:, 6:].reshape(len(s), -1, 3)
+        near = np.abs(others[:, :, 0]) < half + 0.1 / scale
+        near &= np.abs(others[:, :, 1]) < 0.1 / scale
+        others[near, 1] = np.where(others[near, 1] >= 0, 0.6, -0.6)
+        s[:, 6:] = others.reshape(len(s), -1)
         g = support(np.ascontiguousarray(s))
-        print(
-            f"| {gap} | {np.median(g[:, 0]):.2f} | {np.median(g[:, 2]):.2f} | "
-            f"{np.median(np.abs(g[:, 4:])):.2f} |"
-        )
+        print(f"| {gap} | {np.median(g[:, 2] - g[:, 0]):.2f} | {np.median(np.abs(g[:, 6:])):.2f} |")
 
 
 if __name__ == "__main__":
