@@ -18,6 +18,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sample_examples, m)?)?;
     m.add_function(wrap_pyfunction!(decode_states, m)?)?;
     m.add_function(wrap_pyfunction!(navigation_collision_free, m)?)?;
+    m.add_function(wrap_pyfunction!(navigation_straight_line_free, m)?)?;
     Ok(())
 }
 
@@ -118,6 +119,22 @@ fn navigation_collision_free<'py>(
         boxes.as_slice()?,
         points.as_slice()?,
     );
+    Ok(numpy::IntoPyArray::into_pyarray(free, py))
+}
+
+/// For each of the `count` initial scenes of a Navigation task from `seed`, whether the disc
+/// swept straight from the start to the (first) goal touches nothing.
+#[pyfunction]
+fn navigation_straight_line_free<'py>(
+    py: Python<'py>,
+    task: &str,
+    count: usize,
+    seed: u64,
+) -> CoreResult<Bound<'py, PyArray1<bool>>> {
+    use dualgf_sim::navigation::{NavigationConfig, NavigationTask, samplers};
+    let task = NavigationTask::from_name(task)?;
+    let free = py
+        .detach(|| samplers::straight_line_free(&NavigationConfig::default(), task, count, seed))?;
     Ok(numpy::IntoPyArray::into_pyarray(free, py))
 }
 

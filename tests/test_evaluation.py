@@ -36,7 +36,16 @@ def test_small_evaluation_tables_and_metrics(tmp_path) -> None:
     assert "| prm | " in md and "tracking TRS" in md and " ± " in md
     with report.csv_path.open() as f:
         rows = list(csv.DictReader(f))
-    assert {r["metric"] for r in rows} == {"trs", "sr", "tr", "acn", "ms_per_step"}
+    assert {r["metric"] for r in rows} == {
+        "trs",
+        "sr",
+        "tr",
+        "acn",
+        "ms_per_step",
+        "reached",
+        "sr_reached",
+        "settled",
+    }
     row = next(r for r in rows if r["planner"] == "dualgf-wo-sup" and r["metric"] == "sr")
     assert float(row["mean"]) == pytest.approx(sr.mean(), rel=1e-5) and row["seeds"] == "2"
 

@@ -17,6 +17,7 @@ from dualgf.examples import (
 )
 from dualgf.families import FAMILIES, family_of, get_family
 from dualgf.layout import StateLayout
+from dualgf.planning import PlanResult, load_shipped_fields, plan
 from dualgf.tasks import TASKS, TaskInfo, get_task
 
 __all__ = [
@@ -28,6 +29,7 @@ __all__ = [
     "Examples",
     "NavigationEnv",
     "NavigationVectorEnv",
+    "PlanResult",
     "StateLayout",
     "TaskInfo",
     "__version__",
@@ -36,6 +38,8 @@ __all__ = [
     "get_family",
     "get_task",
     "load_examples",
+    "load_shipped_fields",
+    "plan",
     "sample_initial_states",
     "sample_support_examples",
     "sample_target_examples",

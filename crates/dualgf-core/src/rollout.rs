@@ -209,7 +209,10 @@ pub fn run_policies<E: Environment, P: EnvPolicy<E>>(
 mod tests {
     use std::sync::Arc;
 
-    use dualgf_sim::navigation::{NavigationConfig, NavigationEnv, NavigationTask};
+    use dualgf_sim::navigation::encoding::decode;
+    use dualgf_sim::navigation::{
+        CollisionChecker, NavigationConfig, NavigationEnv, NavigationTask,
+    };
 
     use super::*;
     use crate::FnFields;
@@ -252,7 +255,7 @@ mod tests {
     #[test]
     fn an_analytic_target_field_drives_agents_to_their_goals() {
         let nav = NavigationConfig::default();
-        let mut env = batch(8);
+        let mut env = batch(32);
         let mut fields = FnFields {
             target: goal_score,
             support: no_support,
@@ -260,15 +263,22 @@ mod tests {
         let record =
             run_dualgf(&mut env, &mut fields, &config(&nav, LambdaRule::Zero), 100).unwrap();
         assert_eq!(record.steps, 100);
-        assert_eq!(record.states.len(), 101 * 8 * 24);
+        assert_eq!(record.states.len(), 101 * 32 * 24);
         assert!(record.lambdas.iter().all(|l| *l == 0.0));
-        // Agents that did not get stuck on an obstacle end at their goal.
-        let last = record.states_at(100);
-        let reached = last
-            .chunks_exact(24)
-            .filter(|s| ((s[0] - s[2]).powi(2) + (s[1] - s[3]).powi(2)).sqrt() < 0.06)
-            .count();
-        assert!(reached >= 4, "{reached} of 8");
+        // Every agent whose straight path to the goal is free ends at its goal.
+        let (first, last) = (record.states_at(0), record.states_at(100));
+        let mut straight = 0;
+        for (s0, s) in first.chunks_exact(24).zip(last.chunks_exact(24)) {
+            let scene = decode(&nav, s0);
+            if CollisionChecker::new(&nav, &scene.obstacles)
+                .is_segment_free(scene.agent, scene.goal)
+            {
+                straight += 1;
+                let d = ((s[0] - s[2]).powi(2) + (s[1] - s[3]).powi(2)).sqrt();
+                assert!(d < 0.06, "ended {d} from the goal on a free straight path");
+            }
+        }
+        assert!(straight >= 1, "no episode with a free straight path");
         // Speed never exceeds v_max.
         for a in record.actions.chunks_exact(2) {
             assert!((a[0] * a[0] + a[1] * a[1]).sqrt() <= nav.v_max * 1.0001);

@@ -118,6 +118,45 @@ _DUALGF: dict[str, DualGFParams] = {
 }
 
 
+#: An episode *reaches* its goal when the agent centre ends this close to it, in metres
+#: (ours: a little under the agent's radius of 0.015 m, so the disc covers the goal).
+REACH_RADIUS_M = 0.0125
+
+
+def reaching_metrics(
+    distances: np.ndarray, success: np.ndarray, tracking: bool, goals_reached: np.ndarray
+) -> dict[str, float | None]:
+    """What SR hides: whether episodes get to their goal.
+
+    Args:
+        distances: ``(T + 1, B)`` distance from the agent to its goal, metres.
+        success: ``(B,)`` collision-free episodes.
+        tracking: whether goals move once reached (then ``goals_reached`` counts them).
+        goals_reached: ``(B,)`` goals reached per episode (Tracking).
+
+    Returns:
+        ``reached``: the fraction of episodes that end within :data:`REACH_RADIUS_M` of the
+        goal (Tracking: goals reached per episode); ``sr_reached``: the fraction that are
+        collision-free and reach it (Tracking: collision-free with at least one goal);
+        ``settled``: of the collision-free episodes that came within the radius at some
+        step, the fraction that end within it (``None`` in Tracking, or if none came).
+    """
+    near = distances <= REACH_RADIUS_M
+    if tracking:
+        return {
+            "reached": float(goals_reached.mean()),
+            "sr_reached": float((success & (goals_reached >= 1)).mean()),
+            "settled": None,
+        }
+    ends = near[-1]
+    came = success & near.any(axis=0)
+    return {
+        "reached": float(ends.mean()),
+        "sr_reached": float((success & ends).mean()),
+        "settled": float(ends[came].mean()) if came.any() else None,
+    }
+
+
 class NavigationFamily(TaskFamily):
     """Navigation (static / dynamic) and Tracking."""
 
@@ -135,6 +174,7 @@ class NavigationFamily(TaskFamily):
         ("Table 1", ("trs", "sr")),
         ("Table 4", ("tr", "sr")),
         ("ACN and time", ("acn", "ms_per_step")),
+        ("Reaching the goal", ("reached", "sr_reached", "settled")),
     )
     metric_titles: ClassVar[Mapping[str, str]] = {
         "trs": "TRS",
@@ -142,6 +182,9 @@ class NavigationFamily(TaskFamily):
         "tr": "TR (successful episodes)",
         "acn": "ACN",
         "ms_per_step": "ms per step",
+        "reached": "reached (Tracking: goals per episode)",
+        "sr_reached": "SR ∧ reached",
+        "settled": "settled",
     }
     metric_digits: ClassVar[Mapping[str, int]] = {
         "trs": 1,
@@ -149,6 +192,9 @@ class NavigationFamily(TaskFamily):
         "tr": 1,
         "acn": 3,
         "ms_per_step": 3,
+        "reached": 2,
+        "sr_reached": 2,
+        "settled": 2,
     }
 
     def scene_arrays(self, scenes: Any, num_episodes: int, info: TaskInfo) -> dict[str, np.ndarray]:
@@ -187,12 +233,19 @@ class NavigationFamily(TaskFamily):
         return PotentialFieldParams()
 
     def summarize(self, result: PlanResult) -> dict[str, float | None]:
-        """TRS, SR, TR (over successful episodes; ``None`` if none), ACN and ms per step."""
+        """TRS, SR, TR (over successful episodes; ``None`` if none), ACN, ms per step, and
+        the :func:`reaching_metrics`."""
         summary = _core.summarize_episodes(
             np.ascontiguousarray(result.rewards, dtype=np.float32),
             np.ascontiguousarray(result.collisions, dtype=np.uint32),
         )
         summary["ms_per_step"] = result.ms_per_step()
+        goals = self.goals(result)
+        distances = np.linalg.norm(self.positions(result) - goals, axis=-1)
+        goals_reached = (np.abs(np.diff(goals, axis=0)).sum(axis=-1) > 0).sum(axis=0)
+        summary.update(
+            reaching_metrics(distances, result.success, result.task == "tracking", goals_reached)
+        )
         return summary
 
     def positions(self, result: PlanResult) -> np.ndarray:

@@ -64,11 +64,30 @@ pub struct NavigationConfig {
     /// rapier's `length_unit` (ours): the typical object size, so that its tolerances
     /// (prediction distance, allowed penetration) fit centimetre bodies.
     pub length_unit: f32,
+    /// Boxes are drawn around a random path (`scene::sample_layout`): each centre at a
+    /// uniform fraction of the path within this span (ours, see `obstacle_side_min`) ...
+    pub obstacle_path_span: (f32, f32),
+    /// ... and moved across the path by a normal offset of this standard deviation, in
+    /// metres (ours, see `obstacle_side_min`).
+    pub obstacle_path_offset: f32,
+    /// Smallest distance from the start to the goal in Navigation, in metres (ours, see
+    /// `obstacle_side_min`).
+    pub navigation_min_goal_distance: f32,
+    /// Smallest distance from the agent to a new goal in Tracking, in metres (ours, see
+    /// `obstacle_side_min`).
+    pub tracking_min_goal_distance: f32,
+    /// Cell side of the grid that proves a goal reachable from the start, in metres (ours:
+    /// passages narrower than about this are treated as closed; see
+    /// [`FreeSpaceGrid`](super::connectivity::FreeSpaceGrid)).
+    pub connectivity_cell: f32,
     /// Seed of the one fixed layout of `navigation-static` (ours).
     pub static_layout_seed: u64,
     /// Rejection sampling gives up after this many tries for one point (ours; it is reached
     /// only when the free space is (nearly) empty).
     pub max_rejection_tries: usize,
+    /// A start (and its layout, in the dynamic tasks) is re-drawn after this many goals
+    /// that are too close or unreachable (ours).
+    pub max_goal_tries: usize,
 }
 
 impl Default for NavigationConfig {
@@ -92,8 +111,14 @@ impl Default for NavigationConfig {
             goal_reach_radius: 0.015,
             contact_tolerance: 5e-4,
             length_unit: 0.01,
-            static_layout_seed: 0,
+            obstacle_path_span: (0.2, 0.8),
+            obstacle_path_offset: 0.065,
+            navigation_min_goal_distance: 0.15,
+            tracking_min_goal_distance: 0.1,
+            connectivity_cell: 0.002,
+            static_layout_seed: 1,
             max_rejection_tries: 100_000,
+            max_goal_tries: 200,
         }
     }
 }
@@ -108,6 +133,15 @@ impl NavigationConfig {
     /// The planner's step `ε = v_max·Δt`, in normalised units (Eq. 12).
     pub fn step_epsilon(&self) -> f32 {
         self.v_max * self.dt / self.position_scale()
+    }
+
+    /// Smallest distance from the agent to a goal drawn in `task`, in metres.
+    pub fn min_goal_distance(&self, task: super::NavigationTask) -> f32 {
+        if task.moves_goal() {
+            self.tracking_min_goal_distance
+        } else {
+            self.navigation_min_goal_distance
+        }
     }
 
     /// Every constant as `(name, value)`, for metadata stored with examples and fields.
@@ -131,8 +165,21 @@ impl NavigationConfig {
             ("goal_reach_radius", self.goal_reach_radius.into()),
             ("contact_tolerance", self.contact_tolerance.into()),
             ("length_unit", self.length_unit.into()),
+            ("obstacle_path_span_min", self.obstacle_path_span.0.into()),
+            ("obstacle_path_span_max", self.obstacle_path_span.1.into()),
+            ("obstacle_path_offset", self.obstacle_path_offset.into()),
+            (
+                "navigation_min_goal_distance",
+                self.navigation_min_goal_distance.into(),
+            ),
+            (
+                "tracking_min_goal_distance",
+                self.tracking_min_goal_distance.into(),
+            ),
+            ("connectivity_cell", self.connectivity_cell.into()),
             ("static_layout_seed", self.static_layout_seed as f64),
             ("max_rejection_tries", self.max_rejection_tries as f64),
+            ("max_goal_tries", self.max_goal_tries as f64),
             ("position_scale", self.position_scale().into()),
             ("step_epsilon", self.step_epsilon().into()),
         ]
@@ -150,13 +197,31 @@ impl NavigationConfig {
             ("target_std", self.target_std),
             ("reward_width", self.reward_width),
             ("length_unit", self.length_unit),
+            ("connectivity_cell", self.connectivity_cell),
         ])?;
         check_non_negative(&[
             ("friction", self.friction),
             ("wall_friction", self.wall_friction),
             ("goal_reach_radius", self.goal_reach_radius),
             ("contact_tolerance", self.contact_tolerance),
+            (
+                "navigation_min_goal_distance",
+                self.navigation_min_goal_distance,
+            ),
+            (
+                "tracking_min_goal_distance",
+                self.tracking_min_goal_distance,
+            ),
+            ("obstacle_path_offset", self.obstacle_path_offset),
         ])?;
+        let (lo, hi) = self.obstacle_path_span;
+        if !(0.0..=1.0).contains(&lo) || !(lo..=1.0).contains(&hi) {
+            return Err(SimError::out_of_range(
+                "obstacle_path_span",
+                "0 <= min <= max <= 1",
+                format!("({lo}, {hi})"),
+            ));
+        }
         if self.obstacle_side_max < self.obstacle_side_min {
             return Err(SimError::out_of_range(
                 "obstacle_side_max",
@@ -176,6 +241,7 @@ impl NavigationConfig {
             ("solver_iterations", self.solver_iterations),
             ("horizon", self.horizon),
             ("max_rejection_tries", self.max_rejection_tries),
+            ("max_goal_tries", self.max_goal_tries),
         ])
     }
 }

@@ -4,11 +4,12 @@ use std::sync::Arc;
 
 use rand::SeedableRng;
 
-use super::scene::{distance, sample_free_point, sample_goal, sample_obstacles};
+use super::connectivity::FreeSpaceGrid;
+use super::scene::{distance, sample_free_point, sample_goal, sample_layout, sample_obstacles};
 use super::{BoxObstacle, CollisionChecker, NavigationConfig, NavigationTask, encoding};
 use super::{NavigationWorld, Scene};
 use crate::seeding::{self, Rng};
-use crate::{Environment, FamilyEnv, SimResult, StateLayout, Transition};
+use crate::{Environment, FamilyEnv, SimError, SimResult, StateLayout, Transition};
 
 /// One Navigation / Tracking environment.
 ///
@@ -23,6 +24,8 @@ pub struct NavigationEnv {
     rng: Rng,
     scene: Scene,
     world: NavigationWorld,
+    /// Tracking's reachability grid of the current layout, built at its first new goal.
+    grid: Option<FreeSpaceGrid>,
     elapsed: usize,
 }
 
@@ -40,6 +43,7 @@ impl NavigationEnv {
             rng,
             scene,
             world,
+            grid: None,
             elapsed: 0,
         })
     }
@@ -72,6 +76,7 @@ impl NavigationEnv {
     fn start(&mut self, scene: Scene) {
         self.world = NavigationWorld::new(&self.config, &scene.obstacles, scene.agent);
         self.scene = scene;
+        self.grid = None;
         self.elapsed = 0;
     }
 
@@ -85,30 +90,67 @@ impl NavigationEnv {
 }
 
 /// The one layout of `navigation-static`, drawn from the configured seed.
-pub fn static_obstacles(config: &NavigationConfig) -> Vec<BoxObstacle> {
+pub fn static_obstacles(config: &NavigationConfig) -> SimResult<Vec<BoxObstacle>> {
     let mut rng = seeding::stream(config.static_layout_seed, seeding::salt::STATIC_LAYOUT, 0);
     sample_obstacles(config, &mut rng)
 }
 
-/// Draws an initial scene of `task`: obstacles, then a free agent, then a free goal.
+/// Draws an initial scene of `task`.
+///
+/// - `navigation-dynamic`: a layout drawn around a random path
+///   ([`sample_layout`](super::scene::sample_layout)) whose ends, when both are free and
+///   reachable from each other, are the start and the goal;
+/// - `navigation-static` (its one layout) and `tracking` (a layout drawn as above): a free
+///   start, then a free goal farther than the task's `min_goal_distance` and reachable.
+///
+/// A start without such a goal is re-drawn, with its layout where the task re-draws them.
 pub fn draw_scene(
     config: &NavigationConfig,
     task: NavigationTask,
     rng: &mut Rng,
 ) -> SimResult<Scene> {
-    let obstacles = if task.redraws_obstacles() {
-        sample_obstacles(config, rng)
+    let fixed = if task.redraws_obstacles() {
+        None
     } else {
-        static_obstacles(config)
+        Some(static_obstacles(config)?)
     };
-    let checker = CollisionChecker::new(config, &obstacles);
-    let agent = sample_free_point(config, &checker, rng)?;
-    let goal = sample_goal(config, &checker, agent, rng)?;
-    Ok(Scene {
-        obstacles,
-        goal,
-        agent,
-    })
+    for _ in 0..config.max_goal_tries {
+        let (obstacles, path) = match &fixed {
+            Some(obstacles) => (obstacles.clone(), None),
+            None => {
+                let layout = sample_layout(config, rng)?;
+                (layout.obstacles, Some((layout.start, layout.goal)))
+            }
+        };
+        let checker = CollisionChecker::new(config, &obstacles);
+        let grid = FreeSpaceGrid::new(config, &checker);
+        let path_ends = path.filter(|_| task == NavigationTask::NavigationDynamic);
+        let (agent, goal) = if let Some((start, goal)) = path_ends {
+            let ends_free = checker.is_free(start) && checker.is_free(goal);
+            if !(ends_free && grid.connects(&checker, start, goal)) {
+                continue;
+            }
+            (start, goal)
+        } else {
+            let agent = sample_free_point(config, &checker, rng)?;
+            let min_distance = config.min_goal_distance(task);
+            match sample_goal(config, &checker, &grid, agent, min_distance, rng) {
+                Ok(goal) => (agent, goal),
+                Err(SimError::SamplingFailed(_)) => continue,
+                Err(e) => return Err(e),
+            }
+        };
+        return Ok(Scene {
+            obstacles,
+            goal,
+            agent,
+        });
+    }
+    Err(SimError::SamplingFailed(format!(
+        "no start with a reachable goal in {} scenes of {}",
+        config.max_goal_tries,
+        task.name()
+    )))
 }
 
 impl FamilyEnv for NavigationEnv {
@@ -160,10 +202,21 @@ impl Environment for NavigationEnv {
         if self.task.moves_goal()
             && distance(agent, self.scene.goal) <= self.config.goal_reach_radius
         {
-            // The free space always holds the agent itself, so a new goal exists unless
-            // the agent's reach covers all of it; then the goal stays.
-            if let Ok(goal) = sample_goal(&self.config, self.world.checker(), agent, &mut self.rng)
-            {
+            // A new goal is far enough from the agent and reachable from it; when the
+            // agent's pocket of free space holds none, the goal stays.
+            let checker = self.world.checker();
+            let grid = self
+                .grid
+                .get_or_insert_with(|| FreeSpaceGrid::new(&self.config, checker));
+            let min_distance = self.config.tracking_min_goal_distance;
+            if let Ok(goal) = sample_goal(
+                &self.config,
+                checker,
+                grid,
+                agent,
+                min_distance,
+                &mut self.rng,
+            ) {
                 self.scene.goal = goal;
             }
         }

@@ -15,6 +15,7 @@
 
 pub mod collision;
 pub mod config;
+pub mod connectivity;
 pub mod encoding;
 pub mod env;
 pub mod family;
@@ -25,6 +26,7 @@ pub mod world;
 
 pub use collision::{CollisionChecker, collision_free};
 pub use config::NavigationConfig;
+pub use connectivity::FreeSpaceGrid;
 pub use env::NavigationEnv;
 pub use family::{BOX_ROW, Navigation};
 pub use scene::{BoxObstacle, Scene};

@@ -52,12 +52,30 @@ pub fn initial_states(
     Ok(encode_all(config, &scenes))
 }
 
+/// For each of the [`initial_scenes`], whether the disc swept along the straight segment
+/// from the start to the goal touches nothing: the episodes a straight-to-goal agent solves
+/// (in Tracking, up to its first goal).
+pub fn straight_line_free(
+    config: &NavigationConfig,
+    task: NavigationTask,
+    count: usize,
+    seed: u64,
+) -> SimResult<Vec<bool>> {
+    let scenes = initial_scenes(config, task, count, seed)?;
+    Ok(scenes
+        .par_iter()
+        .map(|scene| {
+            CollisionChecker::new(config, &scene.obstacles).is_segment_free(scene.agent, scene.goal)
+        })
+        .collect())
+}
+
 /// A random example layout: obstacles, their checker, and a collision-free goal.
 fn random_layout(
     config: &NavigationConfig,
     rng: &mut Rng,
 ) -> SimResult<(Vec<BoxObstacle>, CollisionChecker, [f32; 2])> {
-    let obstacles = sample_obstacles(config, rng);
+    let obstacles = sample_obstacles(config, rng)?;
     let checker = CollisionChecker::new(config, &obstacles);
     let goal = sample_free_point(config, &checker, rng)?;
     Ok((obstacles, checker, goal))

@@ -2,6 +2,7 @@
 
 use rand::RngExt;
 
+use super::connectivity::FreeSpaceGrid;
 use super::{CollisionChecker, NavigationConfig};
 use crate::error::check_finite;
 use crate::seeding::Rng;
@@ -19,20 +20,74 @@ pub struct BoxObstacle {
 }
 
 impl BoxObstacle {
-    /// Draws a box: centre uniform over the agent's reachable square, yaw uniform in
-    /// `[0, π/2)` (a square's pose repeats every quarter turn), side uniform in the
-    /// configured range.
-    pub fn sample(config: &NavigationConfig, rng: &mut Rng) -> Self {
+    /// Draws a box near the segment `a → b`: its centre at a uniform fraction of the
+    /// segment (within `obstacle_path_span`), moved across it by `N(0, obstacle_path_offset²)`
+    /// and clipped to the agent's reachable square; yaw uniform in `[0, π/2)` (a square's
+    /// pose repeats every quarter turn); side uniform in the configured range.
+    pub fn sample_near_path(
+        config: &NavigationConfig,
+        a: [f32; 2],
+        b: [f32; 2],
+        rng: &mut Rng,
+    ) -> Self {
         let scale = config.position_scale();
+        let (lo, hi) = config.obstacle_path_span;
+        let along = rng.random_range(lo..=hi);
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let length = distance(a, b).max(f32::EPSILON);
+        let normal = [-d[1] / length, d[0] / length];
+        let across = config.obstacle_path_offset * rng.sample::<f32, _>(rand_distr::StandardNormal);
+        let center =
+            [0, 1].map(|k| (a[k] + along * d[k] + across * normal[k]).clamp(-scale, scale));
         BoxObstacle {
-            center: [
-                rng.random_range(-scale..=scale),
-                rng.random_range(-scale..=scale),
-            ],
+            center,
             yaw: rng.random_range(0.0..std::f32::consts::FRAC_PI_2),
             side: rng.random_range(config.obstacle_side_min..=config.obstacle_side_max),
         }
     }
+}
+
+/// A layout and the path it was drawn around: see [`sample_layout`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layout {
+    /// The boxes.
+    pub obstacles: Vec<BoxObstacle>,
+    /// One end of the path, in metres.
+    pub start: [f32; 2],
+    /// The other end, at least `navigation_min_goal_distance` from `start`.
+    pub goal: [f32; 2],
+}
+
+/// Draws a layout around a random path: `start` uniform over the agent's reachable square,
+/// `goal` uniform over it farther than `navigation_min_goal_distance`, then every box near
+/// the segment between them ([`BoxObstacle::sample_near_path`]). The ends may collide with
+/// the boxes; callers that need them free reject them.
+pub fn sample_layout(config: &NavigationConfig, rng: &mut Rng) -> SimResult<Layout> {
+    let scale = config.position_scale();
+    let uniform = |rng: &mut Rng| {
+        [
+            rng.random_range(-scale..=scale),
+            rng.random_range(-scale..=scale),
+        ]
+    };
+    let start = uniform(rng);
+    for _ in 0..config.max_rejection_tries {
+        let goal = uniform(rng);
+        if distance(start, goal) > config.navigation_min_goal_distance {
+            let obstacles = (0..config.num_obstacles)
+                .map(|_| BoxObstacle::sample_near_path(config, start, goal, rng))
+                .collect();
+            return Ok(Layout {
+                obstacles,
+                start,
+                goal,
+            });
+        }
+    }
+    Err(SimError::SamplingFailed(format!(
+        "no point farther than {} m from {start:?} m in the arena",
+        config.navigation_min_goal_distance
+    )))
 }
 
 /// One episode's scene: obstacles, goal and agent, in metres.
@@ -102,11 +157,9 @@ impl Scene {
     }
 }
 
-/// Draws `config.num_obstacles` boxes.
-pub fn sample_obstacles(config: &NavigationConfig, rng: &mut Rng) -> Vec<BoxObstacle> {
-    (0..config.num_obstacles)
-        .map(|_| BoxObstacle::sample(config, rng))
-        .collect()
+/// Draws `config.num_obstacles` boxes, as [`sample_layout`] places them.
+pub fn sample_obstacles(config: &NavigationConfig, rng: &mut Rng) -> SimResult<Vec<BoxObstacle>> {
+    Ok(sample_layout(config, rng)?.obstacles)
 }
 
 /// Draws an agent position uniformly over the free space (rejection sampling).
@@ -157,23 +210,30 @@ pub fn sample_free_near(
     )))
 }
 
-/// Draws a goal uniformly over the free space, at least the reach radius from `agent`
-/// (so that an episode does not start at its goal).
+/// Draws a goal uniformly over the free space, farther than `min_distance` (and the reach
+/// radius, so that an episode does not start at its goal) from `agent`, that `grid` proves
+/// reachable from it. Fails after `config.max_goal_tries` draws, when the agent sits in a
+/// pocket too small to hold such a goal.
 pub fn sample_goal(
     config: &NavigationConfig,
     checker: &CollisionChecker,
+    grid: &FreeSpaceGrid,
     agent: [f32; 2],
+    min_distance: f32,
     rng: &mut Rng,
 ) -> SimResult<[f32; 2]> {
-    for _ in 0..config.max_rejection_tries {
+    let min_distance = min_distance.max(config.goal_reach_radius);
+    for _ in 0..config.max_goal_tries {
         let g = sample_free_point(config, checker, rng)?;
-        if distance(g, agent) > config.goal_reach_radius {
+        if distance(g, agent) > min_distance && grid.connects(checker, agent, g) {
             return Ok(g);
         }
     }
-    Err(SimError::SamplingFailed(
-        "no free goal away from the agent".to_string(),
-    ))
+    Err(SimError::SamplingFailed(format!(
+        "no free goal reachable from the agent at {agent:?} m and farther than {min_distance} m \
+         from it in {} draws",
+        config.max_goal_tries
+    )))
 }
 
 /// Euclidean distance of two points.
