@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 mod arrays;
 mod env;
 mod errors;
+mod exact;
 pub mod planning;
 
 /// The compiled core of dualgf.
@@ -17,5 +18,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     env::register(m)?;
     planning::register(m)?;
+    exact::register(m)?;
     Ok(())
 }

@@ -168,9 +168,11 @@ def _resolve_field(value: FieldLike, kind: str, info: TaskInfo) -> Any:
 def _fields(fields: Sequence[FieldLike] | None, info: TaskInfo) -> tuple[Any, Any]:
     if fields is None:
         target, support = load_shipped_fields(info.name)
+    elif isinstance(fields, str) and fields == "exact":
+        return get_family(info.family).exact_fields(info.name)
     else:
         if isinstance(fields, str | os.PathLike) or len(fields) != 2:
-            raise InvalidInputError("fields must be a pair (target, support)")
+            raise InvalidInputError("fields must be a pair (target, support) or 'exact'")
         target, support = fields
     return _resolve_field(target, "target", info), _resolve_field(support, "support", info)
 
@@ -214,8 +216,9 @@ def plan(
         task: for user scenes, whose rules apply (default ``"navigation-dynamic"``; in
             ``"tracking"`` the goal is re-drawn when reached); it also names the family.
         fields: ``(target, support)`` fields for the DualGF planners: ScoreFields, paths
-            to field files, or callables ``float32[B, d] -> float32[B, d_a]``. Default: the
-            fields that ship with the package.
+            to field files, or callables ``float32[B, d] -> float32[B, d_a]``; or
+            ``"exact"``: the exact smoothed fields of the scenes (App. D.8; Navigation and
+            Tracking, :mod:`dualgf.exact`). Default: the fields that ship with the package.
         params: planner settings; default :func:`dualgf.planners.default_params`.
         horizon: steps per episode (default: the task's).
         num_episodes: episodes when ``scene`` is a task name or a single scene.

@@ -80,6 +80,11 @@ class TaskFamily(ABC):
         """Whether a field made for ``field_layout`` reads ``info``'s states."""
         return field_layout == info.layout
 
+    def exact_fields(self, task: str) -> tuple[Any, Any]:
+        """The exact ``(target, support)`` fields of the task's scenes (App. D.8), where
+        the family can compute them from a state's geometry."""
+        raise UnsupportedError(f"the {self.name!r} family has no exact fields")
+
     @abstractmethod
     def scene_arrays(self, scenes: Any, num_episodes: int, info: TaskInfo) -> dict[str, np.ndarray]:
         """User scenes as the core's scene arrays (batch first), checked."""

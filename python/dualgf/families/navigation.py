@@ -218,6 +218,11 @@ class NavigationFamily(TaskFamily):
             )
         return stack_scenes([s if isinstance(s, Scene) else Scene.from_mapping(s) for s in scenes])
 
+    def exact_fields(self, task: str) -> tuple[Any, Any]:
+        from dualgf.exact import exact_fields
+
+        return exact_fields()
+
     def default_params(self, planner: str, task: str) -> Any:
         self.check_planner(planner)
         if task not in _DUALGF:

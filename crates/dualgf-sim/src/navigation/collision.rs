@@ -6,6 +6,8 @@ use crate::parry::shape::{Capsule, Cuboid};
 
 use super::{BoxObstacle, NavigationConfig};
 use crate::arena::wall_boxes;
+use crate::{SimError, SimResult};
+use rayon::prelude::*;
 
 /// The static geometry of one scene, for point and swept-disc queries.
 ///
@@ -125,6 +127,26 @@ pub fn collision_free(config: &NavigationConfig, boxes: &[f32], points: &[f32]) 
         .chunks_exact(2)
         .map(|p| checker.is_free([p[0], p[1]]))
         .collect()
+}
+
+/// The clearance ([`CollisionChecker::clearance`], metres) of the agent in each state (rows
+/// of the Navigation layout).
+pub fn state_clearances(config: &NavigationConfig, states: &[f32]) -> SimResult<Vec<f32>> {
+    let d = super::encoding::layout(config).dim();
+    if !states.len().is_multiple_of(d) {
+        return Err(SimError::InvalidScene(format!(
+            "states hold {} values, not rows of {d}",
+            states.len()
+        )));
+    }
+    crate::error::check_finite("states", states)?;
+    Ok(states
+        .par_chunks_exact(d)
+        .map(|row| {
+            let scene = super::encoding::decode(config, row);
+            CollisionChecker::new(config, &scene.obstacles).clearance(scene.agent)
+        })
+        .collect())
 }
 
 #[cfg(test)]

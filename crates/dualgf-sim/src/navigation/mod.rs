@@ -11,6 +11,8 @@
 //! - [`NavigationWorld`]: the rapier2d world that moves the agent;
 //! - [`NavigationEnv`]: the episode logic (resets, goals, reward, horizon);
 //! - [`samplers`]: initial states, target examples, support examples;
+//! - [`ExactScores`]: the exact smoothed target and support scores of a scene (App. D.8);
+//! - [`FreeSpaceGrid`]: proves a goal reachable from a start;
 //! - [`Navigation`]: the family, as a [`crate::Family`].
 
 pub mod collision;
@@ -18,16 +20,18 @@ pub mod config;
 pub mod connectivity;
 pub mod encoding;
 pub mod env;
+pub mod exact_score;
 pub mod family;
 pub mod samplers;
 pub mod scene;
 pub mod task;
 pub mod world;
 
-pub use collision::{CollisionChecker, collision_free};
+pub use collision::{CollisionChecker, collision_free, state_clearances};
 pub use config::NavigationConfig;
 pub use connectivity::FreeSpaceGrid;
 pub use env::NavigationEnv;
+pub use exact_score::{ExactKind, ExactScores, FreeSpaceQuadrature};
 pub use family::{BOX_ROW, Navigation};
 pub use scene::{BoxObstacle, Scene};
 pub use task::NavigationTask;
