@@ -36,6 +36,21 @@ def _sample(args: argparse.Namespace) -> None:
     print(f"wrote {len(ex)} {args.kind} examples of {args.task} to {path} ({elapsed:.2f} s)")
 
 
+def _field_quality(args: argparse.Namespace) -> None:
+    from dualgf.field_quality import held_out_states, measure_field_quality
+    from dualgf.planning import load_shipped_fields
+
+    target, support = load_shipped_fields("navigation-dynamic")
+    if args.target or args.support:
+        from dualgf.fields import load_field
+
+        target = load_field(args.target, kind="target") if args.target else target
+        support = load_field(args.support, kind="support") if args.support else support
+    states = held_out_states(args.states, args.near_goal)
+    for quality in measure_field_quality((target, support), states):
+        print(quality.markdown(), end="\n\n")
+
+
 def _train(args: argparse.Namespace) -> None:
     from dualgf.examples import load_examples
     from dualgf.families import family_of
@@ -197,6 +212,15 @@ def build_parser() -> argparse.ArgumentParser:
     figs.add_argument("--seed", type=int, default=0)
     figs.add_argument("--out", default="out/figures")
     figs.set_defaults(run=_figures)
+
+    quality = sub.add_parser(
+        "field-quality", help="Navigation: learned fields against the exact ones, by band"
+    )
+    quality.add_argument("--target", default=None, help="target field file (default: shipped)")
+    quality.add_argument("--support", default=None, help="support field file (default: shipped)")
+    quality.add_argument("--states", type=int, default=8000, help="uniform free states")
+    quality.add_argument("--near-goal", type=int, default=2000, help="states near their goal")
+    quality.set_defaults(run=_field_quality)
 
     train = sub.add_parser("train", help="train a target or support field on an examples file")
     train.add_argument("--examples", required=True, help=".npz written by `dualgf sample`")
