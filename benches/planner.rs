@@ -48,6 +48,7 @@ fn load_fields(task: NavigationTask) -> PyResult<(PyFields, DualGfConfig)> {
             lambda_grad_clip: params.getattr("lambda_grad_clip")?.extract()?,
             rule: LambdaRule::Adaptive,
             step_norm: StepNorm::Euclidean,
+            settle: None,
         };
         Ok((
             PyFields::new(target.unbind(), support.unbind(), 24, 2),

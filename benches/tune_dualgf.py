@@ -26,12 +26,12 @@ TASKS = ("navigation-static", "navigation-dynamic", "tracking")
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--lambda0", type=float, nargs="+", default=[0.5, 1.0, 2.0, 4.0, 8.0, 16.0])
-    parser.add_argument("--c-prime", type=float, nargs="+", default=[-2.0, 0.0, 2.0, 8.0])
+    parser.add_argument("--lambda0", type=float, nargs="+", default=[1.0, 2.0, 4.0, 8.0, 16.0, 32.0])
+    parser.add_argument("--c-prime", type=float, nargs="+", default=[-8.0, -2.0, 0.0, 2.0, 8.0])
     parser.add_argument("--tasks", nargs="+", default=list(TASKS))
     args = parser.parse_args()
     fields = load_shipped_fields()
-    print("| λ_0 | c′ | " + " | ".join(f"{t} SR / TRS" for t in args.tasks) + " |")
+    print("| λ_0 | c′ | " + " | ".join(f"{t} SR / TRS / SR∧reached" for t in args.tasks) + " |")
     print("|---|---|" + "---|" * len(args.tasks))
     scores: dict[str, list[tuple[float, float, float, float]]] = {t: [] for t in args.tasks}
     for lambda0, c_prime in itertools.product(args.lambda0, args.c_prime):
@@ -45,7 +45,7 @@ def main() -> None:
                 num_episodes=args.episodes,
                 seed=VALIDATION_SEED,
             ).summary()
-            cells.append(f"{s['sr']:.2f} / {s['trs']:.1f}")
+            cells.append(f"{s['sr']:.2f} / {s['trs']:.1f} / {s['sr_reached']:.2f}")
             scores[task].append((s["sr"], s["trs"], lambda0, c_prime))
         print(f"| {lambda0} | {c_prime} | " + " | ".join(cells) + " |")
     print()

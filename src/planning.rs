@@ -6,7 +6,7 @@ use dualgf_core::baselines::{
 };
 use dualgf_core::metrics::EpisodeMetrics;
 use dualgf_core::{
-    DualGfConfig, EnvPolicy, FieldPair, LambdaRule, RolloutRecord, StepNorm, run_dualgf,
+    DualGfConfig, EnvPolicy, FieldPair, LambdaRule, RolloutRecord, Settle, StepNorm, run_dualgf,
     run_policies, run_targf_orca,
 };
 use dualgf_sim::navigation::NavigationEnv;
@@ -162,7 +162,8 @@ pub fn record_dict(py: Python<'_>, r: RolloutRecord) -> PyResult<Bound<'_, PyDic
 /// propagates unchanged; the loop stops cleanly at that step.
 #[pyfunction]
 #[pyo3(signature = (env, target, support, *, steps, v_max, lambda0,
-                    mu_lambda, c_prime, lambda_grad_clip, rule_name, step_norm="l2"))]
+                    mu_lambda, c_prime, lambda_grad_clip, rule_name, step_norm="l2",
+                    settle=None))]
 #[allow(clippy::too_many_arguments)]
 fn run_dualgf_rollout<'py>(
     py: Python<'py>,
@@ -177,6 +178,7 @@ fn run_dualgf_rollout<'py>(
     lambda_grad_clip: f32,
     rule_name: &str,
     step_norm: &str,
+    settle: Option<(f32, f32)>,
 ) -> CoreResult<Bound<'py, PyDict>> {
     let config = DualGfConfig {
         v_max,
@@ -186,6 +188,10 @@ fn run_dualgf_rollout<'py>(
         lambda_grad_clip,
         rule: LambdaRule::from_name(rule_name).map_err(invalid_input)?,
         step_norm: StepNorm::from_name(step_norm).map_err(invalid_input)?,
+        settle: settle.map(|(noise_var, velocity_per_unit)| Settle {
+            noise_var,
+            velocity_per_unit,
+        }),
     };
     let layout = env.inner.layout();
     let mut fields = PyFields::new(target, support, layout.dim(), layout.agent_dim());

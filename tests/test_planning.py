@@ -215,3 +215,28 @@ def test_initial_states_sampler_matches_the_planned_episodes() -> None:
     states = dualgf.sample_initial_states("tracking", 3, seed=40).states
     result = plan("tracking", planner="prm", num_episodes=3, seed=40, horizon=1)
     np.testing.assert_array_equal(states, result.states[0])
+
+
+def test_settle_reaches_a_goal_that_a_biased_support_field_holds_the_agent_off() -> None:
+    # A support field with a constant push, as a learned one has in the open: the dual
+    # field's zero sits λ·3 / 100 = 0.12 normalised units (13 mm) beside the goal.
+    def biased_support(states: np.ndarray) -> np.ndarray:
+        return np.tile(np.array([[3.0, 0.0]], dtype=np.float32), (len(states), 1))
+
+    scene = open_scene()
+    params = DualGFParams(lambda0=4.0, c_prime=0.0, rule="fixed")
+    end = {}
+    for settle in (False, True):
+        r = plan(
+            scene,
+            planner="dualgf-fixed",
+            fields=(goal_score, biased_support),
+            params=DualGFParams(**{**params.__dict__, "settle": settle}),
+        )
+        end[settle] = np.linalg.norm(r.positions()[-1, 0] - np.array(scene.goal))
+        assert r.success[0]
+    assert end[False] > 0.008 and end[True] < 0.001, end
+    with pytest.raises(errors.InvalidInputError, match="settle"):
+        plan(scene, planner="dualgf-settle", fields=ANALYTIC, params=DualGFParams(1.0, 0.0))
+    with pytest.raises(errors.DTypeError, match="settle"):
+        DualGFParams(1.0, 0.0, settle="yes")  # type: ignore[arg-type]

@@ -90,6 +90,7 @@ PLANNER_COLORS = {
     "dualgf": "tab:purple",
     "dualgf-wo-sup": "tab:orange",
     "dualgf-fixed": "tab:pink",
+    "dualgf-settle": "tab:red",
     "prm": "tab:blue",
     "potential-field": "tab:green",
 }

@@ -20,11 +20,13 @@ __all__ = [
     "default_params",
 ]
 
-#: Every planner ``dualgf.plan`` runs. The first three are DualGF and its ablations (§6.2).
+#: Every planner ``dualgf.plan`` runs. The first three are DualGF and its ablations (§6.2);
+#: ``dualgf-settle`` is DualGF with our settling step (:class:`DualGFParams`).
 PLANNERS: tuple[str, ...] = (
     "dualgf",
     "dualgf-wo-sup",
     "dualgf-fixed",
+    "dualgf-settle",
     "prm",
     "potential-field",
     "targf-orca",
@@ -46,6 +48,12 @@ class DualGFParams:
         step_norm: ``"l2"``: the controller of Eq. 11, ``v_max · g / ‖g‖₂`` over the joint
             agent state (paper); ``"inf"``: the TarGF/EbOR reference code's scaling, the
             largest component of the command at ``v_max``.
+        settle: ours, not the paper's: where Tweedie's estimate of the denoised target,
+            ``s + σ(t)² g_tar``, is less than one full step away, move by ``σ(t)² g_tar``
+            and leave the support field out (the target examples there are
+            collision-free), so the agent slows down and stops at a target mode instead
+            of being held off it by ``λ · g_sup`` from an obstacle beside it
+            (``crates/dualgf-core/src/dualgf.rs``, ``Settle``).
     """
 
     lambda0: float
@@ -54,12 +62,15 @@ class DualGFParams:
     lambda_grad_clip: float = 10.0
     rule: LambdaRule = "adaptive"
     step_norm: Literal["l2", "inf"] = "l2"
+    settle: bool = False
 
     def __post_init__(self) -> None:
         for name in ("lambda0", "c_prime", "mu_lambda", "lambda_grad_clip"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise DTypeError(f"{name} must be a number, got {value!r}")
+        if not isinstance(self.settle, bool):
+            raise DTypeError(f"settle must be a bool, got {self.settle!r}")
         if self.step_norm not in ("l2", "inf"):
             raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {self.step_norm!r}")
         if self.rule not in ("adaptive", "fixed", "zero"):

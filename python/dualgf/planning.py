@@ -177,6 +177,16 @@ def _fields(fields: Sequence[FieldLike] | None, info: TaskInfo) -> tuple[Any, An
     return _resolve_field(target, "target", info), _resolve_field(support, "support", info)
 
 
+def _settle(params: DualGFParams, info: TaskInfo) -> tuple[float, float] | None:
+    """The core's settling parameters: ``(σ(t)², position_scale / Δt)`` at the fields'
+    noise level t = 0.01, or ``None`` when off."""
+    if not params.settle:
+        return None
+    from dualgf.fields.sde import FIELD_T, marginal_std
+
+    return float(marginal_std(FIELD_T)) ** 2, info.position_scale / info.dt
+
+
 def _make_env(scene: Any, task: str | None, num_episodes: int, seed: int) -> tuple[Any, TaskInfo]:
     if isinstance(scene, str):
         if task is not None and task != scene:
@@ -245,12 +255,19 @@ def plan(
     if planner.startswith("dualgf"):
         if not isinstance(params, DualGFParams):
             raise DTypeError(f"planner {planner!r} takes DualGFParams, got {type(params).__name__}")
-        expected_rule = {"dualgf": "adaptive", "dualgf-fixed": "fixed", "dualgf-wo-sup": "zero"}
+        expected_rule = {
+            "dualgf": "adaptive",
+            "dualgf-fixed": "fixed",
+            "dualgf-wo-sup": "zero",
+            "dualgf-settle": "adaptive",
+        }
         if params.rule != expected_rule[planner]:
             raise InvalidInputError(
                 f"planner {planner!r} uses rule {expected_rule[planner]!r}, "
                 f"params have {params.rule!r}"
             )
+        if planner == "dualgf-settle" and not params.settle:
+            raise InvalidInputError("planner 'dualgf-settle' needs params with settle=True")
         target, support = _fields(fields, info)
         for f in (target, support):
             if hasattr(f, "warm_up"):
@@ -271,6 +288,7 @@ def plan(
             lambda_grad_clip=float(params.lambda_grad_clip),
             rule_name=params.rule,
             step_norm=params.step_norm,
+            settle=_settle(params, info),
         )
     elif planner == "prm":
         if not isinstance(params, PRMParams):

@@ -79,6 +79,24 @@ impl StepNorm {
     }
 }
 
+/// The settling step (ours, an option; not in the paper): near a mode of the target
+/// density, follow Tweedie's estimate of the denoised target instead of the dual gradient.
+///
+/// Tweedie's formula gives `E[s₀ | s] = s + σ(t)² ∇ log p_t(s)` for the target examples
+/// smoothed at the fields' noise level `t`. When that displacement `σ² g_tar` is shorter
+/// than one full step, the target examples (which are collision-free states) lie within a
+/// step, so the planner moves by `σ² g_tar` itself: it slows down as it arrives and ignores
+/// the support field, whose push from an obstacle beside the goal (times λ) would otherwise
+/// hold it off the goal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settle {
+    /// `σ(t)²` of the fields' noise level, in squared normalised units.
+    pub noise_var: f32,
+    /// Velocity (SI units) of a displacement of one normalised unit in one step: the
+    /// position scale divided by the step's duration.
+    pub velocity_per_unit: f32,
+}
+
 /// Settings of the DualGF planner.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DualGfConfig {
@@ -97,6 +115,8 @@ pub struct DualGfConfig {
     pub rule: LambdaRule,
     /// How the dual gradient is scaled to a step.
     pub step_norm: StepNorm,
+    /// The settling step near a target mode, if on ([`Settle`]).
+    pub settle: Option<Settle>,
 }
 
 impl DualGfConfig {
@@ -113,6 +133,13 @@ impl DualGfConfig {
                 self.lambda_grad_clip > 0.0,
             ),
         ];
+        let settle = self
+            .settle
+            .map_or([1.0, 1.0], |s| [s.noise_var, s.velocity_per_unit]);
+        let checks = checks.into_iter().chain([
+            ("settle noise_var", settle[0], settle[0] > 0.0),
+            ("settle velocity_per_unit", settle[1], settle[1] > 0.0),
+        ]);
         for (name, value, ok) in checks {
             if !value.is_finite() || !ok {
                 return Err(format!("{name} = {value} is out of range"));
@@ -178,6 +205,24 @@ pub fn dual_step_with(
     }
 }
 
+/// The [`Settle`] step: writes the velocity of Tweedie's displacement `σ² g_tar` into
+/// `action` and returns `true` when that velocity is within `v_max` (in the step norm);
+/// otherwise leaves `action` alone and returns `false`.
+fn settle_step(g_tar: &[f32], settle: Settle, config: &DualGfConfig, action: &mut [f32]) -> bool {
+    let gain = settle.noise_var * settle.velocity_per_unit;
+    let speed = match config.step_norm {
+        StepNorm::Euclidean => gain * g_tar.iter().map(|g| g * g).sum::<f32>().sqrt(),
+        StepNorm::LargestComponent => gain * g_tar.iter().fold(0.0f32, |m, g| m.max(g.abs())),
+    };
+    if !(speed.is_finite() && speed <= config.v_max) {
+        return false;
+    }
+    for (a, g) in action.iter_mut().zip(g_tar) {
+        *a = gain * g;
+    }
+    true
+}
+
 /// One λ update (Eq. 12): `ReLU(λ − μ_λ · clip(Σ − c′))`, where `support_sum` is
 /// `Σ_{k≤t} ⟨g_sup(s_k), s_{k+1} − s_k⟩`.
 pub fn lambda_update(lambda: f32, support_sum: f32, config: &DualGfConfig) -> f32 {
@@ -223,6 +268,11 @@ impl DualGfState {
         for (i, action) in actions.chunks_exact_mut(da).enumerate() {
             let rows = i * da..(i + 1) * da;
             let sup = g_sup.map(|g| &g[rows.clone()]);
+            if let Some(settle) = config.settle
+                && settle_step(&g_tar[rows.clone()], settle, config, action)
+            {
+                continue;
+            }
             // Controller (Eq. 11): a = (s_{t+1} − s_t)/Δt with ε = v_max·Δt, that is the
             // dual step of length v_max instead of ε: a = v_max · g_dual / ‖g_dual‖.
             dual_step_with(
@@ -274,6 +324,7 @@ mod tests {
             mu_lambda: 0.01,
             c_prime: 8.0,
             lambda_grad_clip: 100.0,
+            settle: None,
             rule,
             step_norm: StepNorm::Euclidean,
         }
@@ -351,6 +402,41 @@ mod tests {
             "{}",
             state.lambda[0]
         );
+    }
+
+    #[test]
+    fn the_settle_step_follows_tweedie_within_a_step_and_the_dual_step_beyond() {
+        let mut cfg = config(LambdaRule::Fixed);
+        cfg.settle = Some(Settle {
+            noise_var: 0.01,
+            velocity_per_unit: 5.0,
+        });
+        let state = DualGfState::new(&cfg, 2);
+        // Env 0: σ²·‖g_tar‖·5 = 0.01·4·5 = 0.2 m/s ≤ v_max = 0.3: Tweedie's step, support
+        // ignored. Env 1: 0.01·10·5 = 0.5 m/s > v_max: the dual step of Eq. 11.
+        let g_tar = [4.0, 0.0, 0.0, 10.0];
+        let g_sup = [0.0, 100.0, 100.0, 0.0];
+        let mut actions = [0.0; 4];
+        state.plan(&cfg, &g_tar, Some(&g_sup), &mut actions);
+        assert!(
+            (actions[0] - 0.2).abs() < 1e-6 && actions[1] == 0.0,
+            "{actions:?}"
+        );
+        let dual = [100.0f32, 10.0];
+        let norm = (dual[0] * dual[0] + dual[1] * dual[1]).sqrt();
+        assert!(
+            (actions[2] - 0.3 * dual[0] / norm).abs() < 1e-6,
+            "{actions:?}"
+        );
+        assert!(
+            (actions[3] - 0.3 * dual[1] / norm).abs() < 1e-6,
+            "{actions:?}"
+        );
+        cfg.settle = Some(Settle {
+            noise_var: -1.0,
+            velocity_per_unit: 5.0,
+        });
+        assert!(cfg.validate().is_err());
     }
 
     #[test]

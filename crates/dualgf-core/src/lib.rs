@@ -18,7 +18,7 @@ pub mod policies;
 pub mod rollout;
 pub mod targf_orca;
 
-pub use dualgf::{DualGfConfig, DualGfState, LambdaRule, StepNorm};
+pub use dualgf::{DualGfConfig, DualGfState, LambdaRule, Settle, StepNorm};
 pub use error::PlanError;
 pub use field::{FieldPair, FnFields};
 pub use rollout::{EnvPolicy, RolloutRecord, StepTimes, run_dualgf, run_policies};

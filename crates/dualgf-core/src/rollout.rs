@@ -235,6 +235,7 @@ mod tests {
             lambda_grad_clip: 10.0,
             rule,
             step_norm: crate::StepNorm::Euclidean,
+            settle: None,
         }
     }
 

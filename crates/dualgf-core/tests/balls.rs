@@ -50,6 +50,7 @@ fn target_only() -> DualGfConfig {
         lambda_grad_clip: 10.0,
         rule: LambdaRule::Zero,
         step_norm: StepNorm::LargestComponent,
+        settle: None,
     }
 }
 

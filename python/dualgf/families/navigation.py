@@ -162,7 +162,14 @@ class NavigationFamily(TaskFamily):
 
     name = "navigation"
     network = "navigation-mlp"
-    planners = ("dualgf", "dualgf-wo-sup", "dualgf-fixed", "prm", "potential-field")
+    planners = (
+        "dualgf",
+        "dualgf-wo-sup",
+        "dualgf-fixed",
+        "dualgf-settle",
+        "prm",
+        "potential-field",
+    )
     gym_ids: ClassVar[Mapping[str, str]] = {
         "navigation-static": "dualgf/NavigationStatic-v0",
         "navigation-dynamic": "dualgf/NavigationDynamic-v0",
@@ -229,6 +236,8 @@ class NavigationFamily(TaskFamily):
             raise InvalidInputError(f"no planner settings for task {task!r}")
         if planner == "dualgf":
             return _DUALGF[task]
+        if planner == "dualgf-settle":
+            return replace(_DUALGF[task], settle=True)
         if planner == "dualgf-fixed":
             return replace(_DUALGF[task], rule="fixed")
         if planner == "dualgf-wo-sup":
