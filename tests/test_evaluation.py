@@ -12,7 +12,12 @@ from dualgf import errors
 from dualgf.evaluation import evaluate
 from dualgf.planning import plan
 
-SMALL = {"tasks": ["tracking"], "planners": ["prm", "dualgf-wo-sup"], "seeds": [0, 50]}
+SMALL = {
+    "tasks": ["tracking"],
+    "planners": ["prm", "dualgf-wo-sup"],
+    "seeds": [0, 50],
+    "references": False,
+}
 
 
 def test_small_evaluation_tables_and_metrics(tmp_path) -> None:
@@ -104,3 +109,22 @@ def test_ball_tasks_get_their_own_tables_and_the_oracle_row(tmp_path) -> None:
     # The Oracle's perturbed examples look far more like targets than the random starts.
     start = next(r for r in report.runs if r.planner == "targf-orca").log_pl_start
     assert oracle[0].log_pl_final > start + 50
+
+
+def test_navigation_evaluation_has_exact_field_reference_rows(tmp_path) -> None:
+    report = evaluate(
+        ["navigation-static"],
+        ["dualgf-wo-sup"],
+        [0],
+        episodes=3,
+        horizon=6,
+        out=tmp_path,
+        progress=False,
+    )
+    assert {r.planner for r in report.runs} == {
+        "dualgf-wo-sup",
+        "dualgf-exact",
+        "dualgf-settle-exact",
+    }
+    assert all(r.horizon == 6 for r in report.runs)
+    assert "| dualgf-settle-exact |" in report.markdown_path.read_text()

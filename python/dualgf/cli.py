@@ -141,6 +141,7 @@ def _eval(args: argparse.Namespace) -> None:
         resume=not args.no_resume,
         progress=not args.quiet,
         step_norm=args.step_norm,
+        references=not args.no_references,
     )
     print(report.markdown_path.read_text())
     print(f"wrote {report.markdown_path} and {report.csv_path}")
@@ -205,6 +206,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.add_argument(
         "--step-norm", choices=["l2", "inf"], default=None, help="DualGF's controller (Eq. 11: l2)"
+    )
+    ev.add_argument(
+        "--no-references",
+        action="store_true",
+        help="leave out the reference rows (exact fields, Oracle)",
     )
     ev.set_defaults(run=_eval)
 

@@ -137,7 +137,7 @@ def _params(planner: str, task: str, step_norm: str | None) -> Any:
 def _settings(planner: str, task: str, fields: Any, step_norm: str | None = None) -> dict[str, Any]:
     """What a run depends on besides its seed: planner settings and the fields' training."""
     if planner in family_of(task).references:
-        return {"reference": planner}
+        return {"reference": planner, **family_of(task).reference_settings(planner, task)}
     settings: dict[str, Any] = {"params": repr(_params(planner, task, step_norm))}
     if fields is not None:
         settings["fields"] = [
@@ -173,6 +173,7 @@ def evaluate(
     resume: bool = True,
     progress: bool = True,
     step_norm: str | None = None,
+    references: bool = True,
 ) -> EvalReport:
     """Runs every planner on every task for every seed and writes the tables.
 
@@ -180,6 +181,8 @@ def evaluate(
     exist (same episodes, horizon and settings) are read instead of run again.
     ``step_norm`` (``"l2"`` or ``"inf"``) overrides the DualGF planners' controller (see
     :class:`dualgf.planners.DualGFParams`); by default each family's setting is used.
+    ``references`` adds each family's reference rows (Navigation: DualGF with exact fields;
+    Ball Rearrangement: the Oracle).
     """
     if step_norm not in (None, "l2", "inf"):
         raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {step_norm!r}")
@@ -197,7 +200,7 @@ def evaluate(
     jobs = [
         (t, p, s)
         for t in tasks
-        for p in [*planners, *family_of(t).references]
+        for p in [*planners, *(family_of(t).references if references else ())]
         if p in family_of(t).planners or p in family_of(t).references
         for s in seeds
     ]
@@ -225,7 +228,7 @@ def evaluate(
         run = _load_run(path, episodes, steps, settings) if resume and path.exists() else None
         if run is None and planner in family_of(task).references:
             start = time.perf_counter()
-            metrics = family_of(task).reference_metrics(planner, task, episodes, seed)
+            metrics = family_of(task).reference_metrics(planner, task, episodes, seed, steps)
             run = RunMetrics(
                 task, planner, seed, episodes, steps, metrics, time.perf_counter() - start
             )
@@ -287,7 +290,9 @@ def _write_tables(
     families = [f for f in FAMILIES.values() if any(t in f.tasks for t in tasks)]
     for family in families:
         ftasks = [t for t in tasks if t in family.tasks]
-        fplanners = [p for p in planners if p in family.planners] + list(family.references)
+        fplanners = [p for p in planners if p in family.planners] + [
+            p for p in family.references if any(r.planner == p for r in runs)
+        ]
         for title, metrics in family.tables:
             header = ["planner"] + [
                 f"{t} {family.metric_titles[m]}" for t in ftasks for m in metrics

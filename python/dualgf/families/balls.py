@@ -221,14 +221,14 @@ class BallFamily(TaskFamily):
         }
 
     def reference_metrics(
-        self, name: str, task: str, episodes: int, seed: int
+        self, name: str, task: str, episodes: int, seed: int, horizon: int | None = None
     ) -> dict[str, float | None]:
         """The Oracle (§5.3): ``episodes`` target examples (drawn with ``seed``) with
         Gaussian noise of ``ORACLE_NOISE`` on every position, scored as final states."""
         from dualgf.examples import sample_target_examples
 
         if name != "oracle":
-            return super().reference_metrics(name, task, episodes, seed)
+            return super().reference_metrics(name, task, episodes, seed, horizon)
         info = get_task(task)
         states = sample_target_examples(task, episodes, seed=seed).states.copy()
         rng = np.random.default_rng(seed)

@@ -90,10 +90,15 @@ class TaskFamily(ABC):
         """User scenes as the core's scene arrays (batch first), checked."""
 
     def reference_metrics(
-        self, name: str, task: str, episodes: int, seed: int
+        self, name: str, task: str, episodes: int, seed: int, horizon: int | None = None
     ) -> dict[str, float | None]:
         """The metrics of reference row ``name`` (one of :attr:`references`)."""
         raise UnsupportedError(f"the {self.name!r} family has no reference {name!r}")
+
+    def reference_settings(self, name: str, task: str) -> dict[str, Any]:
+        """What reference row ``name``'s result depends on besides its seed (a finished
+        run is reused only while these stay the same)."""
+        return {}
 
     @abstractmethod
     def default_params(self, planner: str, task: str) -> Any:

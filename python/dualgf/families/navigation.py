@@ -177,6 +177,9 @@ class NavigationFamily(TaskFamily):
     }
     #: App. A.1: 1000 agents per layout (200 layouts).
     support_group = 1000
+    #: DualGF and DualGF-settle with the exact fields of App. D.8 (:mod:`dualgf.exact`),
+    #: same settings and episodes: what the planner achieves when the fields are perfect.
+    references = ("dualgf-exact", "dualgf-settle-exact")
     tables = (
         ("Table 1", ("trs", "sr")),
         ("Table 4", ("tr", "sr")),
@@ -224,6 +227,33 @@ class NavigationFamily(TaskFamily):
                 f"and 'obstacles', or a non-empty list of them, got {scenes!r}"
             )
         return stack_scenes([s if isinstance(s, Scene) else Scene.from_mapping(s) for s in scenes])
+
+    def reference_metrics(
+        self, name: str, task: str, episodes: int, seed: int, horizon: int | None = None
+    ) -> dict[str, float | None]:
+        from dualgf.planning import plan
+
+        if name not in self.references:
+            return super().reference_metrics(name, task, episodes, seed, horizon)
+        planner = name.removesuffix("-exact")
+        result = plan(
+            task,
+            planner=planner,
+            fields="exact",
+            params=self.default_params(planner, task),
+            num_episodes=episodes,
+            seed=seed,
+            horizon=horizon,
+        )
+        summary = result.summary()
+        summary.pop("episodes", None)
+        return summary
+
+    def reference_settings(self, name: str, task: str) -> dict[str, Any]:
+        from dualgf.exact import DEFAULT_CELL_M
+
+        planner = name.removesuffix("-exact")
+        return {"params": repr(self.default_params(planner, task)), "cell_m": DEFAULT_CELL_M}
 
     def exact_fields(self, task: str) -> tuple[Any, Any]:
         from dualgf.exact import exact_fields
