@@ -26,7 +26,9 @@ TASKS = ("navigation-static", "navigation-dynamic", "tracking")
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--lambda0", type=float, nargs="+", default=[1.0, 2.0, 4.0, 8.0, 16.0, 32.0])
+    parser.add_argument(
+        "--lambda0", type=float, nargs="+", default=[1.0, 2.0, 4.0, 8.0, 16.0, 32.0]
+    )
     parser.add_argument("--c-prime", type=float, nargs="+", default=[-8.0, -2.0, 0.0, 2.0, 8.0])
     parser.add_argument("--tasks", nargs="+", default=list(TASKS))
     args = parser.parse_args()
