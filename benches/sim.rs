@@ -42,5 +42,54 @@ fn env_steps(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, support_examples, env_steps);
+/// Goal-seeking steps of Navigation (dynamic), with and without the free-motion fast path,
+/// side by side: each agent heads for its goal at `v_max` (through boxes where they block
+/// it, so both free flight and contacts occur); episodes restart every 100 steps.
+fn fast_path(c: &mut Criterion) {
+    let mut group = c.benchmark_group("navigation_goal_seeking_step");
+    group.sample_size(20);
+    for b in [1usize, 1024] {
+        for fast in [true, false] {
+            let cfg = Arc::new(NavigationConfig {
+                free_motion_fast_path: fast,
+                ..NavigationConfig::default()
+            });
+            let envs = (0..b as u64)
+                .map(|i| NavigationEnv::new(cfg.clone(), NavigationTask::NavigationDynamic, i))
+                .collect::<Result<Vec<_>, _>>()
+                .unwrap();
+            let mut env = VecEnv::new(envs).unwrap();
+            let d = env.layout().dim();
+            let mut states = vec![0.0; b * d];
+            let mut actions = vec![0.0; 2 * b];
+            let mut elapsed = 0;
+            let name = if fast { "fast_path" } else { "rapier_only" };
+            group.throughput(Throughput::Elements(b as u64));
+            group.bench_with_input(BenchmarkId::new(name, b), &b, |bench, _| {
+                // Only the steps are timed; the resets (which draw scenes) are not.
+                bench.iter_custom(|iters| {
+                    let mut total = std::time::Duration::ZERO;
+                    for _ in 0..iters {
+                        if elapsed % 100 == 0 {
+                            env.reset(None, None).unwrap();
+                        }
+                        elapsed += 1;
+                        env.observe(&mut states);
+                        for (s, a) in states.chunks_exact(d).zip(actions.chunks_exact_mut(2)) {
+                            a[0] = (s[2] - s[0]) * 100.0;
+                            a[1] = (s[3] - s[1]) * 100.0;
+                        }
+                        let start = std::time::Instant::now();
+                        black_box(env.step(&actions).unwrap());
+                        total += start.elapsed();
+                    }
+                    total
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, support_examples, env_steps, fast_path);
 criterion_main!(benches);

@@ -38,6 +38,10 @@ pub struct NavigationConfig {
     /// (`solver_iterations`) resolve contacts within the step, and one rapier step costs
     /// about 10 µs whatever the scene, so 1 keeps batched stepping cheap.
     pub substeps: usize,
+    /// Move the agent without a rapier step when its swept disc clears everything by more
+    /// than `contact_tolerance` (ours; see `NavigationWorld::step`). Same trajectories to
+    /// 1e-6 m (tested), at a fraction of the cost.
+    pub free_motion_fast_path: bool,
     /// rapier's `num_solver_iterations` (its solver sub-steps per rapier step; rapier's
     /// default 4).
     pub solver_iterations: usize,
@@ -103,6 +107,7 @@ impl Default for NavigationConfig {
             wall_friction: 0.0,
             dt: 0.02,
             substeps: 1,
+            free_motion_fast_path: true,
             solver_iterations: 4,
             v_max: 0.3,
             horizon: 100,
@@ -157,6 +162,10 @@ impl NavigationConfig {
             ("wall_friction", self.wall_friction.into()),
             ("dt", self.dt.into()),
             ("substeps", self.substeps as f64),
+            (
+                "free_motion_fast_path",
+                f64::from(u8::from(self.free_motion_fast_path)),
+            ),
             ("solver_iterations", self.solver_iterations as f64),
             ("v_max", self.v_max.into()),
             ("horizon", self.horizon as f64),

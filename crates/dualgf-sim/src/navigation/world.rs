@@ -19,6 +19,8 @@ pub struct NavigationWorld {
     contacts: ContactCounter,
     v_max: f32,
     substeps: usize,
+    solver_substeps: usize,
+    fast_path: bool,
 }
 
 impl NavigationWorld {
@@ -79,7 +81,22 @@ impl NavigationWorld {
             checker: CollisionChecker::new(config, obstacles),
             v_max: config.v_max,
             substeps: config.substeps,
+            solver_substeps: config.solver_iterations,
+            fast_path: config.free_motion_fast_path,
         }
+    }
+
+    /// Where free flight at `v` from `p` ends after one environment step, with the float
+    /// operations of rapier's integrator (one position update per solver sub-step), so
+    /// that the fast path and rapier agree to rounding.
+    fn free_flight(&self, p: [f32; 2], v: [f32; 2]) -> [f32; 2] {
+        let h = self.world.integration_parameters.dt / self.solver_substeps as f32;
+        let mut q = Vector::new(p[0], p[1]);
+        let step = Vector::new(v[0], v[1]) * h;
+        for _ in 0..self.substeps * self.solver_substeps {
+            q += step;
+        }
+        [q.x, q.y]
     }
 
     /// The agent's centre, in metres.
@@ -95,8 +112,23 @@ impl NavigationWorld {
 
     /// Sets the agent velocity (m/s, scaled down to `‖v‖ ≤ v_max`), runs the sub-steps of one
     /// environment step, and returns the mask of bodies the agent touched in any sub-step.
+    ///
+    /// With the free-motion fast path on, a step whose swept disc clears every body by more
+    /// than the contact tolerance moves the agent by `v·Δt` without a rapier step: rapier
+    /// would apply no contact impulse there, so the motion is the same free flight (to
+    /// float rounding), at the cost of one capsule query instead of a solver step.
     pub fn step(&mut self, velocity: [f32; 2]) -> u64 {
         let v = clip_norm(velocity, self.v_max);
+        if self.fast_path {
+            let p = self.agent_position();
+            let end = self.free_flight(p, v);
+            if self.checker.is_segment_free(p, end) {
+                let body = &mut self.world.bodies[self.agent];
+                body.set_translation(Vector::new(end[0], end[1]), true);
+                body.set_linvel(Vector::new(v[0], v[1]), true);
+                return 0;
+            }
+        }
         self.world.bodies[self.agent].set_linvel(Vector::new(v[0], v[1]), true);
         self.contacts.begin_step();
         for _ in 0..self.substeps {
@@ -125,6 +157,45 @@ pub fn clip_norm(v: [f32; 2], limit: f32) -> [f32; 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_fast_path_leaves_trajectories_with_contacts_unchanged() {
+        use crate::navigation::{NavigationTask, samplers};
+        // Episodes that head for their goal at full speed, through boxes and along walls.
+        let fast = NavigationConfig::default();
+        let slow = NavigationConfig {
+            free_motion_fast_path: false,
+            ..fast.clone()
+        };
+        let scenes =
+            samplers::initial_scenes(&fast, NavigationTask::NavigationDynamic, 40, 3).unwrap();
+        let (mut contacts, mut free) = (0, 0);
+        for scene in scenes {
+            let mut a = NavigationWorld::new(&fast, &scene.obstacles, scene.agent);
+            let mut b = NavigationWorld::new(&slow, &scene.obstacles, scene.agent);
+            for step in 0..100 {
+                let p = b.agent_position();
+                // Towards the goal, then wiggling, so that contacts start and end.
+                let angle = (step as f32 * 0.7).sin();
+                let d = [scene.goal[0] - p[0], scene.goal[1] - p[1]];
+                let v = [
+                    (d[0] * angle.cos() - d[1] * angle.sin()) * 100.0,
+                    (d[0] * angle.sin() + d[1] * angle.cos()) * 100.0,
+                ];
+                let (ta, tb) = (a.step(v), b.step(v));
+                assert_eq!(ta, tb, "contacts differ at step {step}");
+                contacts += usize::from(tb != 0);
+                free += usize::from(tb == 0);
+                let (pa, pb) = (a.agent_position(), b.agent_position());
+                let gap = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2)).sqrt();
+                assert!(gap <= 1e-6, "trajectories differ by {gap} m at step {step}");
+            }
+        }
+        assert!(
+            contacts > 100 && free > 500,
+            "{contacts} contact steps, {free} free"
+        );
+    }
 
     #[test]
     fn free_motion_follows_the_command_and_walls_stop_the_agent() {
