@@ -42,13 +42,15 @@ fn env_steps(c: &mut Criterion) {
     group.finish();
 }
 
-/// Goal-seeking steps of Navigation (dynamic), with and without the free-motion fast path,
-/// side by side: each agent heads for its goal at `v_max` (through boxes where they block
-/// it, so both free flight and contacts occur); episodes restart every 100 steps.
+/// Navigation (dynamic) steps with and without the free-motion fast path, side by side, for
+/// two motions: `goal_seeking` heads for the goal at `v_max` (on these scenes most such
+/// agents end up pressed against a box, so most steps are contacts), `circling` turns the
+/// command by 2π/20 per step (a 19 mm circle at `v_max`, mostly in free space, as DualGF's
+/// episodes are: ACN 0.01–0.07). Episodes restart every 100 steps (not timed).
 fn fast_path(c: &mut Criterion) {
-    let mut group = c.benchmark_group("navigation_goal_seeking_step");
+    let mut group = c.benchmark_group("navigation_step");
     group.sample_size(20);
-    for b in [1usize, 1024] {
+    for (motion, b) in [("goal_seeking", 1024), ("circling", 1), ("circling", 1024)] {
         for fast in [true, false] {
             let cfg = Arc::new(NavigationConfig {
                 free_motion_fast_path: fast,
@@ -63,7 +65,10 @@ fn fast_path(c: &mut Criterion) {
             let mut states = vec![0.0; b * d];
             let mut actions = vec![0.0; 2 * b];
             let mut elapsed = 0;
-            let name = if fast { "fast_path" } else { "rapier_only" };
+            let name = format!(
+                "{motion}/{}",
+                if fast { "fast_path" } else { "rapier_only" }
+            );
             group.throughput(Throughput::Elements(b as u64));
             group.bench_with_input(BenchmarkId::new(name, b), &b, |bench, _| {
                 // Only the steps are timed; the resets (which draw scenes) are not.
@@ -75,9 +80,13 @@ fn fast_path(c: &mut Criterion) {
                         }
                         elapsed += 1;
                         env.observe(&mut states);
+                        let turn = elapsed as f32 * std::f32::consts::TAU / 20.0;
                         for (s, a) in states.chunks_exact(d).zip(actions.chunks_exact_mut(2)) {
-                            a[0] = (s[2] - s[0]) * 100.0;
-                            a[1] = (s[3] - s[1]) * 100.0;
+                            let command = match motion {
+                                "goal_seeking" => [(s[2] - s[0]) * 100.0, (s[3] - s[1]) * 100.0],
+                                _ => [0.3 * turn.cos(), 0.3 * turn.sin()],
+                            };
+                            a.copy_from_slice(&command);
                         }
                         let start = std::time::Instant::now();
                         black_box(env.step(&actions).unwrap());
