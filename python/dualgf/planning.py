@@ -25,6 +25,7 @@ from dualgf.planners import (
     default_params,
 )
 from dualgf.tasks import TaskInfo, get_task
+from dualgf.threads import field_threads
 
 __all__ = ["PlanResult", "load_shipped_fields", "plan"]
 
@@ -276,20 +277,21 @@ def plan(
             k: getattr(f, "metadata", repr(f))
             for k, f in (("target", target), ("support", support))
         }
-        record = _core.run_dualgf_rollout(
-            env,
-            target,
-            support,
-            steps=steps,
-            v_max=info.v_max,
-            lambda0=float(params.lambda0),
-            mu_lambda=float(params.mu_lambda),
-            c_prime=float(params.c_prime),
-            lambda_grad_clip=float(params.lambda_grad_clip),
-            rule_name=params.rule,
-            step_norm=params.step_norm,
-            settle=_settle(params, info),
-        )
+        with field_threads(env.num_envs):
+            record = _core.run_dualgf_rollout(
+                env,
+                target,
+                support,
+                steps=steps,
+                v_max=info.v_max,
+                lambda0=float(params.lambda0),
+                mu_lambda=float(params.mu_lambda),
+                c_prime=float(params.c_prime),
+                lambda_grad_clip=float(params.lambda_grad_clip),
+                rule_name=params.rule,
+                step_norm=params.step_norm,
+                settle=_settle(params, info),
+            )
     elif planner == "prm":
         if not isinstance(params, PRMParams):
             raise DTypeError(f"planner 'prm' takes PRMParams, got {type(params).__name__}")
@@ -311,16 +313,17 @@ def plan(
         if hasattr(target, "warm_up"):
             target.warm_up(env.num_envs)
         details["fields"] = {"target": getattr(target, "metadata", repr(target))}
-        record = _core.run_targf_orca_rollout(
-            env,
-            target,
-            steps=steps,
-            neighbours=check_count(params.neighbours, "neighbours"),
-            time_horizon=float(params.time_horizon),
-            radius=float(params.radius),
-            max_speed=info.v_max,
-            least_violation=params.infeasible == "least-violation",
-        )
+        with field_threads(env.num_envs):
+            record = _core.run_targf_orca_rollout(
+                env,
+                target,
+                steps=steps,
+                neighbours=check_count(params.neighbours, "neighbours"),
+                time_horizon=float(params.time_horizon),
+                radius=float(params.radius),
+                max_speed=info.v_max,
+                least_violation=params.infeasible == "least-violation",
+            )
     else:
         if not isinstance(params, PotentialFieldParams):
             raise DTypeError(
