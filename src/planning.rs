@@ -32,14 +32,16 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
-/// Two Python callables `f(states: float32[B, d]) -> float32[B, d_a]`.
+/// The fields as Python callables: two `f(states: float32[B, d]) -> float32[B, d_a]`, or
+/// one fused callable returning both side by side, `float32[B, 2·d_a]` (target first).
 ///
 /// The loop runs with the GIL released; each evaluation re-attaches, copies the states into
-/// one fresh numpy array that both callables receive (so a callable may keep it), and reads
+/// one fresh numpy array that the callables receive (so a callable may keep it), and reads
 /// their outputs in place.
 pub struct PyFields {
     target: Py<PyAny>,
     support: Option<Py<PyAny>>,
+    fused: bool,
     dim: usize,
     agent_dim: usize,
 }
@@ -51,6 +53,18 @@ impl PyFields {
         PyFields {
             target,
             support: Some(support),
+            fused: false,
+            dim,
+            agent_dim,
+        }
+    }
+
+    /// Both fields from one callable that returns `[g_tar | g_sup]` per row.
+    pub fn fused(both: Py<PyAny>, dim: usize, agent_dim: usize) -> Self {
+        PyFields {
+            target: both,
+            support: None,
+            fused: true,
             dim,
             agent_dim,
         }
@@ -61,6 +75,7 @@ impl PyFields {
         PyFields {
             target,
             support: None,
+            fused: false,
             dim,
             agent_dim,
         }
@@ -71,14 +86,10 @@ impl PyFields {
         which: &str,
         out: &Bound<'_, PyAny>,
         batch: usize,
+        width: usize,
         dest: &mut [f32],
     ) -> PyResult<()> {
-        let expected = || {
-            format!(
-                "a float32 numpy array of shape ({batch}, {})",
-                self.agent_dim
-            )
-        };
+        let expected = || format!("a float32 numpy array of shape ({batch}, {width})");
         let array = out.cast::<PyArray2<f32>>().map_err(|_| {
             let got = match (out.getattr("dtype"), out.getattr("shape")) {
                 (Ok(d), Ok(s)) => format!("dtype {d}, shape {s}"),
@@ -89,7 +100,7 @@ impl PyFields {
                 expected()
             ))
         })?;
-        if array.shape() != [batch, self.agent_dim] {
+        if array.shape() != [batch, width] {
             return Err(FieldOutputError::new_err(format!(
                 "the {which} field must return {}, got shape {:?}",
                 expected(),
@@ -122,14 +133,29 @@ impl FieldPair for PyFields {
             let input = Array2::from_shape_vec((batch, self.dim), states.to_vec())
                 .expect("B × d states")
                 .into_pyarray(py);
+            let da = self.agent_dim;
+            if self.fused {
+                let out = self.target.bind(py).call1((input,))?;
+                let mut both = vec![0.0f32; batch * 2 * da];
+                self.read_output("fused", &out, batch, 2 * da, &mut both)?;
+                for (row, t) in both.chunks_exact(2 * da).zip(target.chunks_exact_mut(da)) {
+                    t.copy_from_slice(&row[..da]);
+                }
+                if let Some(support) = support {
+                    for (row, s) in both.chunks_exact(2 * da).zip(support.chunks_exact_mut(da)) {
+                        s.copy_from_slice(&row[da..]);
+                    }
+                }
+                return Ok(());
+            }
             let out = self.target.bind(py).call1((input.clone(),))?;
-            self.read_output("target", &out, batch, target)?;
+            self.read_output("target", &out, batch, da, target)?;
             if let Some(support) = support {
                 let field = self.support.as_ref().ok_or_else(|| {
                     FieldOutputError::new_err("this planner was given no support field")
                 })?;
                 let out = field.bind(py).call1((input,))?;
-                self.read_output("support", &out, batch, support)?;
+                self.read_output("support", &out, batch, da, support)?;
             }
             Ok(())
         })
@@ -158,12 +184,13 @@ pub fn record_dict(py: Python<'_>, r: RolloutRecord) -> PyResult<Bound<'_, PyDic
 }
 
 /// Runs DualGF for `steps` steps on `env` (any family) from its current states, calling
-/// `target` and `support` once per step on the whole batch. A callback's exception
-/// propagates unchanged; the loop stops cleanly at that step.
+/// `target` and `support` once per step on the whole batch (with `fused`, `target` alone
+/// returns both, `[g_tar | g_sup]` per row). A callback's exception propagates unchanged;
+/// the loop stops cleanly at that step.
 #[pyfunction]
 #[pyo3(signature = (env, target, support, *, steps, v_max, lambda0,
                     mu_lambda, c_prime, lambda_grad_clip, rule_name, step_norm="l2",
-                    settle=None))]
+                    settle=None, fused=false))]
 #[allow(clippy::too_many_arguments)]
 fn run_dualgf_rollout<'py>(
     py: Python<'py>,
@@ -179,6 +206,7 @@ fn run_dualgf_rollout<'py>(
     rule_name: &str,
     step_norm: &str,
     settle: Option<(f32, f32)>,
+    fused: bool,
 ) -> CoreResult<Bound<'py, PyDict>> {
     let config = DualGfConfig {
         v_max,
@@ -194,7 +222,12 @@ fn run_dualgf_rollout<'py>(
         }),
     };
     let layout = env.inner.layout();
-    let mut fields = PyFields::new(target, support, layout.dim(), layout.agent_dim());
+    // Fused: `target` returns both fields side by side and `support` is unused.
+    let mut fields = if fused {
+        PyFields::fused(target, layout.dim(), layout.agent_dim())
+    } else {
+        PyFields::new(target, support, layout.dim(), layout.agent_dim())
+    };
     let inner = &mut env.inner;
     let record =
         py.detach(|| with_family_env!(inner, e, F => run_dualgf(e, &mut fields, &config, steps)))?;

@@ -459,3 +459,24 @@ def test_export_field_rejects_bad_arguments(tmp_path):
     with pytest.raises(InvalidInputError, match="JSON"):
         export_field(model, tmp_path / "d.pt", **kwargs, extra={"x": object()})
     assert not list(tmp_path.iterdir())
+
+
+def test_fused_fields_agree_with_the_separate_ones_and_plan_the_same() -> None:
+    import dualgf
+    from dualgf.fields.fused import FusedFields
+
+    target, support = dualgf.load_shipped_fields("navigation-dynamic")
+    fused = FusedFields(target, support)
+    states = dualgf.sample_support_examples(num_layouts=50, per_layout=200, seed=3).states
+    both = fused(states)
+    assert both.shape == (len(states), 4) and both.dtype == np.float32
+    assert np.abs(both[:, :2] - target(states)).max() <= 1e-5
+    assert np.abs(both[:, 2:] - support(states)).max() <= 1e-5
+    a = dualgf.plan("navigation-static", num_episodes=8, seed=0)
+    b = dualgf.plan(
+        "navigation-static", fields=(lambda s: target(s), lambda s: support(s)), num_episodes=8
+    )
+    assert a.info["fused_fields"] and not b.info["fused_fields"]
+    assert np.array_equal(a.states, b.states)
+    with pytest.raises(DTypeError):
+        fused(states.astype(np.float64))

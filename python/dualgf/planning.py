@@ -178,6 +178,28 @@ def _fields(fields: Sequence[FieldLike] | None, info: TaskInfo) -> tuple[Any, An
     return _resolve_field(target, "target", info), _resolve_field(support, "support", info)
 
 
+#: Fused field pairs made so far, by the identity of their two fields (which they keep
+#: alive, so identities are not reused).
+_FUSED: dict[tuple[int, int], Any] = {}
+
+
+def _fused(target: Any, support: Any) -> Any:
+    """Both shipped (or loaded) fields as one TorchScript call, when both are
+    :class:`dualgf.fields.ScoreField` of one layout; else ``None`` (two callbacks)."""
+    from dualgf.fields import ScoreField
+    from dualgf.fields.fused import FusedFields
+
+    if not (isinstance(target, ScoreField) and isinstance(support, ScoreField)):
+        return None
+    key = (id(target), id(support))
+    if key not in _FUSED:
+        try:
+            _FUSED[key] = FusedFields(target, support)
+        except FieldFileError:
+            return None
+    return _FUSED[key]
+
+
 def _settle(params: DualGFParams, info: TaskInfo) -> tuple[float, float] | None:
     """The core's settling parameters: ``(σ(t)², position_scale / Δt)`` at the fields'
     noise level t = 0.01, or ``None`` when off."""
@@ -270,17 +292,19 @@ def plan(
         if planner == "dualgf-settle" and not params.settle:
             raise InvalidInputError("planner 'dualgf-settle' needs params with settle=True")
         target, support = _fields(fields, info)
-        for f in (target, support):
+        fused = _fused(target, support) if params.rule != "zero" else None
+        for f in (target, support) if fused is None else (fused,):
             if hasattr(f, "warm_up"):
                 f.warm_up(env.num_envs)
         details["fields"] = {
             k: getattr(f, "metadata", repr(f))
             for k, f in (("target", target), ("support", support))
         }
+        details["fused_fields"] = fused is not None
         with field_threads(env.num_envs):
             record = _core.run_dualgf_rollout(
                 env,
-                target,
+                target if fused is None else fused,
                 support,
                 steps=steps,
                 v_max=info.v_max,
@@ -291,6 +315,7 @@ def plan(
                 rule_name=params.rule,
                 step_norm=params.step_norm,
                 settle=_settle(params, info),
+                fused=fused is not None,
             )
     elif planner == "prm":
         if not isinstance(params, PRMParams):

@@ -55,14 +55,7 @@ class ScoreField:
 
     def evaluate(self, states: np.ndarray, t: float | None = None) -> np.ndarray:
         """Like ``__call__``, but optionally at another noise level ``t`` in (0, 1]."""
-        if type(states) is not np.ndarray:
-            raise DTypeError(f"states must be a numpy.ndarray, got {type(states).__name__}")
-        if states.dtype != np.float32:
-            raise DTypeError(f"states must have dtype float32, got {states.dtype}")
-        if states.ndim != 2 or (states.shape[1] != self._dim and not self._any_count):
-            raise ShapeError(f"states must have shape (B, {self._dim}), got {states.shape}")
-        if not states.flags.c_contiguous:
-            raise InvalidInputError("states must be C-contiguous (use np.ascontiguousarray)")
+        self._check_states(states)
         if t is None:
             t_vec = self._t_scalar.expand(states.shape[0])
         else:
@@ -72,6 +65,17 @@ class ScoreField:
         with torch.inference_mode():
             out = self._module(torch.from_numpy(states), t_vec)
         return out.numpy()
+
+    def _check_states(self, states: np.ndarray) -> None:
+        """Cheap checks of a batch of states (no finiteness check: see the class doc)."""
+        if type(states) is not np.ndarray:
+            raise DTypeError(f"states must be a numpy.ndarray, got {type(states).__name__}")
+        if states.dtype != np.float32:
+            raise DTypeError(f"states must have dtype float32, got {states.dtype}")
+        if states.ndim != 2 or (states.shape[1] != self._dim and not self._any_count):
+            raise ShapeError(f"states must have shape (B, {self._dim}), got {states.shape}")
+        if not states.flags.c_contiguous:
+            raise InvalidInputError("states must be C-contiguous (use np.ascontiguousarray)")
 
     def warm_up(self, batch_size: int = 1, calls: int = 3) -> None:
         """Run a few calls on a zero batch of ``batch_size`` states.
