@@ -33,6 +33,18 @@ def bare_forwards_ms(target, support, batch: int, repeats: int) -> float:
     return float(np.median(times[5:]) * 1e3)
 
 
+def fused_forward_ms(fused, batch: int, repeats: int) -> float:
+    """Median ms of the one fused TorchScript call (both fields) on a (batch, d) array."""
+    x = dualgf.sample_initial_states("tracking", batch, seed=0).states
+    fused.warm_up(batch)
+    times = []
+    for _ in range(repeats + 5):
+        start = time.perf_counter()
+        fused(x)
+        times.append(time.perf_counter() - start)
+    return float(np.median(times[5:]) * 1e3)
+
+
 def dualgf_step_ms(fields, batch: int, episodes_seed: int) -> tuple[float, float]:
     """Median ms per step of a DualGF rollout: (planner incl. callbacks, whole step)."""
     result = plan("tracking", fields=fields, num_episodes=batch, seed=episodes_seed)
@@ -52,13 +64,30 @@ def main() -> None:
         f.warm_up(1)
         f.warm_up(1024)
 
+    from dualgf.fields.fused import FusedFields
+
+    fused = FusedFields(target, support)
+    # Wrapped in lambdas, the two fields are called one after the other (two callbacks).
+    separate = (lambda s: target(s), lambda s: support(s))
     rows = []
     bare1 = bare_forwards_ms(target, support, 1, args.repeats)
     pol1, step1 = dualgf_step_ms(fields, 1, 0)
     rows.append(("two bare TorchScript forwards, B = 1", f"{bare1:.3f} ms", ""))
+    fused1 = fused_forward_ms(fused, 1, args.repeats)
+    rows.append(
+        ("one fused call (both fields), B = 1", f"{fused1:.3f} ms", f"{fused1 / bare1:.2f} × bare")
+    )
+    sep1, _ = dualgf_step_ms(separate, 1, 0)
     rows.append(
         (
-            "DualGF planner step (callbacks + λ), B = 1",
+            "DualGF planner step, two callbacks, B = 1",
+            f"{sep1:.3f} ms",
+            f"{sep1 / bare1:.2f} × bare",
+        )
+    )
+    rows.append(
+        (
+            "DualGF planner step (one fused callback + λ), B = 1",
             f"{pol1:.3f} ms",
             f"{pol1 / bare1:.2f} × bare",
         )
@@ -73,6 +102,10 @@ def main() -> None:
     bare1024 = bare_forwards_ms(target, support, 1024, 20)
     pol1024, step1024 = dualgf_step_ms(fields, 1024, 0)
     rows.append(("two bare TorchScript forwards, B = 1024", f"{bare1024:.3f} ms", ""))
+    fused1024 = fused_forward_ms(fused, 1024, 20)
+    rows.append(
+        ("one fused call, B = 1024", f"{fused1024:.3f} ms", f"{fused1024 / bare1024:.2f} × bare")
+    )
     rows.append(
         ("DualGF planner step, B = 1024", f"{pol1024:.3f} ms", f"{pol1024 / bare1024:.2f} × bare")
     )
@@ -102,6 +135,9 @@ def main() -> None:
                     f"{per_step:.3f} ms per step ({np.mean(p['plans']):.1f} plans per episode)",
                 )
             )
+    print(
+        f"load average {os.getloadavg()[0]:.2f}; torch threads during plan: 1 (dualgf/threads.py)"
+    )
     print(
         f"dualgf {dualgf.__version__}, {platform.machine()}, {os.cpu_count()} cores, "
         f"torch {torch.__version__}, {torch.get_num_threads()} threads"
