@@ -15,7 +15,7 @@ import numpy as np
 from dualgf import _core
 from dualgf._validation import as_float32
 from dualgf.errors import DTypeError, InvalidInputError
-from dualgf.planners import DualGFParams, PotentialFieldParams, PRMParams
+from dualgf.planners import PLANNERS, DualGFParams, PotentialFieldParams, PRMParams
 from dualgf.tasks import TaskInfo
 
 from .base import TaskFamily
@@ -162,14 +162,8 @@ class NavigationFamily(TaskFamily):
 
     name = "navigation"
     network = "navigation-mlp"
-    planners = (
-        "dualgf",
-        "dualgf-wo-sup",
-        "dualgf-fixed",
-        "dualgf-settle",
-        "prm",
-        "potential-field",
-    )
+    #: Every planner but TarGF(ORCA), which is Ball Rearrangement's.
+    planners = tuple(p for p in PLANNERS if p != "targf-orca")
     gym_ids: ClassVar[Mapping[str, str]] = {
         "navigation-static": "dualgf/NavigationStatic-v0",
         "navigation-dynamic": "dualgf/NavigationDynamic-v0",
