@@ -66,6 +66,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--scenes", type=int, default=50)
     parser.add_argument("--timeout", type=float, default=1.0, help="OMPL time limit, s")
+    parser.add_argument(
+        "--repeats", type=int, default=1, help="runs over the same scenes (spread of medians)"
+    )
     args = parser.parse_args()
     try:
         import ompl  # noqa: F401
@@ -73,35 +76,40 @@ def main() -> None:
         raise SystemExit('OMPL is not installed: pip install ".[peer]"') from None
 
     rows: dict[str, list[tuple[float, bool, float]]] = {}
-    # Our PRM: one plan (build + query) per episode; a 1-step episode times exactly that.
-    for samples in (500, 2000):
-        name = f"dualgf PRM ({samples})"
-        r = plan(
-            "navigation-dynamic",
-            planner="prm",
-            params=PRMParams(num_samples=samples),
-            num_episodes=args.scenes,
-            seed=0,
-            horizon=1,
-        )
-        p = r.info["planning"]
-        lengths = p["path_lengths"]
-        rows[name] = [
-            (p["planning_seconds"][i], not p["failures"][i], lengths[i]) for i in range(args.scenes)
-        ]
-    scenes = r.scenes
-    for planner_name in ("OMPL PRM", "OMPL RRT-Connect"):
-        rows[planner_name] = [
-            ompl_solve(
-                planner_name,
-                scenes["obstacles"][i],
-                scenes["agents"][i],
-                scenes["goals"][i],
-                args.timeout,
-                seed=i + 1,
+    medians: dict[str, list[float]] = {}
+    for repeat in range(args.repeats):
+        # Our PRM: one plan (build + query) per episode; a 1-step episode times exactly that.
+        for samples in (500, 2000):
+            name = f"dualgf PRM ({samples})"
+            r = plan(
+                "navigation-dynamic",
+                planner="prm",
+                params=PRMParams(num_samples=samples),
+                num_episodes=args.scenes,
+                seed=0,
+                horizon=1,
             )
-            for i in range(args.scenes)
-        ]
+            p = r.info["planning"]
+            lengths = p["path_lengths"]
+            rows[name] = [
+                (p["planning_seconds"][i], not p["failures"][i], lengths[i])
+                for i in range(args.scenes)
+            ]
+        scenes = r.scenes
+        for planner_name in ("OMPL PRM", "OMPL RRT-Connect"):
+            rows[planner_name] = [
+                ompl_solve(
+                    planner_name,
+                    scenes["obstacles"][i],
+                    scenes["agents"][i],
+                    scenes["goals"][i],
+                    args.timeout,
+                    seed=i + 1 + 1000 * repeat,
+                )
+                for i in range(args.scenes)
+            ]
+        for name, results in rows.items():
+            medians.setdefault(name, []).append(float(np.median([r[0] for r in results]) * 1e3))
 
     # Scenes solved by every planner, to compare path lengths on the same problems.
     common = [i for i in range(args.scenes) if all(rows[n][i][1] for n in rows)]
@@ -112,9 +120,10 @@ def main() -> None:
     print()
     print(
         "| planner | validity check | time to first solution (median / mean) | success "
-        "| path length (m, scenes all solved) |"
+        "| path length (m, scenes all solved) | median over scenes per run: min / median / max "
+        f"of {args.repeats} |"
     )
-    print("|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|")
     for name, results in rows.items():
         seconds = np.array([r[0] for r in results]) * 1e3
         success = np.mean([r[1] for r in results])
@@ -124,9 +133,11 @@ def main() -> None:
             if name.startswith("OMPL")
             else "Rust (exact capsules)"
         )
+        runs = np.array(medians[name])
         print(
             f"| {name} | {check} | {np.median(seconds):.2f} / {seconds.mean():.2f} ms | "
-            f"{success:.2f} | {length:.4f} |"
+            f"{success:.2f} | {length:.4f} | {runs.min():.2f} / {np.median(runs):.2f} / "
+            f"{runs.max():.2f} ms |"
         )
 
 

@@ -240,3 +240,25 @@ def test_settle_reaches_a_goal_that_a_biased_support_field_holds_the_agent_off()
         plan(scene, planner="dualgf-settle", fields=ANALYTIC, params=DualGFParams(1.0, 0.0))
     with pytest.raises(errors.DTypeError, match="settle"):
         DualGFParams(1.0, 0.0, settle="yes")  # type: ignore[arg-type]
+
+
+def test_fields_run_on_one_torch_thread_for_small_batches(monkeypatch) -> None:
+    import torch
+
+    from dualgf.threads import SINGLE_THREAD_MAX_BATCH, field_threads, threads_for_batch
+
+    monkeypatch.delenv("DUALGF_FIELD_THREADS", raising=False)
+    assert threads_for_batch(1) == 1 and threads_for_batch(SINGLE_THREAD_MAX_BATCH) == 1
+    assert threads_for_batch(SINGLE_THREAD_MAX_BATCH + 1) is None
+    before = torch.get_num_threads()
+    seen = []
+
+    def target(states: np.ndarray) -> np.ndarray:
+        seen.append(torch.get_num_threads())
+        return goal_score(states)
+
+    plan(open_scene(), planner="dualgf", fields=(target, zero_field), horizon=3)
+    assert seen == [1, 1, 1] and torch.get_num_threads() == before
+    monkeypatch.setenv("DUALGF_FIELD_THREADS", "2")
+    with field_threads(1):
+        assert torch.get_num_threads() == 2
