@@ -128,3 +128,4 @@ def test_navigation_evaluation_has_exact_field_reference_rows(tmp_path) -> None:
     }
     assert all(r.horizon == 6 for r in report.runs)
     assert "| dualgf-settle-exact |" in report.markdown_path.read_text()
+    assert "dualgf-exact" in report.csv_path.read_text()

@@ -10,6 +10,7 @@ finished and resumes from there. The tables (mean ± std over seeds) go to
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import math
 import os
@@ -140,8 +141,13 @@ def _settings(planner: str, task: str, fields: Any, step_norm: str | None = None
         return {"reference": planner, **family_of(task).reference_settings(planner, task)}
     settings: dict[str, Any] = {"params": repr(_params(planner, task, step_norm))}
     if fields is not None:
+        # The whole training record (examples' hash, settings, losses, time), so that a
+        # field retrained on the same examples with other settings is a new field.
         settings["fields"] = [
-            f.metadata.get("extra", {}).get("training", {}).get("data_sha256") for f in fields
+            hashlib.sha256(
+                json.dumps(f.metadata.get("extra", {}).get("training", {}), sort_keys=True).encode()
+            ).hexdigest()
+            for f in fields
         ]
     return settings
 
@@ -313,8 +319,10 @@ def _write_tables(
     with csv_path.open("w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["task", "planner", "metric", "mean", "std", "seeds"])
+        # The planners asked for, then the reference rows that ran (Oracle, exact fields).
+        rows = list(dict.fromkeys([*planners, *(r.planner for r in runs)]))
         for t in tasks:
-            for p in planners:
+            for p in rows:
                 names = sorted(
                     {m for r in runs if (r.task, r.planner) == (t, p) for m in r.metrics}
                 )

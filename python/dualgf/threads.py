@@ -3,8 +3,9 @@
 After a forward, torch's OpenMP workers spin for a while, and the rayon threads of the
 physics step that follows compete with them for the cores; when another process holds a
 core, a spinning worker also waits for it. Measured with ``python benches/bench_threads.py``
-(README, Benchmarks): one torch thread is faster for every batch the evaluation uses, by far
-on a busy machine. So batches up to :data:`SINGLE_THREAD_MAX_BATCH` run the fields on one
+(README, Benchmarks): up to B = 1024 one torch thread is as fast as two on an idle machine
+and 3–5× faster with the other core busy; at B = 4096 two threads are 1.5× faster idle and
+2× slower busy. So batches up to :data:`SINGLE_THREAD_MAX_BATCH` run the fields on one
 thread; larger ones keep torch's setting. ``DUALGF_FIELD_THREADS=n`` fixes the count.
 """
 
@@ -17,8 +18,9 @@ from contextlib import contextmanager
 
 __all__ = ["SINGLE_THREAD_MAX_BATCH", "field_threads", "threads_for_batch"]
 
-#: Largest batch whose fields run on one torch thread (ours, from benches/bench_threads.py).
-SINGLE_THREAD_MAX_BATCH = 4096
+#: Largest batch whose fields run on one torch thread (ours, from benches/bench_threads.py:
+#: never slower there, idle or busy).
+SINGLE_THREAD_MAX_BATCH = 1024
 
 
 def threads_for_batch(batch: int) -> int | None:

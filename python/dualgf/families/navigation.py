@@ -112,9 +112,9 @@ def stack_scenes(scenes: Sequence[Scene]) -> dict[str, np.ndarray]:
 #: the paper gives c′ = 8, λ_0 ≥ 1 only for Clustering, App. D.1). μ_λ = 0.01 is the
 #: paper's (§4.1).
 _DUALGF: dict[str, DualGFParams] = {
-    "navigation-static": DualGFParams(lambda0=16.0, c_prime=-2.0),
-    "navigation-dynamic": DualGFParams(lambda0=16.0, c_prime=-2.0),
-    "tracking": DualGFParams(lambda0=16.0, c_prime=8.0),
+    "navigation-static": DualGFParams(lambda0=16.0, c_prime=2.0),
+    "navigation-dynamic": DualGFParams(lambda0=16.0, c_prime=0.0),
+    "tracking": DualGFParams(lambda0=32.0, c_prime=-2.0),
 }
 
 
