@@ -1,5 +1,6 @@
 """Planner timings: the DualGF step through the Rust callback path against its two bare
-TorchScript forwards, per-env-step cost when batched, and PRM query times.
+TorchScript forwards (the fields on the threads ``plan`` gives them, ``dualgf/threads.py``),
+the fused call, per-env-step cost when batched, the physics, and PRM query times.
 
 Run: ``python benches/bench_plan.py`` (after ``pip install .``). Prints a Markdown table.
 """
@@ -17,6 +18,7 @@ import torch
 import dualgf
 from dualgf.planners import PRMParams
 from dualgf.planning import load_shipped_fields, plan
+from dualgf.threads import field_threads
 
 
 def bare_forwards_ms(target, support, batch: int, repeats: int) -> float:
@@ -24,7 +26,7 @@ def bare_forwards_ms(target, support, batch: int, repeats: int) -> float:
     x = torch.from_numpy(dualgf.sample_initial_states("tracking", batch, seed=0).states)
     t = torch.full((batch,), target.t)
     times = []
-    with torch.inference_mode():
+    with torch.inference_mode(), field_threads(batch):
         for _ in range(repeats + 5):
             start = time.perf_counter()
             target.module(x, t)
@@ -38,10 +40,11 @@ def fused_forward_ms(fused, batch: int, repeats: int) -> float:
     x = dualgf.sample_initial_states("tracking", batch, seed=0).states
     fused.warm_up(batch)
     times = []
-    for _ in range(repeats + 5):
-        start = time.perf_counter()
-        fused(x)
-        times.append(time.perf_counter() - start)
+    with field_threads(batch):
+        for _ in range(repeats + 5):
+            start = time.perf_counter()
+            fused(x)
+            times.append(time.perf_counter() - start)
     return float(np.median(times[5:]) * 1e3)
 
 
@@ -111,9 +114,17 @@ def main() -> None:
     )
     rows.append(
         (
+            "physics step, B = 1 / B = 1024 per env",
+            f"{(step1 - pol1) * 1e3:.1f} / {(step1024 - pol1024) / 1024 * 1e3:.2f} µs",
+            "",
+        )
+    )
+    rows.append(
+        (
             "DualGF whole step, B = 1024, per env-step",
             f"{step1024 / 1024 * 1e3:.2f} µs",
-            f"1/{step1 / (step1024 / 1024):.0f} of B = 1",
+            f"1/{step1 / (step1024 / 1024):.0f} of B = 1; "
+            f"{step1024 / fused1024:.2f} × the fused forward alone",
         )
     )
     for n in (500, 2000):
