@@ -35,9 +35,13 @@ fn load_fields(task: NavigationTask) -> PyResult<(PyFields, DualGfConfig)> {
         let planners = py.import("dualgf.planners")?;
         let fields = planning.call_method0("load_shipped_fields")?;
         let (target, support): (Bound<PyAny>, Bound<PyAny>) = fields.extract()?;
-        for f in [&target, &support] {
-            f.call_method1("warm_up", (1,))?;
-        }
+        // As `plan` runs them: one fused call per step, on one torch thread (B = 1).
+        let fused = py
+            .import("dualgf.fields.fused")?
+            .getattr("FusedFields")?
+            .call1((&target, &support))?;
+        py.import("torch")?.call_method1("set_num_threads", (1,))?;
+        fused.call_method1("warm_up", (1,))?;
         let params = planners.call_method1("default_params", ("dualgf", task.name()))?;
         let nav = NavigationConfig::default();
         let config = DualGfConfig {
@@ -50,10 +54,7 @@ fn load_fields(task: NavigationTask) -> PyResult<(PyFields, DualGfConfig)> {
             step_norm: StepNorm::Euclidean,
             settle: None,
         };
-        Ok((
-            PyFields::new(target.unbind(), support.unbind(), 24, 2),
-            config,
-        ))
+        Ok((PyFields::fused(fused.unbind(), 24, 2), config))
     })
 }
 
