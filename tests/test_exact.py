@@ -122,3 +122,13 @@ def test_scenes_are_as_hard_as_the_papers_and_solvable() -> None:
     assert 0.03 <= straight.summary()["sr"] <= 0.2
     prm = dualgf.plan("navigation-dynamic", planner="prm", num_episodes=30, seed=0)
     assert (np.asarray(prm.info["planning"]["failures"]) == 0).mean() >= 0.9
+
+
+def test_cli_field_quality_prints_both_fields_tables(capsys) -> None:
+    from dualgf.cli import main
+
+    assert main(["field-quality", "--states", "400", "--near-goal", "20"]) == 0
+    out = capsys.readouterr().out
+    assert "**target field**" in out and "**support field**" in out
+    assert out.count("| in the open (> 0.03 m) |") == 2
+    assert main(["field-quality", "--states", "0"]) == 2

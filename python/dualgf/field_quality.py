@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dualgf._validation import check_count
 from dualgf.exact import clearance, exact_fields
 from dualgf.examples import sample_support_examples, sample_target_examples
 from dualgf.tasks import get_task
@@ -62,16 +63,24 @@ class FieldQuality:
     open_over_wall_exact: float
 
     def markdown(self) -> str:
-        """The field's rows as a markdown table."""
+        """The field's rows as a markdown table ("–" where a band holds no state)."""
+
+        def percent(value: float) -> str:
+            return f"{value:.2%}" if np.isfinite(value) else "–"
+
         lines = [
             f"**{self.kind} field** (open / wall magnitude: learned "
-            f"{self.open_over_wall_learned:.2%}, exact {self.open_over_wall_exact:.2%})",
+            f"{percent(self.open_over_wall_learned)}, exact "
+            f"{percent(self.open_over_wall_exact)})",
             "",
             "| band | states | cosine | relative error | ‖learned‖ / ‖exact‖ "
             "| ‖learned‖ | ‖exact‖ |",
             "|---|---|---|---|---|---|---|",
         ]
         for b in self.bands:
+            if b.states == 0:
+                lines.append(f"| {b.band} | 0 | – | – | – | – | – |")
+                continue
             lines.append(
                 f"| {b.band} | {b.states} | {b.cosine:.3f} | {b.relative_error:.3f} | "
                 f"{b.magnitude_ratio:.2f} | {b.learned_magnitude:.3g} | {b.exact_magnitude:.3g} |"
@@ -83,13 +92,19 @@ def held_out_states(
     uniform: int = 8000, near_goal: int = 2000, seed: int = HELD_OUT_SEED
 ) -> np.ndarray:
     """``(uniform + near_goal, 24)`` held-out free states (see the module docstring)."""
-    layouts = max(1, uniform // 200)
+    uniform = check_count(uniform, "uniform states")
+    near_goal = check_count(near_goal, "near-goal states")
+    layouts = max(1, -(-uniform // 200))
     support = sample_support_examples(num_layouts=layouts, per_layout=200, seed=seed).states
     target = sample_target_examples(count=near_goal, seed=seed).states
     return np.ascontiguousarray(np.concatenate([support[:uniform], target]), dtype=np.float32)
 
 
 def _band_quality(name: str, learned: np.ndarray, exact: np.ndarray) -> BandQuality:
+    """The agreement over one band; NaN entries (printed "–") when the band is empty."""
+    if len(learned) == 0:
+        nan = float("nan")
+        return BandQuality(name, 0, nan, nan, nan, nan, nan)
     nl = np.linalg.norm(learned, axis=1)
     ne = np.linalg.norm(exact, axis=1)
     tiny = np.finfo(np.float32).tiny
@@ -98,13 +113,11 @@ def _band_quality(name: str, learned: np.ndarray, exact: np.ndarray) -> BandQual
     return BandQuality(
         band=name,
         states=len(learned),
-        cosine=float(cosine.mean()) if len(learned) else float("nan"),
-        relative_error=float(np.median(rel)) if len(learned) else float("nan"),
-        magnitude_ratio=float(np.median(nl / np.maximum(ne, tiny)))
-        if len(learned)
-        else float("nan"),
-        learned_magnitude=float(np.median(nl)) if len(learned) else float("nan"),
-        exact_magnitude=float(np.median(ne)) if len(learned) else float("nan"),
+        cosine=float(cosine.mean()),
+        relative_error=float(np.median(rel)),
+        magnitude_ratio=float(np.median(nl / np.maximum(ne, tiny))),
+        learned_magnitude=float(np.median(nl)),
+        exact_magnitude=float(np.median(ne)),
     )
 
 
