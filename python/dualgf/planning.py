@@ -178,9 +178,9 @@ def _fields(fields: Sequence[FieldLike] | None, info: TaskInfo) -> tuple[Any, An
     return _resolve_field(target, "target", info), _resolve_field(support, "support", info)
 
 
-#: Fused field pairs made so far, by the identity of their two fields (which they keep
-#: alive, so identities are not reused).
-_FUSED: dict[tuple[int, int], Any] = {}
+#: The last fused pair: ``(target, support, fused)``. One entry, so memory stays flat
+#: however many fields a process loads; a repeated plan with the same fields reuses it.
+_LAST_FUSED: list[tuple[Any, Any, Any]] = []
 
 
 def _fused(target: Any, support: Any) -> Any:
@@ -191,13 +191,14 @@ def _fused(target: Any, support: Any) -> Any:
 
     if not (isinstance(target, ScoreField) and isinstance(support, ScoreField)):
         return None
-    key = (id(target), id(support))
-    if key not in _FUSED:
-        try:
-            _FUSED[key] = FusedFields(target, support)
-        except FieldFileError:
-            return None
-    return _FUSED[key]
+    if _LAST_FUSED and _LAST_FUSED[0][0] is target and _LAST_FUSED[0][1] is support:
+        return _LAST_FUSED[0][2]
+    try:
+        fused = FusedFields(target, support)
+    except FieldFileError:
+        return None
+    _LAST_FUSED[:] = [(target, support, fused)]
+    return fused
 
 
 def _settle(params: DualGFParams, info: TaskInfo) -> tuple[float, float] | None:

@@ -109,39 +109,46 @@ pub fn draw_scene(
     task: NavigationTask,
     rng: &mut Rng,
 ) -> SimResult<Scene> {
+    // The fixed layout of `navigation-static`, its checker and its grid, built once.
     let fixed = if task.redraws_obstacles() {
         None
     } else {
-        Some(static_obstacles(config)?)
-    };
-    for _ in 0..config.max_goal_tries {
-        let (obstacles, path) = match &fixed {
-            Some(obstacles) => (obstacles.clone(), None),
-            None => {
-                let layout = sample_layout(config, rng)?;
-                (layout.obstacles, Some((layout.start, layout.goal)))
-            }
-        };
+        let obstacles = static_obstacles(config)?;
         let checker = CollisionChecker::new(config, &obstacles);
         let grid = FreeSpaceGrid::new(config, &checker);
+        Some((obstacles, checker, grid))
+    };
+    for _ in 0..config.max_goal_tries {
+        let drawn;
+        let (obstacles, checker, grid, path) = match &fixed {
+            Some((obstacles, checker, grid)) => (obstacles, checker, grid, None),
+            None => {
+                let layout = sample_layout(config, rng)?;
+                let checker = CollisionChecker::new(config, &layout.obstacles);
+                let grid = FreeSpaceGrid::new(config, &checker);
+                drawn = (layout.obstacles, checker, grid);
+                let (obstacles, checker, grid) = &drawn;
+                (obstacles, checker, grid, Some((layout.start, layout.goal)))
+            }
+        };
         let path_ends = path.filter(|_| task == NavigationTask::NavigationDynamic);
         let (agent, goal) = if let Some((start, goal)) = path_ends {
             let ends_free = checker.is_free(start) && checker.is_free(goal);
-            if !(ends_free && grid.connects(&checker, start, goal)) {
+            if !(ends_free && grid.connects(checker, start, goal)) {
                 continue;
             }
             (start, goal)
         } else {
-            let agent = sample_free_point(config, &checker, rng)?;
+            let agent = sample_free_point(config, checker, rng)?;
             let min_distance = config.min_goal_distance(task);
-            match sample_goal(config, &checker, &grid, agent, min_distance, rng) {
+            match sample_goal(config, checker, grid, agent, min_distance, rng) {
                 Ok(goal) => (agent, goal),
                 Err(SimError::SamplingFailed(_)) => continue,
                 Err(e) => return Err(e),
             }
         };
         return Ok(Scene {
-            obstacles,
+            obstacles: obstacles.clone(),
             goal,
             agent,
         });

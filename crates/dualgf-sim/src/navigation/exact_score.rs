@@ -21,7 +21,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
-use super::{BoxObstacle, CollisionChecker, NavigationConfig, encoding};
+use super::{BoxObstacle, CollisionChecker, NavigationConfig, Scene, encoding};
 use crate::error::check_finite;
 use crate::{SimError, SimResult};
 
@@ -228,8 +228,8 @@ impl ExactScores {
     }
 
     /// The quadrature of a layout, built once.
-    fn quadratures(&mut self, scenes: &[Vec<BoxObstacle>]) -> Vec<Arc<FreeSpaceQuadrature>> {
-        let keys: Vec<Vec<u32>> = scenes.iter().map(|o| layout_key(o)).collect();
+    fn quadratures(&mut self, scenes: &[Scene]) -> Vec<Arc<FreeSpaceQuadrature>> {
+        let keys: Vec<Vec<u32>> = scenes.iter().map(|s| layout_key(&s.obstacles)).collect();
         let mut missing: Vec<usize> = Vec::new();
         for (i, key) in keys.iter().enumerate() {
             if !self.cache.contains_key(key) && !missing.iter().any(|&m| keys[m] == *key) {
@@ -245,7 +245,7 @@ impl ExactScores {
         let built: Vec<(usize, FreeSpaceQuadrature)> = missing
             .par_iter()
             .map(|&i| {
-                let q = FreeSpaceQuadrature::new(&self.config, &scenes[i], self.cell_m);
+                let q = FreeSpaceQuadrature::new(&self.config, &scenes[i].obstacles, self.cell_m);
                 (i, q)
             })
             .collect();
@@ -292,8 +292,7 @@ impl ExactScores {
             .chunks_exact(d)
             .map(|row| encoding::decode(&self.config, row))
             .collect();
-        let layouts: Vec<Vec<BoxObstacle>> = scenes.iter().map(|s| s.obstacles.clone()).collect();
-        let quadratures = self.quadratures(&layouts);
+        let quadratures = self.quadratures(&scenes);
         let scale = f64::from(self.config.position_scale());
         let s2 = f64::from(noise_std).powi(2);
         let t2 = f64::from(self.config.target_std).powi(2);
@@ -328,7 +327,6 @@ fn layout_key(obstacles: &[BoxObstacle]) -> Vec<u32> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::navigation::Scene;
 
     fn config() -> NavigationConfig {
         NavigationConfig::default()
