@@ -6,8 +6,8 @@ use dualgf_core::baselines::{
 };
 use dualgf_core::metrics::EpisodeMetrics;
 use dualgf_core::{
-    DualGfConfig, EnvPolicy, FieldPair, LambdaRule, RolloutRecord, Settle, StepNorm, run_dualgf,
-    run_policies, run_targf_orca,
+    Barrier, DualGfConfig, DualGfPlusConfig, EnvPolicy, Escape, FieldPair, LambdaRule,
+    RolloutRecord, Settle, StepNorm, run_dualgf, run_dualgf_plus, run_policies, run_targf_orca,
 };
 use dualgf_sim::navigation::NavigationEnv;
 use dualgf_sim::{VecEnv as SimVecEnv, with_family_env};
@@ -23,6 +23,7 @@ use crate::errors::{CoreResult, FieldOutputError, invalid_input, unsupported};
 /// Registers this module's functions.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_dualgf_rollout, m)?)?;
+    m.add_function(wrap_pyfunction!(run_dualgf_plus_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(run_prm_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(run_potential_field_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(run_targf_orca_rollout, m)?)?;
@@ -163,7 +164,8 @@ impl FieldPair for PyFields {
 }
 
 /// The arrays of a rollout record, step-major: `states (T+1, B, d)`, `actions (T, B, a)`,
-/// `rewards (T, B)`, `collisions (T, B)`, `lambdas (T, B)` (when recorded), and the
+/// `rewards (T, B)`, `collisions (T, B)`, `lambdas (T, B)` and `modes (T, B)` (when
+/// recorded), and the
 /// per-step wall times `policy_seconds`, `simulation_seconds` (T,).
 pub fn record_dict(py: Python<'_>, r: RolloutRecord) -> PyResult<Bound<'_, PyDict>> {
     let (t, b) = (r.steps, r.batch);
@@ -174,6 +176,9 @@ pub fn record_dict(py: Python<'_>, r: RolloutRecord) -> PyResult<Bound<'_, PyDic
     dict.set_item("collisions", to_numpy(py, &[t, b], r.collisions)?)?;
     if !r.lambdas.is_empty() {
         dict.set_item("lambdas", to_numpy(py, &[t, b], r.lambdas)?)?;
+    }
+    if !r.modes.is_empty() {
+        dict.set_item("modes", to_numpy(py, &[t, b], r.modes)?)?;
     }
     dict.set_item("policy_seconds", to_numpy(py, &[t], r.times.policy)?)?;
     dict.set_item(
@@ -208,7 +213,111 @@ fn run_dualgf_rollout<'py>(
     settle: Option<(f32, f32)>,
     fused: bool,
 ) -> CoreResult<Bound<'py, PyDict>> {
-    let config = DualGfConfig {
+    let config = dual_config(
+        v_max,
+        lambda0,
+        mu_lambda,
+        c_prime,
+        lambda_grad_clip,
+        rule_name,
+        step_norm,
+        settle,
+    )?;
+    let mut fields = py_fields(&env, target, support, fused);
+    let inner = &mut env.inner;
+    let record =
+        py.detach(|| with_family_env!(inner, e, F => run_dualgf(e, &mut fields, &config, steps)))?;
+    Ok(record_dict(py, record)?)
+}
+
+/// Runs DualGF+ (`dualgf_core::dualgf_plus`) for `steps` steps on `env` (any family), with
+/// the fields as in [`run_dualgf_rollout`]. `barrier` is `(safe_clearance, rate)`,
+/// `escape` `(window, min_progress, near_boundary, follow_clearance, follow_gain, timeout,
+/// exit_margin)`; either may be `None` (off). The record gains `modes`.
+#[pyfunction]
+#[pyo3(signature = (env, target, support, *, steps, v_max, lambda0, mu_lambda, c_prime,
+                    lambda_grad_clip, rule_name, noise_std, step_length, barrier=None,
+                    escape=None, settle=None, fused=false))]
+#[allow(clippy::too_many_arguments)]
+fn run_dualgf_plus_rollout<'py>(
+    py: Python<'py>,
+    mut env: PyRefMut<'py, VecEnv>,
+    target: Py<PyAny>,
+    support: Py<PyAny>,
+    steps: usize,
+    v_max: f32,
+    lambda0: f32,
+    mu_lambda: f32,
+    c_prime: f32,
+    lambda_grad_clip: f32,
+    rule_name: &str,
+    noise_std: f32,
+    step_length: f32,
+    barrier: Option<(f32, f32)>,
+    escape: Option<(usize, f32, f32, f32, f32, usize, f32)>,
+    settle: Option<(f32, f32)>,
+    fused: bool,
+) -> CoreResult<Bound<'py, PyDict>> {
+    let config = DualGfPlusConfig {
+        dual: dual_config(
+            v_max,
+            lambda0,
+            mu_lambda,
+            c_prime,
+            lambda_grad_clip,
+            rule_name,
+            "l2",
+            settle,
+        )?,
+        noise_std,
+        step_length,
+        barrier: barrier.map(|(safe_clearance, rate)| Barrier {
+            safe_clearance,
+            rate,
+        }),
+        escape: escape.map(
+            |(
+                window,
+                min_progress,
+                near_boundary,
+                follow_clearance,
+                follow_gain,
+                timeout,
+                exit_margin,
+            )| {
+                Escape {
+                    window,
+                    min_progress,
+                    near_boundary,
+                    follow_clearance,
+                    follow_gain,
+                    timeout,
+                    exit_margin,
+                }
+            },
+        ),
+    };
+    let mut fields = py_fields(&env, target, support, fused);
+    let inner = &mut env.inner;
+    let record = py.detach(
+        || with_family_env!(inner, e, F => run_dualgf_plus(e, &mut fields, &config, steps)),
+    )?;
+    Ok(record_dict(py, record)?)
+}
+
+/// The settings of DualGF from the binding's arguments.
+#[allow(clippy::too_many_arguments)]
+fn dual_config(
+    v_max: f32,
+    lambda0: f32,
+    mu_lambda: f32,
+    c_prime: f32,
+    lambda_grad_clip: f32,
+    rule_name: &str,
+    step_norm: &str,
+    settle: Option<(f32, f32)>,
+) -> CoreResult<DualGfConfig> {
+    Ok(DualGfConfig {
         v_max,
         lambda0,
         mu_lambda,
@@ -220,18 +329,17 @@ fn run_dualgf_rollout<'py>(
             noise_var,
             velocity_per_unit,
         }),
-    };
+    })
+}
+
+/// The fields of a rollout on `env`: two callables, or one fused (`target` returns both).
+fn py_fields(env: &VecEnv, target: Py<PyAny>, support: Py<PyAny>, fused: bool) -> PyFields {
     let layout = env.inner.layout();
-    // Fused: `target` returns both fields side by side and `support` is unused.
-    let mut fields = if fused {
+    if fused {
         PyFields::fused(target, layout.dim(), layout.agent_dim())
     } else {
         PyFields::new(target, support, layout.dim(), layout.agent_dim())
-    };
-    let inner = &mut env.inner;
-    let record =
-        py.detach(|| with_family_env!(inner, e, F => run_dualgf(e, &mut fields, &config, steps)))?;
-    Ok(record_dict(py, record)?)
+    }
 }
 
 /// The Navigation batch of `env`, or an error naming the planner that needs it.

@@ -78,6 +78,25 @@ def run_dualgf_rollout(
     settle: tuple[float, float] | None = None,
     fused: bool = False,
 ) -> dict[str, np.ndarray]: ...
+def run_dualgf_plus_rollout(
+    env: VecEnv,
+    target: Field,
+    support: Field,
+    *,
+    steps: int,
+    v_max: float,
+    lambda0: float,
+    mu_lambda: float,
+    c_prime: float,
+    lambda_grad_clip: float,
+    rule_name: str,
+    noise_std: float,
+    step_length: float,
+    barrier: tuple[float, float] | None = None,
+    escape: tuple[int, float, float, float, float, int, float] | None = None,
+    settle: tuple[float, float] | None = None,
+    fused: bool = False,
+) -> dict[str, np.ndarray]: ...
 def ball_likelihoods(task: str, states: F32) -> npt.NDArray[np.float64]: ...
 def ball_coverage(task: str, final_states: F32, reference: F32) -> float: ...
 def run_prm_rollout(

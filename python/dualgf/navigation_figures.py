@@ -91,6 +91,7 @@ PLANNER_COLORS = {
     "dualgf-wo-sup": "tab:orange",
     "dualgf-fixed": "tab:pink",
     "dualgf-settle": "tab:red",
+    "dualgf-plus": "black",
     "prm": "tab:blue",
     "potential-field": "tab:green",
 }
@@ -147,7 +148,8 @@ def plot_trajectories(
     from dualgf.planning import plan
 
     info = get_task(task)
-    planners = family_of(task).planners
+    # DualGF+'s ablations have their own picture (the stalled episode).
+    planners = [p for p in family_of(task).planners if not p.startswith("dualgf-plus-no")]
     results = {p: plan(task, planner=p, num_episodes=episodes, seed=seed) for p in planners}
     fig, axes = plt.subplots(1, episodes, figsize=(5 * episodes, 5.4), squeeze=False)
     first = next(iter(results.values()))

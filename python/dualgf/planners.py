@@ -14,6 +14,7 @@ from dualgf.errors import DTypeError, InvalidInputError
 __all__ = [
     "PLANNERS",
     "DualGFParams",
+    "DualGFPlusParams",
     "PRMParams",
     "PotentialFieldParams",
     "TarGFORCAParams",
@@ -21,12 +22,18 @@ __all__ = [
 ]
 
 #: Every planner ``dualgf.plan`` runs. The first three are DualGF and its ablations (§6.2);
-#: ``dualgf-settle`` is DualGF with our settling step (:class:`DualGFParams`).
+#: ``dualgf-settle`` is DualGF with our settling step (:class:`DualGFParams`);
+#: ``dualgf-plus`` is our field-only planner, with one ablation per part
+#: (:class:`DualGFPlusParams`).
 PLANNERS: tuple[str, ...] = (
     "dualgf",
     "dualgf-wo-sup",
     "dualgf-fixed",
     "dualgf-settle",
+    "dualgf-plus",
+    "dualgf-plus-no-barrier",
+    "dualgf-plus-no-escape",
+    "dualgf-plus-no-settle",
     "prm",
     "potential-field",
     "targf-orca",
@@ -73,6 +80,96 @@ class DualGFParams:
             raise DTypeError(f"settle must be a bool, got {self.settle!r}")
         if self.step_norm not in ("l2", "inf"):
             raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {self.step_norm!r}")
+        if self.rule not in ("adaptive", "fixed", "zero"):
+            raise InvalidInputError(
+                f"rule must be 'adaptive', 'fixed' or 'zero', got {self.rule!r}"
+            )
+
+
+#: Each DualGF+ planner and the parts it switches off (an ablation per part).
+PLUS_ABLATIONS: dict[str, str | None] = {
+    "dualgf-plus": None,
+    "dualgf-plus-no-barrier": "barrier",
+    "dualgf-plus-no-escape": "escape",
+    "dualgf-plus-no-settle": "settle",
+}
+
+
+@dataclass(frozen=True)
+class DualGFPlusParams:
+    """DualGF+ (ours; ``crates/dualgf-core/src/dualgf_plus.rs`` derives each part): the dual
+    step of DualGF made safe by a barrier read from the support field, an escape from
+    stalls that follows the support field's level sets, and the settling step.
+
+    Distances are in units of the fields' noise ``s = σ(t)`` at t = 0.01 (11 mm in
+    Navigation); the clearance ``d̂`` is read from the support score's magnitude.
+    Defaults: chosen on validation episodes (seeds from 1,000,000) by
+    ``benches/tune_dualgf_plus.py``.
+
+    Attributes:
+        lambda0, c_prime, mu_lambda, lambda_grad_clip, rule: the nominal dual step's λ, as
+            in :class:`DualGFParams` (default ``"zero"``: the barrier keeps the agent safe,
+            so the nominal step follows the target alone).
+        barrier: the safety-aware step (off in ``dualgf-plus-no-barrier``).
+        safe_clearance: ``d_safe``: the step never enters ``d̂ < d_safe`` faster than the
+            rate allows.
+        barrier_rate: ``α ∈ (0, 1]``: a step may use this fraction of ``d̂ − d_safe``.
+        escape: stall detection and the boundary follower (off in
+            ``dualgf-plus-no-escape``).
+        stall_window: ``W`` steps over which the target log-density's progress is read.
+        stall_progress: ``ρ``: progress below ``ρ · ‖g_tar‖ · ε · W`` is a stall.
+        near_boundary: a stall counts only where ``d̂`` is below this.
+        follow_clearance: ``d_f``: the clearance the follower keeps.
+        follow_gain: ``k``: the follower's pull towards ``d_f``.
+        follow_timeout: steps after which the follower turns round (doubled each time).
+        exit_margin: the follower leaves once the target log-density is this far above
+            its value at the stall (and the target points away from the boundary).
+        settle: the settling step of :class:`DualGFParams` (off in
+            ``dualgf-plus-no-settle``).
+    """
+
+    lambda0: float = 0.0
+    c_prime: float = 0.0
+    mu_lambda: float = 0.01
+    lambda_grad_clip: float = 10.0
+    rule: LambdaRule = "zero"
+    barrier: bool = True
+    safe_clearance: float = 1.0
+    barrier_rate: float = 0.5
+    escape: bool = True
+    stall_window: int = 10
+    stall_progress: float = 0.2
+    near_boundary: float = 2.5
+    follow_clearance: float = 1.1
+    follow_gain: float = 0.5
+    follow_timeout: int = 60
+    exit_margin: float = 0.0
+    settle: bool = True
+
+    def __post_init__(self) -> None:
+        for name in (
+            "lambda0",
+            "c_prime",
+            "mu_lambda",
+            "lambda_grad_clip",
+            "safe_clearance",
+            "barrier_rate",
+            "stall_progress",
+            "near_boundary",
+            "follow_clearance",
+            "follow_gain",
+            "exit_margin",
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise DTypeError(f"{name} must be a number, got {value!r}")
+        for name in ("stall_window", "follow_timeout"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InvalidInputError(f"{name} must be a positive int, got {value!r}")
+        for name in ("barrier", "escape", "settle"):
+            if not isinstance(getattr(self, name), bool):
+                raise DTypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
         if self.rule not in ("adaptive", "fixed", "zero"):
             raise InvalidInputError(
                 f"rule must be 'adaptive', 'fixed' or 'zero', got {self.rule!r}"
@@ -136,7 +233,7 @@ class TarGFORCAParams:
 
 def default_params(
     planner: str, task: str
-) -> DualGFParams | PRMParams | PotentialFieldParams | TarGFORCAParams:
+) -> DualGFParams | DualGFPlusParams | PRMParams | PotentialFieldParams | TarGFORCAParams:
     """The default settings of ``planner`` on ``task`` (each family keeps its own, with
     how they were chosen)."""
     from dualgf.families import family_of

@@ -18,7 +18,9 @@ from dualgf.families import FAMILIES, family_of, get_family
 from dualgf.layout import StateLayout
 from dualgf.planners import (
     PLANNERS,
+    PLUS_ABLATIONS,
     DualGFParams,
+    DualGFPlusParams,
     PotentialFieldParams,
     PRMParams,
     TarGFORCAParams,
@@ -54,7 +56,8 @@ class PlanResult:
         simulation_seconds: ``(T,)`` wall time of the simulation per step.
         scenes: the initial scenes as the family's arrays, batch first, SI units
             (Navigation: ``agents (B, 2)``, ``goals (B, 2)``, ``obstacles (B, n, 4)``).
-        info: settings used (planner parameters, fields' metadata).
+        info: settings used (planner parameters, fields' metadata); DualGF+ adds
+            ``modes`` (T, B): what each step did (bit flags 1 settle, 2 barrier, 4 follow).
     """
 
     planner: str
@@ -201,7 +204,7 @@ def _fused(target: Any, support: Any) -> Any:
     return fused
 
 
-def _settle(params: DualGFParams, info: TaskInfo) -> tuple[float, float] | None:
+def _settle(params: DualGFParams | DualGFPlusParams, info: TaskInfo) -> tuple[float, float] | None:
     """The core's settling parameters: ``(σ(t)², position_scale / Δt)`` at the fields'
     noise level t = 0.01, or ``None`` when off."""
     if not params.settle:
@@ -209,6 +212,72 @@ def _settle(params: DualGFParams, info: TaskInfo) -> tuple[float, float] | None:
     from dualgf.fields.sde import FIELD_T, marginal_std
 
     return float(marginal_std(FIELD_T)) ** 2, info.position_scale / info.dt
+
+
+def _prepared_fields(
+    fields: Sequence[FieldLike] | None, info: TaskInfo, num_envs: int, details: dict[str, Any]
+) -> tuple[Any, Any, Any]:
+    """``(target, support, fused)``: the fields resolved, fused into one call when they can
+    be (else ``fused`` is ``None``), warmed up, and described in ``details``."""
+    target, support = _fields(fields, info)
+    fused = _fused(target, support)
+    for f in (target, support) if fused is None else (fused,):
+        if hasattr(f, "warm_up"):
+            f.warm_up(num_envs)
+    details["fields"] = {
+        k: getattr(f, "metadata", repr(f)) for k, f in (("target", target), ("support", support))
+    }
+    details["fused_fields"] = fused is not None
+    return target, support, fused
+
+
+def _run_dualgf_plus(
+    env: Any,
+    info: TaskInfo,
+    params: DualGFPlusParams,
+    fields: Sequence[FieldLike] | None,
+    steps: int,
+    details: dict[str, Any],
+) -> dict[str, Any]:
+    """DualGF+ in the core; ``details["modes"]`` gets what each step did."""
+    from dualgf.fields.sde import FIELD_T, marginal_std
+
+    target, support, fused = _prepared_fields(fields, info, env.num_envs, details)
+    barrier = (float(params.safe_clearance), float(params.barrier_rate)) if params.barrier else None
+    escape = (
+        (
+            params.stall_window,
+            float(params.stall_progress),
+            float(params.near_boundary),
+            float(params.follow_clearance),
+            float(params.follow_gain),
+            params.follow_timeout,
+            float(params.exit_margin),
+        )
+        if params.escape
+        else None
+    )
+    with field_threads(env.num_envs):
+        record = _core.run_dualgf_plus_rollout(
+            env,
+            target if fused is None else fused,
+            support,
+            steps=steps,
+            v_max=info.v_max,
+            lambda0=float(params.lambda0),
+            mu_lambda=float(params.mu_lambda),
+            c_prime=float(params.c_prime),
+            lambda_grad_clip=float(params.lambda_grad_clip),
+            rule_name=params.rule,
+            noise_std=float(marginal_std(FIELD_T)),
+            step_length=info.v_max * info.dt / info.position_scale,
+            barrier=barrier,
+            escape=escape,
+            settle=_settle(params, info),
+            fused=fused is not None,
+        )
+    details["modes"] = record.pop("modes")
+    return record
 
 
 def _make_env(scene: Any, task: str | None, num_episodes: int, seed: int) -> tuple[Any, TaskInfo]:
@@ -234,7 +303,12 @@ def plan(
     planner: str = "dualgf",
     task: str | None = None,
     fields: Sequence[FieldLike] | None = None,
-    params: DualGFParams | PRMParams | PotentialFieldParams | TarGFORCAParams | None = None,
+    params: DualGFParams
+    | DualGFPlusParams
+    | PRMParams
+    | PotentialFieldParams
+    | TarGFORCAParams
+    | None = None,
     horizon: int | None = None,
     num_episodes: int = 1,
     seed: int = 0,
@@ -276,7 +350,16 @@ def plan(
     initial_scenes = env.scenes()
     details: dict[str, Any] = {"params": params}
 
-    if planner.startswith("dualgf"):
+    if planner in PLUS_ABLATIONS:
+        if not isinstance(params, DualGFPlusParams):
+            raise DTypeError(
+                f"planner {planner!r} takes DualGFPlusParams, got {type(params).__name__}"
+            )
+        off = PLUS_ABLATIONS[planner]
+        if off is not None and getattr(params, off):
+            raise InvalidInputError(f"planner {planner!r} needs params with {off}=False")
+        record = _run_dualgf_plus(env, info, params, fields, steps, details)
+    elif planner.startswith("dualgf"):
         if not isinstance(params, DualGFParams):
             raise DTypeError(f"planner {planner!r} takes DualGFParams, got {type(params).__name__}")
         expected_rule = {

@@ -6,6 +6,7 @@ use dualgf_sim::error::check_finite;
 use dualgf_sim::{Environment, VecEnv};
 
 use crate::dualgf::{DualGfConfig, DualGfState};
+use crate::dualgf_plus::{DualGfPlusConfig, DualGfPlusState};
 use crate::{FieldPair, PlanError};
 
 /// Steps whose records are reserved up front.
@@ -44,6 +45,8 @@ pub struct RolloutRecord {
     pub collisions: Vec<u32>,
     /// Mixing rate λ used at each step, `T × B` (empty for baselines).
     pub lambdas: Vec<f32>,
+    /// What each step did, `T × B` ([`crate::dualgf_plus::mode`] flags; DualGF+ only).
+    pub modes: Vec<u8>,
     /// Time per step.
     pub times: StepTimes,
 }
@@ -65,6 +68,7 @@ impl RolloutRecord {
             rewards: Vec::with_capacity(steps * b),
             collisions: Vec::with_capacity(steps * b),
             lambdas: Vec::new(),
+            modes: Vec::new(),
             times: StepTimes::default(),
         }
     }
@@ -114,6 +118,100 @@ pub(crate) fn check_output<E>(
     })
 }
 
+/// A planner driven by the two fields alone: DualGF ([`DualGfState`]) and DualGF+
+/// ([`DualGfPlusState`]). The loop ([`run_field_planner`]) evaluates the fields once per
+/// step on the whole batch and hands them over.
+pub trait FieldPlanner {
+    /// Checks the planner's settings.
+    fn validate(&self) -> Result<(), String>;
+    /// Whether the support field is needed.
+    fn uses_support(&self) -> bool;
+    /// Writes the velocity commands (`B × d_a`, SI) for states with agent parts `agent`.
+    fn plan(&mut self, g_tar: &[f32], g_sup: Option<&[f32]>, agent: &[f32], actions: &mut [f32]);
+    /// After the environments moved from `before` to `after` (agent parts).
+    fn update(&mut self, g_sup: Option<&[f32]>, before: &[f32], after: &[f32]);
+    /// λ of each environment at the last step.
+    fn lambdas(&self) -> &[f32];
+    /// What each environment's last step did, if the planner records it.
+    fn modes(&self) -> Option<&[u8]> {
+        None
+    }
+}
+
+/// DualGF (Eq. 12) as a [`FieldPlanner`].
+pub struct DualGf<'a> {
+    config: &'a DualGfConfig,
+    state: DualGfState,
+}
+
+impl<'a> DualGf<'a> {
+    /// The start of an episode in `batch` environments.
+    pub fn new(config: &'a DualGfConfig, batch: usize) -> Self {
+        DualGf {
+            config,
+            state: DualGfState::new(config, batch),
+        }
+    }
+}
+
+impl FieldPlanner for DualGf<'_> {
+    fn validate(&self) -> Result<(), String> {
+        self.config.validate()
+    }
+    fn uses_support(&self) -> bool {
+        self.config.uses_support()
+    }
+    fn plan(&mut self, g_tar: &[f32], g_sup: Option<&[f32]>, _: &[f32], actions: &mut [f32]) {
+        self.state.plan(self.config, g_tar, g_sup, actions);
+    }
+    fn update(&mut self, g_sup: Option<&[f32]>, before: &[f32], after: &[f32]) {
+        self.state.update(self.config, g_sup, before, after);
+    }
+    fn lambdas(&self) -> &[f32] {
+        &self.state.lambda
+    }
+}
+
+/// DualGF+ ([`crate::dualgf_plus`]) as a [`FieldPlanner`].
+pub struct DualGfPlus<'a> {
+    config: &'a DualGfPlusConfig,
+    state: DualGfPlusState,
+}
+
+impl<'a> DualGfPlus<'a> {
+    /// The start of an episode in `batch` environments.
+    pub fn new(config: &'a DualGfPlusConfig, batch: usize) -> Self {
+        DualGfPlus {
+            config,
+            state: DualGfPlusState::new(config, batch),
+        }
+    }
+}
+
+impl FieldPlanner for DualGfPlus<'_> {
+    fn validate(&self) -> Result<(), String> {
+        self.config.validate()
+    }
+    fn uses_support(&self) -> bool {
+        // The clearance estimate reads the support field whatever λ's rule.
+        true
+    }
+    fn plan(&mut self, g_tar: &[f32], g_sup: Option<&[f32]>, agent: &[f32], actions: &mut [f32]) {
+        let g_sup = g_sup.expect("DualGF+ always asks for the support field");
+        self.state.plan(self.config, g_tar, g_sup, agent, actions);
+    }
+    fn update(&mut self, g_sup: Option<&[f32]>, before: &[f32], after: &[f32]) {
+        let g_sup = g_sup.expect("DualGF+ always asks for the support field");
+        self.state.update(self.config, g_sup, before, after);
+    }
+    fn lambdas(&self) -> &[f32] {
+        &self.state.dual.lambda
+    }
+    fn modes(&self) -> Option<&[u8]> {
+        Some(&self.state.modes)
+    }
+}
+
 /// Runs the DualGF planner (Eq. 12) for `steps` steps from the environments' current
 /// states, calling the fields once per step on the whole batch.
 ///
@@ -125,7 +223,31 @@ pub fn run_dualgf<E: Environment, F: FieldPair>(
     config: &DualGfConfig,
     steps: usize,
 ) -> Result<RolloutRecord, PlanError<F::Error>> {
-    config.validate().map_err(PlanError::Config)?;
+    let b = env.num_envs();
+    run_field_planner(env, fields, &mut DualGf::new(config, b), steps)
+}
+
+/// Runs DualGF+ ([`crate::dualgf_plus`]) for `steps` steps, as [`run_dualgf`] does; the
+/// record's `modes` say what each step did.
+pub fn run_dualgf_plus<E: Environment, F: FieldPair>(
+    env: &mut VecEnv<E>,
+    fields: &mut F,
+    config: &DualGfPlusConfig,
+    steps: usize,
+) -> Result<RolloutRecord, PlanError<F::Error>> {
+    let b = env.num_envs();
+    run_field_planner(env, fields, &mut DualGfPlus::new(config, b), steps)
+}
+
+/// The loop of every [`FieldPlanner`]: per step, one evaluation of the fields on the
+/// batch, the planner's commands, one environment step, the planner's update.
+pub fn run_field_planner<E: Environment, F: FieldPair, P: FieldPlanner>(
+    env: &mut VecEnv<E>,
+    fields: &mut F,
+    planner: &mut P,
+    steps: usize,
+) -> Result<RolloutRecord, PlanError<F::Error>> {
+    planner.validate().map_err(PlanError::Config)?;
     let layout = env.layout().clone();
     let (b, da) = (env.num_envs(), layout.agent_dim());
     if env.action_dim() != da {
@@ -136,7 +258,6 @@ pub fn run_dualgf<E: Environment, F: FieldPair>(
     }
     let mut record = RolloutRecord::new(env, steps);
     record.lambdas.reserve(steps.min(RESERVE_STEPS) * b);
-    let mut state = DualGfState::new(config, b);
     let mut g_tar = vec![0.0; b * da];
     let mut g_sup = vec![0.0; b * da];
     let mut actions = vec![0.0; b * da];
@@ -145,7 +266,7 @@ pub fn run_dualgf<E: Environment, F: FieldPair>(
     let mut before = vec![0.0; b * da];
     let mut after = vec![0.0; b * da];
     agent_part(record.states_at(0), &mut before);
-    let support_needed = config.uses_support();
+    let support_needed = planner.uses_support();
     for t in 0..steps {
         let start = Instant::now();
         let sup = support_needed.then_some(g_sup.as_mut_slice());
@@ -160,12 +281,15 @@ pub fn run_dualgf<E: Environment, F: FieldPair>(
         if let Some(g) = g_sup_used {
             check_output("support", g, da)?;
         }
-        state.plan(config, &g_tar, g_sup_used, &mut actions);
-        record.lambdas.extend_from_slice(&state.lambda);
+        planner.plan(&g_tar, g_sup_used, &before, &mut actions);
+        record.lambdas.extend_from_slice(planner.lambdas());
+        if let Some(modes) = planner.modes() {
+            record.modes.extend_from_slice(modes);
+        }
         let policy_seconds = start.elapsed().as_secs_f64();
         record.push_step(env, &actions, policy_seconds)?;
         agent_part(record.states_at(t + 1), &mut after);
-        state.update(config, g_sup_used, &before, &after);
+        planner.update(g_sup_used, &before, &after);
         std::mem::swap(&mut before, &mut after);
     }
     Ok(record)

@@ -15,7 +15,14 @@ import numpy as np
 from dualgf import _core
 from dualgf._validation import as_float32
 from dualgf.errors import DTypeError, InvalidInputError
-from dualgf.planners import PLANNERS, DualGFParams, PotentialFieldParams, PRMParams
+from dualgf.planners import (
+    PLANNERS,
+    PLUS_ABLATIONS,
+    DualGFParams,
+    DualGFPlusParams,
+    PotentialFieldParams,
+    PRMParams,
+)
 from dualgf.tasks import TaskInfo
 
 from .base import TaskFamily
@@ -118,6 +125,15 @@ _DUALGF: dict[str, DualGFParams] = {
 }
 
 
+#: DualGF+ settings per task (ours: chosen on validation episodes by
+#: ``benches/tune_dualgf_plus.py``; the ablations switch one part off).
+_DUALGF_PLUS: dict[str, DualGFPlusParams] = {
+    "navigation-static": DualGFPlusParams(),
+    "navigation-dynamic": DualGFPlusParams(),
+    "tracking": DualGFPlusParams(),
+}
+
+
 #: An episode *reaches* its goal when the agent centre ends this close to it, in metres
 #: (ours: a little under the agent's radius of 0.015 m, so the disc covers the goal).
 REACH_RADIUS_M = 0.0125
@@ -171,9 +187,10 @@ class NavigationFamily(TaskFamily):
     }
     #: App. A.1: 1000 agents per layout (200 layouts).
     support_group = 1000
-    #: DualGF and DualGF-settle with the exact fields of App. D.8 (:mod:`dualgf.exact`),
-    #: same settings and episodes: what the planner achieves when the fields are perfect.
-    references = ("dualgf-exact", "dualgf-settle-exact")
+    #: DualGF, DualGF-settle and DualGF+ with the exact fields of App. D.8
+    #: (:mod:`dualgf.exact`), same settings and episodes: what each planner achieves when the
+    #: fields are perfect.
+    references = ("dualgf-exact", "dualgf-settle-exact", "dualgf-plus-exact")
     tables = (
         ("Table 1", ("trs", "sr")),
         ("Table 4", ("tr", "sr")),
@@ -266,6 +283,10 @@ class NavigationFamily(TaskFamily):
             return replace(_DUALGF[task], rule="fixed")
         if planner == "dualgf-wo-sup":
             return replace(_DUALGF[task], rule="zero")
+        if planner in PLUS_ABLATIONS:
+            off = PLUS_ABLATIONS[planner]
+            params = _DUALGF_PLUS[task]
+            return params if off is None else replace(params, **{off: False})
         if planner == "prm":
             return PRMParams()
         return PotentialFieldParams()

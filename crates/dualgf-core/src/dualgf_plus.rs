@@ -1,0 +1,555 @@
+//! DualGF+: a planner that reads only the two fields, neither collides nor stalls (ours; it
+//! addresses the paper's own limits, App. D.6's local minima and D.7's unstable λ, and the
+//! exploration it names as future work, §7).
+//!
+//! Per environment and step, with `g_tar`, `g_sup` at noise level `t` (`s = σ(t)`), all in
+//! normalised units, and the step length `ε = v_max·Δt / scale`:
+//!
+//! ```text
+//! 1. boundary  m = ‖g_sup‖, n = g_sup / m,  u = r⁻¹(s·m),  d̂ = s·u       (clearance estimate)
+//! 2. settle    if σ²‖g_tar‖ ≤ ε: Δ = σ² g_tar                           (Tweedie, as DualGF's Settle)
+//! 3. nominal   Δ = ε · (g_tar + λ g_sup) / ‖·‖                          (Eq. 8, λ by its rule)
+//! 4. stall     L_t = Σ ½⟨g_tar(s_k) + g_tar(s_{k+1}), s_{k+1} − s_k⟩   (≈ log p_tar(s_t) − log p_tar(s_0))
+//!              stalled ⇔ L_t − L_{t−W} < ρ · ‖g_tar‖ · ε · W  and  d̂ < d_near
+//! 5. escape    follow the support field's level set: Δ = ε (√(1−c²) τ + c n),
+//!              τ the committed tangent, c = clip(k (d_f − d̂)/ε, ±0.7);
+//!              leave when L > L_stall + margin and ⟨g_tar, n⟩ > 0; flip τ after a timeout
+//! 6. barrier   if ⟨n, Δ⟩ < −α (d̂ − d_safe): set ⟨n, Δ⟩ to that bound and refill the
+//!              tangential part to length ε                              (a control barrier function)
+//! ```
+//!
+//! **The clearance estimate.** The support density is uniform over the free space `F` of the
+//! agent part (App. A, D.8); smoothed by the noise, `p_t = 1_F / |F| * N(0, s² I)`. Near one
+//! face of `F`'s boundary, at signed distance `d` (positive inside `F`) and far from the
+//! others, the convolution factorises along the face's normal `n` in any dimension:
+//! `p_t ∝ Φ(d / s)`, so `∇ log p_t = n · φ(u) / (s Φ(u))` with `u = d / s`. The inverse
+//! Mills ratio `r(u) = φ(u) / Φ(u)` falls monotonically from `+∞` to 0, so the score's
+//! magnitude gives `d̂ = s · r⁻¹(s ‖g_sup‖)` and its direction the normal. Between two faces
+//! (a gap, a corner) the magnitudes partly cancel or add; the estimate is then only a
+//! local reading, which is what the safety margin `d_safe` absorbs.
+//!
+//! Everything reads the fields alone: no geometry, no collision model, any state
+//! dimension. Each step evaluates each field once, as DualGF does.
+
+use nalgebra::{DVectorView, DVectorViewMut};
+
+use crate::dualgf::{DualGfConfig, DualGfState, StepNorm, ZERO_GRADIENT, dual_step};
+
+/// The barrier's settings: the step never enters the layer `d̂ < d_safe` faster than the
+/// rate `α` allows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Barrier {
+    /// `d_safe`, in units of the noise's standard deviation `s`.
+    pub safe_clearance: f32,
+    /// `α ∈ (0, 1]`: the fraction of the remaining clearance a step may use.
+    pub rate: f32,
+}
+
+/// The escape's settings: stall detection and the boundary follower.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Escape {
+    /// `W`: steps over which progress of the target log-density is measured.
+    pub window: usize,
+    /// `ρ`: progress below this fraction of a straight run's (`‖g_tar‖·ε·W`) is a stall.
+    pub min_progress: f32,
+    /// `d_near` (units of `s`): a stall counts only this close to a boundary.
+    pub near_boundary: f32,
+    /// `d_f` (units of `s`): the clearance the follower keeps.
+    pub follow_clearance: f32,
+    /// `k`: gain of the follower's pull towards `d_f`.
+    pub follow_gain: f32,
+    /// Steps of following after which the follower turns around (doubling each time).
+    pub timeout: usize,
+    /// The follower leaves once the target log-density is this far above its value at
+    /// the stall.
+    pub exit_margin: f32,
+}
+
+/// Settings of DualGF+.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DualGfPlusConfig {
+    /// The nominal dual step: `v_max`, λ and its rule, and the settling step.
+    pub dual: DualGfConfig,
+    /// `s = σ(t)` of the fields' noise level, normalised units.
+    pub noise_std: f32,
+    /// `ε = v_max·Δt / scale`: one full step in normalised units.
+    pub step_length: f32,
+    /// The safety-aware step, if on.
+    pub barrier: Option<Barrier>,
+    /// Stall detection and escape, if on.
+    pub escape: Option<Escape>,
+}
+
+/// What a step did, as bit flags (recorded per step and environment).
+pub mod mode {
+    /// The settling step (Tweedie's).
+    pub const SETTLE: u8 = 1;
+    /// The barrier changed the step.
+    pub const BARRIER: u8 = 2;
+    /// The boundary follower chose the step.
+    pub const FOLLOW: u8 = 4;
+}
+
+/// The factor `c` of the follower's normal component is clipped to `±MAX_NORMAL_SHARE`, so
+/// that it always moves along the boundary too.
+const MAX_NORMAL_SHARE: f32 = 0.7;
+/// Range of `u = d̂ / s` the estimate returns; above `U_FAR` the boundary is out of the
+/// field's reach (`r(4) ≈ 1.3e-4`), below `U_DEEP` the state is well inside an obstacle.
+const U_FAR: f64 = 4.0;
+const U_DEEP: f64 = -8.0;
+
+/// `r(u) = φ(u) / Φ(u)`, the inverse Mills ratio, accurate for `u ∈ [−8, 8]`.
+pub fn mills_ratio(u: f64) -> f64 {
+    let pdf = (-0.5 * u * u).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    let cdf = 0.5 * libm::erfc(-u / std::f64::consts::SQRT_2);
+    pdf / cdf
+}
+
+/// `u = r⁻¹(ratio)`, clipped to `[U_DEEP, U_FAR]` (bisection: `r` is monotone).
+pub fn inverse_mills_ratio(ratio: f64) -> f64 {
+    if ratio.is_nan() || ratio <= mills_ratio(U_FAR) {
+        return U_FAR;
+    }
+    let (mut lo, mut hi) = (U_DEEP, U_FAR);
+    for _ in 0..48 {
+        let mid = 0.5 * (lo + hi);
+        if mills_ratio(mid) > ratio {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The boundary read from a support score: the estimated clearance `d̂` (normalised units)
+/// and writes the unit normal into `normal` (zero when the score vanishes: no boundary in
+/// reach).
+pub fn boundary_estimate(g_sup: &[f32], noise_std: f32, normal: &mut [f32]) -> f32 {
+    let magnitude = g_sup.iter().map(|g| g * g).sum::<f32>().sqrt();
+    if !(magnitude > ZERO_GRADIENT && magnitude.is_finite()) {
+        normal.fill(0.0);
+        return noise_std * U_FAR as f32;
+    }
+    for (n, g) in normal.iter_mut().zip(g_sup) {
+        *n = g / magnitude;
+    }
+    let u = inverse_mills_ratio(f64::from(noise_std) * f64::from(magnitude));
+    noise_std * u as f32
+}
+
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Writes the unit part of `v` orthogonal to the unit vector `n` into `out`; when it
+/// vanishes, the part of the coordinate axis most orthogonal to `n` (a fixed rule, so runs
+/// repeat). Returns `false` only if `n` spans everything (dimension 1).
+fn unit_tangent(v: &[f32], n: &[f32], out: &mut [f32]) -> bool {
+    let project = |v: &[f32], out: &mut [f32]| {
+        let along = dot(v, n);
+        for ((o, x), m) in out.iter_mut().zip(v).zip(n) {
+            *o = x - along * m;
+        }
+        let norm = out.iter().map(|o| o * o).sum::<f32>().sqrt();
+        if norm > 1e-6 {
+            out.iter_mut().for_each(|o| *o /= norm);
+            true
+        } else {
+            false
+        }
+    };
+    if project(v, out) {
+        return true;
+    }
+    let axis = (0..n.len())
+        .min_by(|&i, &j| n[i].abs().total_cmp(&n[j].abs()))
+        .unwrap_or(0);
+    let mut e = vec![0.0; n.len()];
+    e[axis] = 1.0;
+    project(&e, out)
+}
+
+/// The barrier (step 6): returns whether it changed the unit direction `dir`.
+fn apply_barrier(
+    barrier: Barrier,
+    clearance: f32,
+    normal: &[f32],
+    config: &DualGfPlusConfig,
+    dir: &mut [f32],
+) -> bool {
+    let s = config.noise_std;
+    // ⟨n, Δ⟩ ≥ −α (d̂ − d_safe) with Δ = ε·dir: a bound on ⟨n, dir⟩.
+    let bound = -barrier.rate * (clearance - barrier.safe_clearance * s) / config.step_length;
+    let along = dot(normal, dir);
+    if along >= bound || normal.iter().all(|n| *n == 0.0) {
+        return false;
+    }
+    let c = bound.clamp(-1.0, 1.0);
+    let mut tangent = vec![0.0; dir.len()];
+    let has_tangent = unit_tangent(dir, normal, &mut tangent);
+    let share = if has_tangent {
+        (1.0 - c * c).max(0.0).sqrt()
+    } else {
+        0.0
+    };
+    for ((d, t), n) in dir.iter_mut().zip(&tangent).zip(normal) {
+        *d = share * t + c * n;
+    }
+    true
+}
+
+/// One environment's escape state.
+#[derive(Debug, Clone, PartialEq)]
+struct Follow {
+    /// The committed direction of motion (unit), carried from step to step.
+    direction: Vec<f32>,
+    /// `L` at the stall.
+    start_log_density: f32,
+    /// Steps since the stall or the last turn.
+    steps: usize,
+    /// Steps before the next turn.
+    timeout: usize,
+}
+
+/// The per-environment state of DualGF+ across an episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DualGfPlusState {
+    /// λ and the support sum of the nominal dual step.
+    pub dual: DualGfState,
+    /// `L_t` per environment: the target log-density gained since the start.
+    pub log_density: Vec<f32>,
+    /// What each environment's last step did ([`mode`] flags).
+    pub modes: Vec<u8>,
+    history: Vec<Vec<f32>>,
+    previous: Option<(Vec<f32>, Vec<f32>)>,
+    follow: Vec<Option<Follow>>,
+}
+
+impl DualGfPlusConfig {
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<(), String> {
+        self.dual.validate()?;
+        if self.dual.step_norm != StepNorm::Euclidean {
+            return Err("DualGF+ uses the Euclidean controller of Eq. 11 (step norm 'l2')".into());
+        }
+        let mut checks = vec![
+            ("noise_std", self.noise_std, self.noise_std > 0.0),
+            ("step_length", self.step_length, self.step_length > 0.0),
+        ];
+        if let Some(b) = self.barrier {
+            checks.push(("safe_clearance", b.safe_clearance, b.safe_clearance >= 0.0));
+            checks.push(("barrier_rate", b.rate, b.rate > 0.0 && b.rate <= 1.0));
+        }
+        if let Some(e) = self.escape {
+            checks.extend([
+                ("stall_progress", e.min_progress, e.min_progress >= 0.0),
+                ("near_boundary", e.near_boundary, e.near_boundary > 0.0),
+                (
+                    "follow_clearance",
+                    e.follow_clearance,
+                    e.follow_clearance >= 0.0,
+                ),
+                ("follow_gain", e.follow_gain, e.follow_gain >= 0.0),
+                ("exit_margin", e.exit_margin, true),
+            ]);
+            if e.window == 0 || e.timeout == 0 {
+                return Err("stall_window and follow_timeout must be at least 1".into());
+            }
+        }
+        for (name, value, ok) in checks {
+            if !value.is_finite() || !ok {
+                return Err(format!("{name} = {value} is out of range"));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl DualGfPlusState {
+    /// The start of an episode in `batch` environments.
+    pub fn new(config: &DualGfPlusConfig, batch: usize) -> Self {
+        DualGfPlusState {
+            dual: DualGfState::new(&config.dual, batch),
+            log_density: vec![0.0; batch],
+            modes: vec![0; batch],
+            history: Vec::new(),
+            previous: None,
+            follow: vec![None; batch],
+        }
+    }
+
+    /// Plans one step for every environment from the fields at the current states, whose
+    /// agent parts are `agent` (`B × d_a`); writes velocity commands (SI) into `actions`.
+    pub fn plan(
+        &mut self,
+        config: &DualGfPlusConfig,
+        g_tar: &[f32],
+        g_sup: &[f32],
+        agent: &[f32],
+        actions: &mut [f32],
+    ) {
+        let b = self.log_density.len();
+        let da = g_tar.len() / b;
+        // L_t: the trapezoid rule along the states actually reached.
+        if let Some((g_prev, x_prev)) = &self.previous {
+            for i in 0..b {
+                let r = i * da..(i + 1) * da;
+                let gain: f32 = (0..da)
+                    .map(|k| {
+                        let j = r.start + k;
+                        0.5 * (g_prev[j] + g_tar[j]) * (agent[j] - x_prev[j])
+                    })
+                    .sum();
+                self.log_density[i] += gain;
+            }
+        }
+        self.history.push(self.log_density.clone());
+        let t = self.history.len() - 1;
+        let mut normal = vec![0.0; da];
+        let mut dir = vec![0.0; da];
+        let v_max = config.dual.v_max;
+        for i in 0..b {
+            let r = i * da..(i + 1) * da;
+            let (gt, gs) = (&g_tar[r.clone()], &g_sup[r.clone()]);
+            let action = &mut actions[r.clone()];
+            self.modes[i] = 0;
+            let clearance = boundary_estimate(gs, config.noise_std, &mut normal);
+            if let Some(settle) = config.dual.settle {
+                let gain = settle.noise_var * settle.velocity_per_unit;
+                let speed = gain * gt.iter().map(|g| g * g).sum::<f32>().sqrt();
+                if speed.is_finite() && speed <= v_max {
+                    action.iter_mut().zip(gt).for_each(|(a, g)| *a = gain * g);
+                    self.follow[i] = None;
+                    self.modes[i] = mode::SETTLE;
+                    continue;
+                }
+            }
+            let target_norm = gt.iter().map(|g| g * g).sum::<f32>().sqrt();
+            if let Some(escape) = config.escape {
+                self.leave_or_turn(i, escape, gt, &normal);
+                self.detect_stall(i, t, escape, clearance, target_norm, gt, &normal, config);
+            }
+            match &mut self.follow[i] {
+                Some(follow) => {
+                    let escape = config.escape.expect("following needs the escape settings");
+                    let mut tangent = vec![0.0; da];
+                    unit_tangent(&follow.direction, &normal, &mut tangent);
+                    let c = (escape.follow_gain
+                        * (escape.follow_clearance * config.noise_std - clearance)
+                        / config.step_length)
+                        .clamp(-MAX_NORMAL_SHARE, MAX_NORMAL_SHARE);
+                    let share = (1.0 - c * c).sqrt();
+                    for ((d, t), n) in dir.iter_mut().zip(&tangent).zip(&normal) {
+                        *d = share * t + c * n;
+                    }
+                    self.modes[i] |= mode::FOLLOW;
+                }
+                None => {
+                    let sup = config.dual.uses_support().then_some(gs);
+                    dual_step(gt, sup, self.dual.lambda[i], 1.0, &mut dir);
+                }
+            }
+            if let Some(barrier) = config.barrier
+                && dir.iter().any(|d| *d != 0.0)
+                && apply_barrier(barrier, clearance, &normal, config, &mut dir)
+            {
+                self.modes[i] |= mode::BARRIER;
+            }
+            if let Some(follow) = &mut self.follow[i] {
+                follow.direction.copy_from_slice(&dir);
+            }
+            let mut a = DVectorViewMut::from_slice(action, da);
+            a.copy_from(&DVectorView::from_slice(&dir, da));
+            a.scale_mut(v_max);
+        }
+        self.previous = Some((g_tar.to_vec(), agent.to_vec()));
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn detect_stall(
+        &mut self,
+        i: usize,
+        t: usize,
+        escape: Escape,
+        clearance: f32,
+        target_norm: f32,
+        g_tar: &[f32],
+        normal: &[f32],
+        config: &DualGfPlusConfig,
+    ) {
+        if self.follow[i].is_some() || t < escape.window || target_norm <= ZERO_GRADIENT {
+            return;
+        }
+        let progress = self.log_density[i] - self.history[t - escape.window][i];
+        let straight = target_norm * config.step_length * escape.window as f32;
+        let near = clearance < escape.near_boundary * config.noise_std;
+        if progress < escape.min_progress * straight && near {
+            let mut direction = vec![0.0; g_tar.len()];
+            unit_tangent(g_tar, normal, &mut direction);
+            self.follow[i] = Some(Follow {
+                direction,
+                start_log_density: self.log_density[i],
+                steps: 0,
+                timeout: escape.timeout,
+            });
+        }
+    }
+
+    fn leave_or_turn(&mut self, i: usize, escape: Escape, g_tar: &[f32], normal: &[f32]) {
+        let Some(follow) = &mut self.follow[i] else {
+            return;
+        };
+        let gained = self.log_density[i] > follow.start_log_density + escape.exit_margin;
+        if gained && dot(g_tar, normal) > 0.0 {
+            self.follow[i] = None;
+            return;
+        }
+        follow.steps += 1;
+        if follow.steps > follow.timeout {
+            follow.direction.iter_mut().for_each(|d| *d = -*d);
+            follow.steps = 0;
+            follow.timeout *= 2;
+        }
+    }
+
+    /// After the environments moved from `before` to `after` (agent parts), updates λ of
+    /// the nominal step (Eq. 12).
+    pub fn update(
+        &mut self,
+        config: &DualGfPlusConfig,
+        g_sup: &[f32],
+        before: &[f32],
+        after: &[f32],
+    ) {
+        let sup = config.dual.uses_support().then_some(g_sup);
+        self.dual.update(&config.dual, sup, before, after);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dualgf::LambdaRule;
+
+    fn config(barrier: bool, escape: bool) -> DualGfPlusConfig {
+        DualGfPlusConfig {
+            dual: DualGfConfig {
+                v_max: 0.3,
+                lambda0: 0.0,
+                mu_lambda: 0.01,
+                c_prime: 0.0,
+                lambda_grad_clip: 10.0,
+                rule: LambdaRule::Zero,
+                step_norm: StepNorm::Euclidean,
+                settle: None,
+            },
+            noise_std: 0.1,
+            step_length: 0.05,
+            barrier: barrier.then_some(Barrier {
+                safe_clearance: 1.0,
+                rate: 0.5,
+            }),
+            escape: escape.then_some(Escape {
+                window: 5,
+                min_progress: 0.2,
+                near_boundary: 2.5,
+                follow_clearance: 1.1,
+                follow_gain: 0.5,
+                timeout: 60,
+                exit_margin: 0.0,
+            }),
+        }
+    }
+
+    /// The exact smoothed score of a uniform density on the half-plane `y > 0`.
+    fn half_plane_score(y: f32, s: f32) -> [f32; 2] {
+        [0.0, (mills_ratio(f64::from(y / s)) / f64::from(s)) as f32]
+    }
+
+    #[test]
+    fn the_clearance_estimate_inverts_the_half_plane_score() {
+        let s = 0.1;
+        for d in [-0.05f32, 0.0, 0.02, 0.1, 0.25, 0.35] {
+            let g = half_plane_score(d, s);
+            let mut n = [0.0; 2];
+            let est = boundary_estimate(&g, s, &mut n);
+            assert!((est - d).abs() < 1e-4, "d = {d}: estimated {est}");
+            assert_eq!(n, [0.0, 1.0]);
+        }
+        // Out of reach and zero scores read as far away, with no normal.
+        let mut n = [1.0; 2];
+        assert_eq!(boundary_estimate(&[0.0, 0.0], s, &mut n), 0.4);
+        assert_eq!(n, [0.0, 0.0]);
+    }
+
+    #[test]
+    fn the_barrier_turns_a_step_into_the_wall_along_it() {
+        let cfg = config(true, false);
+        let mut state = DualGfPlusState::new(&cfg, 1);
+        // At clearance 0.05 < d_safe = 0.1, a target straight into the wall (−y) with a
+        // little +x: the step's normal part becomes −α(d − d_safe)/ε = +0.5 and the rest
+        // slides along +x at full length.
+        let g_sup = half_plane_score(0.05, 0.1);
+        let mut action = [0.0; 2];
+        state.plan(&cfg, &[0.1, -10.0], &g_sup, &[0.0, 0.05], &mut action);
+        assert_eq!(state.modes[0], mode::BARRIER);
+        assert!((action[1] - 0.3 * 0.5).abs() < 1e-4, "{action:?}");
+        assert!(
+            (action[0] - 0.3 * 0.75f32.sqrt()).abs() < 1e-4,
+            "{action:?}"
+        );
+        // Far from the wall the nominal step passes unchanged.
+        let g_sup = half_plane_score(0.35, 0.1);
+        state.plan(&cfg, &[0.0, -10.0], &g_sup, &[0.0, 0.35], &mut action);
+        assert_eq!(state.modes[0], 0);
+        assert!((action[1] + 0.3).abs() < 1e-6 && action[0] == 0.0);
+    }
+
+    #[test]
+    fn a_stall_in_front_of_a_wall_starts_the_follower_and_progress_ends_it() {
+        let cfg = config(true, true);
+        let mut state = DualGfPlusState::new(&cfg, 1);
+        let g_sup = half_plane_score(0.1, 0.1);
+        let mut action = [0.0; 2];
+        // The target pulls straight into the wall and the agent does not move: after the
+        // window the follower takes over and moves along the wall.
+        for _ in 0..=cfg.escape.unwrap().window {
+            state.plan(&cfg, &[0.0, -10.0], &g_sup, &[0.0, 0.1], &mut action);
+        }
+        assert_eq!(state.modes[0] & mode::FOLLOW, mode::FOLLOW);
+        assert!(action[0].abs() > 0.2, "{action:?}");
+        // Once the target log-density has risen and the target points away from the wall,
+        // the follower lets go.
+        state.plan(&cfg, &[0.0, 10.0], &g_sup, &[0.0, 0.2], &mut action);
+        state.plan(&cfg, &[0.0, 10.0], &g_sup, &[0.0, 0.3], &mut action);
+        assert_eq!(state.modes[0] & mode::FOLLOW, 0);
+    }
+
+    #[test]
+    fn zero_fields_hold_still() {
+        for (barrier, escape) in [(false, false), (true, true)] {
+            let cfg = config(barrier, escape);
+            let mut state = DualGfPlusState::new(&cfg, 2);
+            let mut actions = [f32::NAN; 4];
+            for _ in 0..20 {
+                state.plan(&cfg, &[0.0; 4], &[0.0; 4], &[0.0; 4], &mut actions);
+                assert_eq!(actions, [0.0; 4]);
+            }
+        }
+    }
+
+    #[test]
+    fn settings_are_checked() {
+        let mut cfg = config(true, true);
+        assert!(cfg.validate().is_ok());
+        cfg.barrier = Some(Barrier {
+            safe_clearance: 1.0,
+            rate: 0.0,
+        });
+        assert!(cfg.validate().is_err());
+        let mut cfg = config(true, true);
+        cfg.dual.step_norm = StepNorm::LargestComponent;
+        assert!(cfg.validate().is_err());
+    }
+}
