@@ -191,6 +191,46 @@ def plot_lambda(path: str | os.PathLike[str], *, seed: int = 0, episodes: int = 
     return save_figure(fig, path)
 
 
+def plot_stall_escape(
+    path: str | os.PathLike[str],
+    *,
+    task: str = "navigation-dynamic",
+    seed: int = 0,
+    episodes: int = 100,
+) -> Path:
+    """The first episode (of ``episodes`` from ``seed``) in which DualGF-settle stalls
+    (collision-free, not at the goal) and DualGF+ reaches the goal, both on one picture;
+    DualGF+'s follower steps are marked."""
+    from dualgf.families.navigation import REACH_RADIUS_M
+    from dualgf.planning import plan
+
+    info = get_task(task)
+    runs = {
+        p: plan(task, planner=p, num_episodes=episodes, seed=seed)
+        for p in ("dualgf-settle", "dualgf-plus")
+    }
+
+    def at_goal(r: PlanResult) -> np.ndarray:
+        return np.linalg.norm(r.positions()[-1] - r.goals()[-1], axis=-1) <= REACH_RADIUS_M
+
+    dual, plus = runs["dualgf-settle"], runs["dualgf-plus"]
+    chosen = np.flatnonzero(dual.success & ~at_goal(dual) & plus.success & at_goal(plus))
+    i = int(chosen[0]) if chosen.size else 0
+    fig, ax = plt.subplots(figsize=(5.5, 5.8))
+    draw_scene(ax, family_of(task).one_scene(dual.scenes, i), info)
+    for name, r in runs.items():
+        ax.plot(
+            *r.positions()[:, i].T, "-", color=PLANNER_COLORS.get(name, "gray"), lw=1.6, label=name
+        )
+    follow = (plus.info["modes"][:, i] & 4) > 0
+    ax.scatter(
+        *plus.positions()[1:][follow, i].T, s=9, c="tab:orange", zorder=4, label="DualGF+ following"
+    )
+    ax.set_title(f"{task}, episode seed {seed + i}: DualGF stalls, DualGF+ goes round")
+    ax.legend(loc="lower left", fontsize=7)
+    return save_figure(fig, path)
+
+
 def make_navigation_figures(
     out: str | os.PathLike[str] = "out/figures", *, seed: int = 0
 ) -> list[Path]:
@@ -203,4 +243,5 @@ def make_navigation_figures(
         paths.append(plot_fields(task, out / f"fields-{task}.png", seed=seed))
         paths.append(plot_trajectories(task, out / f"trajectories-{task}.png", seed=seed))
     paths.append(plot_lambda(out / "lambda.png", seed=seed))
+    paths.append(plot_stall_escape(out / "stall-escape.png", seed=seed))
     return paths

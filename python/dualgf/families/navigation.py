@@ -128,9 +128,9 @@ _DUALGF: dict[str, DualGFParams] = {
 #: DualGF+ settings per task (ours: chosen on validation episodes by
 #: ``benches/tune_dualgf_plus.py``; the ablations switch one part off).
 _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
-    "navigation-static": DualGFPlusParams(),
-    "navigation-dynamic": DualGFPlusParams(),
-    "tracking": DualGFPlusParams(),
+    "navigation-static": DualGFPlusParams(safe_clearance=1.0, follow_clearance=1.1),
+    "navigation-dynamic": DualGFPlusParams(safe_clearance=1.2, follow_clearance=1.3),
+    "tracking": DualGFPlusParams(safe_clearance=1.0, follow_clearance=1.6),
 }
 
 

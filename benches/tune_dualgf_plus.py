@@ -1,0 +1,62 @@
+"""Choose DualGF+'s barrier and follower clearances per task on validation episodes.
+
+A grid of ``safe_clearance`` (the barrier's ``d_safe``) × ``follow_clearance`` (the
+follower's ``d_f``), both in units of the fields' noise σ(t), on validation episodes whose
+seeds (from 1,000,000 on) are disjoint from the evaluation seeds (from 0), with the
+shipped fields. For each task it names the pair that maximises ``SR + SR∧reached``: an
+episode should be collision-free and end at its goal (Tracking: reach at least one), and
+SR alone would reward an agent that never moves. The other settings stay at the defaults of
+:class:`dualgf.planners.DualGFPlusParams`; the pairs chosen are the defaults in
+``dualgf/families/navigation.py``.
+
+Run: ``python benches/tune_dualgf_plus.py [--episodes 200]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+
+from dualgf.planners import DualGFPlusParams
+from dualgf.planning import load_shipped_fields, plan
+
+VALIDATION_SEED = 1_000_000
+TASKS = ("navigation-static", "navigation-dynamic", "tracking")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--safe", type=float, nargs="+", default=[0.6, 0.8, 1.0, 1.2, 1.4])
+    parser.add_argument("--follow", type=float, nargs="+", default=[1.1, 1.3, 1.6])
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS))
+    args = parser.parse_args()
+    fields = load_shipped_fields()
+    print("| d_safe | d_f | " + " | ".join(f"{t} SR / SR∧reached / TRS" for t in args.tasks) + " |")
+    print("|---|---|" + "---|" * len(args.tasks))
+    scores: dict[str, list[tuple[float, float, float, float]]] = {t: [] for t in args.tasks}
+    for safe, follow in itertools.product(args.safe, args.follow):
+        if follow <= safe:
+            continue  # the follower must keep outside the barrier's layer
+        params = DualGFPlusParams(safe_clearance=safe, follow_clearance=follow)
+        cells = []
+        for task in args.tasks:
+            s = plan(
+                task,
+                planner="dualgf-plus",
+                fields=fields,
+                params=params,
+                num_episodes=args.episodes,
+                seed=VALIDATION_SEED,
+            ).summary()
+            cells.append(f"{s['sr']:.3f} / {s['sr_reached']:.3f} / {s['trs']:.1f}")
+            scores[task].append((s["sr"], s["sr_reached"], safe, follow))
+        print(f"| {safe} | {follow} | " + " | ".join(cells) + " |", flush=True)
+    print()
+    for task, rows in scores.items():
+        sr, sr_reached, safe, follow = max(rows, key=lambda r: r[0] + r[1])
+        print(f"{task}: d_safe = {safe}, d_f = {follow} (SR {sr:.3f}, SR∧reached {sr_reached:.3f})")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,100 @@
+"""DualGF+: the field-only planner (``crates/dualgf-core/src/dualgf_plus.rs``)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import dualgf
+from dualgf import analytic, errors
+from dualgf.planners import PLUS_ABLATIONS, DualGFParams, DualGFPlusParams
+from dualgf.planning import plan
+from dualgf.scenes import Box, Scene
+
+
+def cup_scene() -> Scene:
+    """A cup open towards the start, the goal behind its bottom: the target pulls the agent
+    into the cup, where sliding along the walls alone ends in a corner (a local minimum)."""
+    return Scene(
+        obstacles=(
+            Box(0.03, 0.0, 0.0, 0.06),
+            Box(-0.01, 0.045, 0.0, 0.03),
+            Box(-0.01, -0.045, 0.0, 0.03),
+            Box(0.1, -0.1, 0.0, 0.02),
+        ),
+        start=(-0.035, 0.002),
+        goal=(0.09, 0.0),
+    )
+
+
+def final_distance(result: dualgf.planning.PlanResult) -> np.ndarray:
+    return np.linalg.norm(result.positions()[-1] - result.goals()[-1], axis=-1)
+
+
+def test_dualgf_plus_gets_out_of_a_cup_that_stalls_dualgf() -> None:
+    scene = cup_scene()
+    stalled = plan(scene, planner="dualgf-settle", fields="exact", task="navigation-static")
+    plus = plan(scene, planner="dualgf-plus", fields="exact", task="navigation-static")
+    no_escape = plan(
+        scene, planner="dualgf-plus-no-escape", fields="exact", task="navigation-static"
+    )
+    assert stalled.success[0] and final_distance(stalled)[0] > 0.05
+    assert no_escape.success[0] and final_distance(no_escape)[0] > 0.05
+    assert plus.success[0] and final_distance(plus)[0] < 0.0125
+    modes = plus.info["modes"]
+    assert modes.shape == (plus.horizon, 1) and modes.dtype == np.uint8
+    assert (modes & 4).any() and (modes & 1).any(), "it followed the box and then settled"
+
+
+def test_shipped_fields_same_seed_same_result_for_every_ablation() -> None:
+    for planner in PLUS_ABLATIONS:
+        a = plan("navigation-dynamic", planner=planner, num_episodes=4, seed=3, horizon=40)
+        b = plan("navigation-dynamic", planner=planner, num_episodes=4, seed=3, horizon=40)
+        assert np.array_equal(a.states, b.states) and np.array_equal(
+            a.info["modes"], b.info["modes"]
+        )
+        assert np.isfinite(a.states).all()
+
+
+def test_fields_that_return_zeros_hold_the_agent_still() -> None:
+    zero = analytic.zero_score
+    r = plan("navigation-static", planner="dualgf-plus", fields=(zero, zero), horizon=30)
+    assert np.array_equal(r.positions()[0], r.positions()[-1])
+    assert np.all(r.actions == 0.0)
+
+
+def test_bad_settings_are_refused() -> None:
+    task = "navigation-static"
+    with pytest.raises(errors.DTypeError, match="DualGFPlusParams"):
+        plan(task, planner="dualgf-plus", params=DualGFParams(1.0, 0.0))
+    with pytest.raises(errors.InvalidInputError, match="escape=False"):
+        plan(task, planner="dualgf-plus-no-escape", params=DualGFPlusParams())
+    with pytest.raises(errors.InvalidInputError, match="stall_window"):
+        DualGFPlusParams(stall_window=0)
+    with pytest.raises(errors.DTypeError, match="safe_clearance"):
+        DualGFPlusParams(safe_clearance="1")  # type: ignore[arg-type]
+    with pytest.raises(errors.DTypeError, match="barrier"):
+        DualGFPlusParams(barrier=1)  # type: ignore[arg-type]
+    # Out-of-range numbers are refused by the core, with the name.
+    for name, value in (("barrier_rate", 2.0), ("safe_clearance", -1.0), ("near_boundary", 0.0)):
+        params = dataclasses.replace(DualGFPlusParams(), **{name: value})
+        with pytest.raises(errors.InvalidInputError, match=name):
+            plan(task, planner="dualgf-plus", params=params, horizon=2)
+    params = dataclasses.replace(DualGFPlusParams(), follow_gain=float("nan"))
+    with pytest.raises(errors.InvalidInputError, match="follow_gain"):
+        plan(task, planner="dualgf-plus", params=params, horizon=2)
+
+
+def test_a_nan_support_field_is_a_field_output_error() -> None:
+    def nan_support(states: np.ndarray) -> np.ndarray:
+        return np.full((len(states), 2), np.nan, dtype=np.float32)
+
+    with pytest.raises(errors.FieldOutputError, match="support"):
+        plan(
+            "navigation-static",
+            planner="dualgf-plus",
+            fields=(analytic.navigation_goal_score, nan_support),
+            horizon=5,
+        )
