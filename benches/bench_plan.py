@@ -48,9 +48,14 @@ def fused_forward_ms(fused, batch: int, repeats: int) -> float:
     return float(np.median(times[5:]) * 1e3)
 
 
-def dualgf_step_ms(fields, batch: int, episodes_seed: int) -> tuple[float, float]:
-    """Median ms per step of a DualGF rollout: (planner incl. callbacks, whole step)."""
-    result = plan("tracking", fields=fields, num_episodes=batch, seed=episodes_seed)
+def dualgf_step_ms(
+    fields, batch: int, episodes_seed: int, planner: str = "dualgf"
+) -> tuple[float, float]:
+    """Median ms per step of a DualGF (or DualGF+) rollout: (planner incl. callbacks, whole
+    step)."""
+    result = plan(
+        "tracking", planner=planner, fields=fields, num_episodes=batch, seed=episodes_seed
+    )
     policy = result.policy_seconds[5:]
     total = policy + result.simulation_seconds[5:]
     return float(np.median(policy) * 1e3), float(np.median(total) * 1e3)
@@ -102,6 +107,21 @@ def main() -> None:
             f"{step1 / bare1:.2f} × bare",
         )
     )
+    plus1, plus_step1 = dualgf_step_ms(fields, 1, 0, planner="dualgf-plus")
+    rows.append(
+        (
+            "DualGF+ planner step (one fused callback, both fields once), B = 1",
+            f"{plus1:.3f} ms",
+            f"{plus1 / pol1:.2f} × DualGF's planner step",
+        )
+    )
+    rows.append(
+        (
+            "DualGF+ whole step (+ simulation), B = 1",
+            f"{plus_step1:.3f} ms",
+            f"{plus_step1 / step1:.2f} × DualGF's whole step",
+        )
+    )
     bare1024 = bare_forwards_ms(target, support, 1024, 20)
     pol1024, step1024 = dualgf_step_ms(fields, 1024, 0)
     rows.append(("two bare TorchScript forwards, B = 1024", f"{bare1024:.3f} ms", ""))
@@ -111,6 +131,14 @@ def main() -> None:
     )
     rows.append(
         ("DualGF planner step, B = 1024", f"{pol1024:.3f} ms", f"{pol1024 / bare1024:.2f} × bare")
+    )
+    plus1024, _ = dualgf_step_ms(fields, 1024, 0, planner="dualgf-plus")
+    rows.append(
+        (
+            "DualGF+ planner step, B = 1024",
+            f"{plus1024:.3f} ms",
+            f"{plus1024 / pol1024:.2f} × DualGF's planner step",
+        )
     )
     rows.append(
         (

@@ -227,7 +227,7 @@ def plot_stall_escape(
         *plus.positions()[1:][follow, i].T, s=9, c="tab:orange", zorder=4, label="DualGF+ following"
     )
     ax.set_title(f"{task}, episode seed {seed + i}: DualGF stalls, DualGF+ goes round")
-    ax.legend(loc="lower left", fontsize=7)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=3, fontsize=7)
     return save_figure(fig, path)
 
 

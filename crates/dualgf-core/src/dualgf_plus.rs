@@ -31,6 +31,8 @@
 //! Everything reads the fields alone: no geometry, no collision model, any state
 //! dimension. Each step evaluates each field once, as DualGF does.
 
+use std::collections::VecDeque;
+
 use nalgebra::{DVectorView, DVectorViewMut};
 
 use crate::dualgf::{DualGfConfig, DualGfState, StepNorm, ZERO_GRADIENT, dual_step};
@@ -221,7 +223,8 @@ pub struct DualGfPlusState {
     pub log_density: Vec<f32>,
     /// What each environment's last step did ([`mode`] flags).
     pub modes: Vec<u8>,
-    history: Vec<Vec<f32>>,
+    /// `L` of the last `W + 1` steps, oldest first (the stall window).
+    history: VecDeque<Vec<f32>>,
     previous: Option<(Vec<f32>, Vec<f32>)>,
     follow: Vec<Option<Follow>>,
 }
@@ -273,7 +276,7 @@ impl DualGfPlusState {
             dual: DualGfState::new(&config.dual, batch),
             log_density: vec![0.0; batch],
             modes: vec![0; batch],
-            history: Vec::new(),
+            history: VecDeque::new(),
             previous: None,
             follow: vec![None; batch],
         }
@@ -304,8 +307,11 @@ impl DualGfPlusState {
                 self.log_density[i] += gain;
             }
         }
-        self.history.push(self.log_density.clone());
-        let t = self.history.len() - 1;
+        let window = config.escape.map_or(0, |e| e.window);
+        if self.history.len() > window {
+            self.history.pop_front();
+        }
+        self.history.push_back(self.log_density.clone());
         let mut normal = vec![0.0; da];
         let mut dir = vec![0.0; da];
         let v_max = config.dual.v_max;
@@ -328,7 +334,7 @@ impl DualGfPlusState {
             let target_norm = gt.iter().map(|g| g * g).sum::<f32>().sqrt();
             if let Some(escape) = config.escape {
                 self.leave_or_turn(i, escape, gt, &normal);
-                self.detect_stall(i, t, escape, clearance, target_norm, gt, &normal, config);
+                self.detect_stall(i, escape, clearance, target_norm, gt, &normal, config);
             }
             match &mut self.follow[i] {
                 Some(follow) => {
@@ -370,7 +376,6 @@ impl DualGfPlusState {
     fn detect_stall(
         &mut self,
         i: usize,
-        t: usize,
         escape: Escape,
         clearance: f32,
         target_norm: f32,
@@ -378,10 +383,14 @@ impl DualGfPlusState {
         normal: &[f32],
         config: &DualGfPlusConfig,
     ) {
-        if self.follow[i].is_some() || t < escape.window || target_norm <= ZERO_GRADIENT {
+        // The window is full once W steps have been taken since the start.
+        if self.follow[i].is_some()
+            || self.history.len() <= escape.window
+            || target_norm <= ZERO_GRADIENT
+        {
             return;
         }
-        let progress = self.log_density[i] - self.history[t - escape.window][i];
+        let progress = self.log_density[i] - self.history[0][i];
         let straight = target_norm * config.step_length * escape.window as f32;
         let near = clearance < escape.near_boundary * config.noise_std;
         if progress < escape.min_progress * straight && near {
