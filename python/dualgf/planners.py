@@ -7,7 +7,7 @@ this implementation where the paper is silent, with the reason.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 from dualgf.errors import DTypeError, InvalidInputError
 
@@ -42,6 +42,25 @@ PLANNERS: tuple[str, ...] = (
 LambdaRule = Literal["adaptive", "fixed", "zero"]
 
 
+#: The λ settings DualGF and DualGF+ share.
+_LAMBDA_SETTINGS = ("lambda0", "c_prime", "mu_lambda", "lambda_grad_clip")
+
+
+def _check_fields(params: Any, *, numbers: tuple[str, ...], flags: tuple[str, ...]) -> None:
+    """Types of a settings dataclass: ``numbers`` are int or float (not bool), ``flags``
+    bool, and ``rule`` one of λ's rules."""
+    for name in numbers:
+        value = getattr(params, name)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise DTypeError(f"{name} must be a number, got {value!r}")
+    for name in flags:
+        if not isinstance(getattr(params, name), bool):
+            raise DTypeError(f"{name} must be a bool, got {getattr(params, name)!r}")
+    rule = params.rule
+    if rule not in ("adaptive", "fixed", "zero"):
+        raise InvalidInputError(f"rule must be 'adaptive', 'fixed' or 'zero', got {rule!r}")
+
+
 @dataclass(frozen=True)
 class DualGFParams:
     """The DualGF planner (Eq. 12).
@@ -72,18 +91,9 @@ class DualGFParams:
     settle: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("lambda0", "c_prime", "mu_lambda", "lambda_grad_clip"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise DTypeError(f"{name} must be a number, got {value!r}")
-        if not isinstance(self.settle, bool):
-            raise DTypeError(f"settle must be a bool, got {self.settle!r}")
+        _check_fields(self, numbers=_LAMBDA_SETTINGS, flags=("settle",))
         if self.step_norm not in ("l2", "inf"):
             raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {self.step_norm!r}")
-        if self.rule not in ("adaptive", "fixed", "zero"):
-            raise InvalidInputError(
-                f"rule must be 'adaptive', 'fixed' or 'zero', got {self.rule!r}"
-            )
 
 
 #: Each DualGF+ planner and the parts it switches off (an ablation per part).
@@ -147,11 +157,8 @@ class DualGFPlusParams:
     settle: bool = True
 
     def __post_init__(self) -> None:
-        for name in (
-            "lambda0",
-            "c_prime",
-            "mu_lambda",
-            "lambda_grad_clip",
+        numbers = (
+            *_LAMBDA_SETTINGS,
             "safe_clearance",
             "barrier_rate",
             "stall_progress",
@@ -159,21 +166,12 @@ class DualGFPlusParams:
             "follow_clearance",
             "follow_gain",
             "exit_margin",
-        ):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise DTypeError(f"{name} must be a number, got {value!r}")
+        )
+        _check_fields(self, numbers=numbers, flags=("barrier", "escape", "settle"))
         for name in ("stall_window", "follow_timeout"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise InvalidInputError(f"{name} must be a positive int, got {value!r}")
-        for name in ("barrier", "escape", "settle"):
-            if not isinstance(getattr(self, name), bool):
-                raise DTypeError(f"{name} must be a bool, got {getattr(self, name)!r}")
-        if self.rule not in ("adaptive", "fixed", "zero"):
-            raise InvalidInputError(
-                f"rule must be 'adaptive', 'fixed' or 'zero', got {self.rule!r}"
-            )
 
 
 @dataclass(frozen=True)

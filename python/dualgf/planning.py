@@ -215,12 +215,17 @@ def _settle(params: DualGFParams | DualGFPlusParams, info: TaskInfo) -> tuple[fl
 
 
 def _prepared_fields(
-    fields: Sequence[FieldLike] | None, info: TaskInfo, num_envs: int, details: dict[str, Any]
+    fields: Sequence[FieldLike] | None,
+    info: TaskInfo,
+    num_envs: int,
+    details: dict[str, Any],
+    *,
+    fuse: bool = True,
 ) -> tuple[Any, Any, Any]:
-    """``(target, support, fused)``: the fields resolved, fused into one call when they can
-    be (else ``fused`` is ``None``), warmed up, and described in ``details``."""
+    """``(target, support, fused)``: the fields resolved, fused into one call when ``fuse``
+    and they can be (else ``fused`` is ``None``), warmed up, and described in ``details``."""
     target, support = _fields(fields, info)
-    fused = _fused(target, support)
+    fused = _fused(target, support) if fuse else None
     for f in (target, support) if fused is None else (fused,):
         if hasattr(f, "warm_up"):
             f.warm_up(num_envs)
@@ -375,16 +380,9 @@ def plan(
             )
         if planner == "dualgf-settle" and not params.settle:
             raise InvalidInputError("planner 'dualgf-settle' needs params with settle=True")
-        target, support = _fields(fields, info)
-        fused = _fused(target, support) if params.rule != "zero" else None
-        for f in (target, support) if fused is None else (fused,):
-            if hasattr(f, "warm_up"):
-                f.warm_up(env.num_envs)
-        details["fields"] = {
-            k: getattr(f, "metadata", repr(f))
-            for k, f in (("target", target), ("support", support))
-        }
-        details["fused_fields"] = fused is not None
+        target, support, fused = _prepared_fields(
+            fields, info, env.num_envs, details, fuse=params.rule != "zero"
+        )
         with field_threads(env.num_envs):
             record = _core.run_dualgf_rollout(
                 env,

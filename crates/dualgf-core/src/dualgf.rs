@@ -208,7 +208,12 @@ pub fn dual_step_with(
 /// The [`Settle`] step: writes the velocity of Tweedie's displacement `σ² g_tar` into
 /// `action` and returns `true` when that velocity is within `v_max` (in the step norm);
 /// otherwise leaves `action` alone and returns `false`.
-fn settle_step(g_tar: &[f32], settle: Settle, config: &DualGfConfig, action: &mut [f32]) -> bool {
+pub(crate) fn settle_step(
+    g_tar: &[f32],
+    settle: Settle,
+    config: &DualGfConfig,
+    action: &mut [f32],
+) -> bool {
     let gain = settle.noise_var * settle.velocity_per_unit;
     let speed = match config.step_norm {
         StepNorm::Euclidean => gain * g_tar.iter().map(|g| g * g).sum::<f32>().sqrt(),

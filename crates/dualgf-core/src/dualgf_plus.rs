@@ -35,7 +35,7 @@ use std::collections::VecDeque;
 
 use nalgebra::{DVectorView, DVectorViewMut};
 
-use crate::dualgf::{DualGfConfig, DualGfState, StepNorm, ZERO_GRADIENT, dual_step};
+use crate::dualgf::{DualGfConfig, DualGfState, StepNorm, ZERO_GRADIENT, dual_step, settle_step};
 
 /// The barrier's settings: the step never enters the layer `d̂ < d_safe` faster than the
 /// rate `α` allows.
@@ -148,28 +148,32 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
 /// vanishes, the part of the coordinate axis most orthogonal to `n` (a fixed rule, so runs
 /// repeat). Returns `false` only if `n` spans everything (dimension 1).
 fn unit_tangent(v: &[f32], n: &[f32], out: &mut [f32]) -> bool {
-    let project = |v: &[f32], out: &mut [f32]| {
-        let along = dot(v, n);
-        for ((o, x), m) in out.iter_mut().zip(v).zip(n) {
-            *o = x - along * m;
-        }
-        let norm = out.iter().map(|o| o * o).sum::<f32>().sqrt();
-        if norm > 1e-6 {
-            out.iter_mut().for_each(|o| *o /= norm);
-            true
-        } else {
-            false
-        }
-    };
-    if project(v, out) {
+    out.copy_from_slice(v);
+    if project_to_unit_tangent(n, out) {
         return true;
     }
     let axis = (0..n.len())
         .min_by(|&i, &j| n[i].abs().total_cmp(&n[j].abs()))
         .unwrap_or(0);
-    let mut e = vec![0.0; n.len()];
-    e[axis] = 1.0;
-    project(&e, out)
+    out.fill(0.0);
+    out[axis] = 1.0;
+    project_to_unit_tangent(n, out)
+}
+
+/// Removes from `v` its part along the unit vector `n` and normalises it, in place;
+/// `false` (and `v` left unnormalised) when nothing is left.
+fn project_to_unit_tangent(n: &[f32], v: &mut [f32]) -> bool {
+    let along = dot(v, n);
+    for (x, m) in v.iter_mut().zip(n) {
+        *x -= along * m;
+    }
+    let norm = v.iter().map(|x| x * x).sum::<f32>().sqrt();
+    if norm > 1e-6 {
+        v.iter_mut().for_each(|x| *x /= norm);
+        true
+    } else {
+        false
+    }
 }
 
 /// The barrier (step 6): returns whether it changed the unit direction `dir`.
@@ -178,6 +182,7 @@ fn apply_barrier(
     clearance: f32,
     normal: &[f32],
     config: &DualGfPlusConfig,
+    tangent: &mut [f32],
     dir: &mut [f32],
 ) -> bool {
     let s = config.noise_std;
@@ -188,14 +193,13 @@ fn apply_barrier(
         return false;
     }
     let c = bound.clamp(-1.0, 1.0);
-    let mut tangent = vec![0.0; dir.len()];
-    let has_tangent = unit_tangent(dir, normal, &mut tangent);
+    let has_tangent = unit_tangent(dir, normal, tangent);
     let share = if has_tangent {
         (1.0 - c * c).max(0.0).sqrt()
     } else {
         0.0
     };
-    for ((d, t), n) in dir.iter_mut().zip(&tangent).zip(normal) {
+    for ((d, t), n) in dir.iter_mut().zip(tangent.iter()).zip(normal) {
         *d = share * t + c * n;
     }
     true
@@ -308,12 +312,15 @@ impl DualGfPlusState {
             }
         }
         let window = config.escape.map_or(0, |e| e.window);
-        if self.history.len() > window {
-            self.history.pop_front();
-        }
-        self.history.push_back(self.log_density.clone());
-        let mut normal = vec![0.0; da];
-        let mut dir = vec![0.0; da];
+        let mut current = if self.history.len() > window {
+            self.history.pop_front().expect("a full window")
+        } else {
+            Vec::with_capacity(b)
+        };
+        current.clone_from(&self.log_density);
+        self.history.push_back(current);
+        // Scratch vectors of one environment, reused across the batch.
+        let (mut normal, mut dir, mut tangent) = (vec![0.0; da], vec![0.0; da], vec![0.0; da]);
         let v_max = config.dual.v_max;
         for i in 0..b {
             let r = i * da..(i + 1) * da;
@@ -321,15 +328,12 @@ impl DualGfPlusState {
             let action = &mut actions[r.clone()];
             self.modes[i] = 0;
             let clearance = boundary_estimate(gs, config.noise_std, &mut normal);
-            if let Some(settle) = config.dual.settle {
-                let gain = settle.noise_var * settle.velocity_per_unit;
-                let speed = gain * gt.iter().map(|g| g * g).sum::<f32>().sqrt();
-                if speed.is_finite() && speed <= v_max {
-                    action.iter_mut().zip(gt).for_each(|(a, g)| *a = gain * g);
-                    self.follow[i] = None;
-                    self.modes[i] = mode::SETTLE;
-                    continue;
-                }
+            if let Some(settle) = config.dual.settle
+                && settle_step(gt, settle, &config.dual, action)
+            {
+                self.follow[i] = None;
+                self.modes[i] = mode::SETTLE;
+                continue;
             }
             let target_norm = gt.iter().map(|g| g * g).sum::<f32>().sqrt();
             if let Some(escape) = config.escape {
@@ -339,7 +343,6 @@ impl DualGfPlusState {
             match &mut self.follow[i] {
                 Some(follow) => {
                     let escape = config.escape.expect("following needs the escape settings");
-                    let mut tangent = vec![0.0; da];
                     unit_tangent(&follow.direction, &normal, &mut tangent);
                     let c = (escape.follow_gain
                         * (escape.follow_clearance * config.noise_std - clearance)
@@ -358,7 +361,7 @@ impl DualGfPlusState {
             }
             if let Some(barrier) = config.barrier
                 && dir.iter().any(|d| *d != 0.0)
-                && apply_barrier(barrier, clearance, &normal, config, &mut dir)
+                && apply_barrier(barrier, clearance, &normal, config, &mut tangent, &mut dir)
             {
                 self.modes[i] |= mode::BARRIER;
             }
@@ -369,7 +372,11 @@ impl DualGfPlusState {
             a.copy_from(&DVectorView::from_slice(&dir, da));
             a.scale_mut(v_max);
         }
-        self.previous = Some((g_tar.to_vec(), agent.to_vec()));
+        let (g_prev, x_prev) = self.previous.get_or_insert_with(Default::default);
+        g_prev.clear();
+        g_prev.extend_from_slice(g_tar);
+        x_prev.clear();
+        x_prev.extend_from_slice(agent);
     }
 
     #[allow(clippy::too_many_arguments)]
