@@ -73,6 +73,8 @@ def test_bad_settings_are_refused() -> None:
         plan(task, planner="dualgf-plus-no-escape", params=DualGFPlusParams())
     with pytest.raises(errors.InvalidInputError, match="stall_window"):
         DualGFPlusParams(stall_window=0)
+    with pytest.raises(errors.InvalidInputError, match="follow_timeout"):
+        DualGFPlusParams(follow_timeout=2**70)
     with pytest.raises(errors.DTypeError, match="safe_clearance"):
         DualGFPlusParams(safe_clearance="1")  # type: ignore[arg-type]
     with pytest.raises(errors.DTypeError, match="barrier"):

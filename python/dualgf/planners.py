@@ -170,8 +170,8 @@ class DualGFPlusParams:
         _check_fields(self, numbers=numbers, flags=("barrier", "escape", "settle"))
         for name in ("stall_window", "follow_timeout"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise InvalidInputError(f"{name} must be a positive int, got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 2**31:
+                raise InvalidInputError(f"{name} must be an int in [1, 2**31], got {value!r}")
 
 
 @dataclass(frozen=True)
