@@ -1,6 +1,6 @@
-"""Planner timings: the DualGF step through the Rust callback path against its two bare
-TorchScript forwards (the fields on the threads ``plan`` gives them, ``dualgf/threads.py``),
-the fused call, per-env-step cost when batched, the physics, and PRM query times.
+"""Planner timings: the DualGF step with the fields as TorchScript callbacks (the fields on
+the threads ``plan`` gives them, ``dualgf/threads.py``) and with the native evaluator,
+against the bare forwards; per-env-step cost when batched, the physics, and PRM query times.
 
 Run: ``python benches/bench_plan.py`` (after ``pip install .``). Prints a Markdown table.
 """
@@ -48,13 +48,30 @@ def fused_forward_ms(fused, batch: int, repeats: int) -> float:
     return float(np.median(times[5:]) * 1e3)
 
 
+def native_forward_ms(native, batch: int, repeats: int) -> float:
+    """Median ms of the native evaluator (both fields, Rust) on a (batch, d) array, called
+    from Python (so it includes one call's conversion)."""
+    x = dualgf.sample_initial_states("tracking", batch, seed=0).states
+    times = []
+    for _ in range(repeats + 5):
+        start = time.perf_counter()
+        native(x)
+        times.append(time.perf_counter() - start)
+    return float(np.median(times[5:]) * 1e3)
+
+
 def dualgf_step_ms(
-    fields, batch: int, episodes_seed: int, planner: str = "dualgf"
+    fields,
+    batch: int,
+    *,
+    task: str = "tracking",
+    planner: str = "dualgf",
+    backend: str = "torchscript",
 ) -> tuple[float, float]:
-    """Median ms per step of a DualGF (or DualGF+) rollout: (planner incl. callbacks, whole
-    step)."""
+    """Median ms per step of a DualGF (or DualGF+) rollout: (planner incl. the fields,
+    whole step)."""
     result = plan(
-        "tracking", planner=planner, fields=fields, num_episodes=batch, seed=episodes_seed
+        task, planner=planner, fields=fields, num_episodes=batch, seed=0, field_backend=backend
     )
     policy = result.policy_seconds[5:]
     total = policy + result.simulation_seconds[5:]
@@ -73,88 +90,84 @@ def main() -> None:
         f.warm_up(1024)
 
     from dualgf.fields.fused import FusedFields
+    from dualgf.fields.native import native_fields
 
     fused = FusedFields(target, support)
+    native = native_fields(target, support)
+    assert native is not None, "the shipped fields have a native evaluator"
     # Wrapped in lambdas, the two fields are called one after the other (two callbacks).
     separate = (lambda s: target(s), lambda s: support(s))
     rows = []
+
+    def row(name: str, ms: float, note: str = "", unit: str = "ms") -> None:
+        value = f"{ms:.3f} ms" if unit == "ms" else f"{ms * 1e3:.2f} µs"
+        rows.append((name, value, note))
+
+    # --- B = 1 -------------------------------------------------------------------
     bare1 = bare_forwards_ms(target, support, 1, args.repeats)
-    pol1, step1 = dualgf_step_ms(fields, 1, 0)
-    rows.append(("two bare TorchScript forwards, B = 1", f"{bare1:.3f} ms", ""))
+    row("two bare TorchScript forwards, B = 1", bare1)
     fused1 = fused_forward_ms(fused, 1, args.repeats)
-    rows.append(
-        ("one fused call (both fields), B = 1", f"{fused1:.3f} ms", f"{fused1 / bare1:.2f} × bare")
+    row("one fused TorchScript call (both fields), B = 1", fused1, f"{fused1 / bare1:.2f} × bare")
+    native1 = native_forward_ms(native, 1, args.repeats)
+    row("native evaluator (both fields, Rust), B = 1", native1, f"1/{bare1 / native1:.1f} of bare")
+    sep1, _ = dualgf_step_ms(separate, 1)
+    row("DualGF planner step, two callbacks, B = 1", sep1, f"{sep1 / bare1:.2f} × bare")
+    pol1, step1 = dualgf_step_ms(fields, 1)
+    row(
+        "DualGF planner step, one fused TorchScript callback, B = 1",
+        pol1,
+        f"{pol1 / bare1:.2f} × bare",
     )
-    sep1, _ = dualgf_step_ms(separate, 1, 0)
-    rows.append(
-        (
-            "DualGF planner step, two callbacks, B = 1",
-            f"{sep1:.3f} ms",
-            f"{sep1 / bare1:.2f} × bare",
-        )
+    npol1, nstep1 = dualgf_step_ms(fields, 1, backend="native")
+    row(
+        "DualGF planner step, native fields, B = 1", npol1, f"1/{pol1 / npol1:.1f} of TorchScript's"
     )
-    rows.append(
-        (
-            "DualGF planner step (one fused callback + λ), B = 1",
-            f"{pol1:.3f} ms",
-            f"{pol1 / bare1:.2f} × bare",
-        )
+    row("DualGF whole step (+ simulation), TorchScript, B = 1", step1)
+    row(
+        "DualGF whole step (+ simulation), native, B = 1",
+        nstep1,
+        f"1/{step1 / nstep1:.1f} of TorchScript's",
     )
-    rows.append(
-        (
-            "DualGF whole step (+ simulation), B = 1",
-            f"{step1:.3f} ms",
-            f"{step1 / bare1:.2f} × bare",
-        )
-    )
-    plus1, plus_step1 = dualgf_step_ms(fields, 1, 0, planner="dualgf-plus")
-    rows.append(
-        (
-            "DualGF+ planner step (one fused callback, both fields once), B = 1",
-            f"{plus1:.3f} ms",
-            f"{plus1 / pol1:.2f} × DualGF's planner step",
-        )
-    )
-    rows.append(
-        (
-            "DualGF+ whole step (+ simulation), B = 1",
-            f"{plus_step1:.3f} ms",
-            f"{plus_step1 / step1:.2f} × DualGF's whole step",
-        )
-    )
+    plus1, plus_step1 = dualgf_step_ms(fields, 1, planner="dualgf-plus", backend="native")
+    row("DualGF+ planner step, native, B = 1", plus1, f"{plus1 / npol1:.2f} × DualGF's")
+    row("DualGF+ whole step, native, B = 1", plus_step1, f"{plus_step1 / nstep1:.2f} × DualGF's")
+    _, nav_step1 = dualgf_step_ms(fields, 1, task="navigation-dynamic", backend="native")
+    row("DualGF whole step, native, Navigation (dynamic), B = 1", nav_step1)
+
+    # --- B = 1024 ----------------------------------------------------------------
     bare1024 = bare_forwards_ms(target, support, 1024, 20)
-    pol1024, step1024 = dualgf_step_ms(fields, 1024, 0)
-    rows.append(("two bare TorchScript forwards, B = 1024", f"{bare1024:.3f} ms", ""))
+    row("two bare TorchScript forwards, B = 1024", bare1024)
     fused1024 = fused_forward_ms(fused, 1024, 20)
-    rows.append(
-        ("one fused call, B = 1024", f"{fused1024:.3f} ms", f"{fused1024 / bare1024:.2f} × bare")
+    row("one fused TorchScript call, B = 1024", fused1024, f"{fused1024 / bare1024:.2f} × bare")
+    native1024 = native_forward_ms(native, 1024, 20)
+    row("native evaluator, B = 1024", native1024, f"1/{fused1024 / native1024:.1f} of fused")
+    pol1024, step1024 = dualgf_step_ms(fields, 1024)
+    row("DualGF planner step, TorchScript, B = 1024", pol1024, f"{pol1024 / fused1024:.2f} × fused")
+    npol1024, nstep1024 = dualgf_step_ms(fields, 1024, backend="native")
+    row("DualGF planner step, native, B = 1024", npol1024, f"{npol1024 / native1024:.2f} × native")
+    plus1024, _ = dualgf_step_ms(fields, 1024, planner="dualgf-plus", backend="native")
+    row("DualGF+ planner step, native, B = 1024", plus1024, f"{plus1024 / npol1024:.2f} × DualGF's")
+    row(
+        "physics step, B = 1 / B = 1024 per env",
+        0.0,
+        f"{(nstep1 - npol1) * 1e3:.1f} / {(nstep1024 - npol1024) / 1024 * 1e3:.2f} µs",
     )
-    rows.append(
-        ("DualGF planner step, B = 1024", f"{pol1024:.3f} ms", f"{pol1024 / bare1024:.2f} × bare")
+    row(
+        "DualGF whole step, TorchScript, B = 1024, per env-step",
+        step1024 / 1024,
+        f"{step1024 / fused1024:.2f} × the fused TorchScript forward alone",
+        unit="us",
     )
-    plus1024, _ = dualgf_step_ms(fields, 1024, 0, planner="dualgf-plus")
-    rows.append(
-        (
-            "DualGF+ planner step, B = 1024",
-            f"{plus1024:.3f} ms",
-            f"{plus1024 / pol1024:.2f} × DualGF's planner step",
-        )
+    row(
+        "DualGF whole step, native, B = 1024, per env-step",
+        nstep1024 / 1024,
+        f"{nstep1024 / native1024:.2f} × the native forward alone; "
+        f"{nstep1024 / fused1024:.2f} × the fused TorchScript forward alone",
+        unit="us",
     )
-    rows.append(
-        (
-            "physics step, B = 1 / B = 1024 per env",
-            f"{(step1 - pol1) * 1e3:.1f} / {(step1024 - pol1024) / 1024 * 1e3:.2f} µs",
-            "",
-        )
-    )
-    rows.append(
-        (
-            "DualGF whole step, B = 1024, per env-step",
-            f"{step1024 / 1024 * 1e3:.2f} µs",
-            f"1/{step1 / (step1024 / 1024):.0f} of B = 1; "
-            f"{step1024 / fused1024:.2f} × the fused forward alone",
-        )
-    )
+
+    # --- PRM -----------------------------------------------------------------------
+    whole = {"navigation-dynamic": nav_step1, "tracking": nstep1}
     for n in (500, 2000):
         for task in ("navigation-dynamic", "tracking"):
             r = plan(
@@ -171,7 +184,8 @@ def main() -> None:
                 (
                     f"PRM {n} samples, {task}",
                     f"{per_query:.2f} ms per query",
-                    f"{per_step:.3f} ms per step ({np.mean(p['plans']):.1f} plans per episode)",
+                    f"{per_step:.3f} ms per step ({np.mean(p['plans']):.1f} plans per episode); "
+                    f"{per_step / whole[task]:.1f} × DualGF's native whole step",
                 )
             )
     print(
@@ -185,6 +199,8 @@ def main() -> None:
     print("| measurement | time | note |")
     print("|---|---|---|")
     for name, value, note in rows:
+        if value == "0.000 ms":
+            value, note = note, ""
         print(f"| {name} | {value} | {note} |")
 
 

@@ -1,5 +1,5 @@
-//! Per-step latency of DualGF, with the shipped TorchScript fields called through the same
-//! callback path as `dualgf.plan`, against PRM (its planning time per episode, re-planning
+//! Per-step latency of DualGF, with the shipped fields called through the same paths as
+//! `dualgf.plan` (one fused TorchScript callback; the native evaluator), against PRM (its planning time per episode, re-planning
 //! in Tracking included, divided by the steps, as the paper's Table 2 counts it).
 //!
 //! Both are timed as whole environment steps (planner + physics) over full episodes.
@@ -15,6 +15,7 @@ use std::time::{Duration, Instant};
 use _core::planning::PyFields;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use dualgf_core::baselines::{PrmConfig, PrmPlanner, PrmPlannerConfig};
+use dualgf_core::networks::NativeFields;
 use dualgf_core::{DualGfConfig, LambdaRule, StepNorm, run_dualgf, run_policies};
 use dualgf_sim::navigation::{NavigationConfig, NavigationEnv, NavigationTask};
 use dualgf_sim::{Environment, VecEnv};
@@ -27,8 +28,9 @@ fn env(task: NavigationTask, seed: u64) -> VecEnv<NavigationEnv> {
     VecEnv::new(vec![NavigationEnv::new(cfg, task, seed).unwrap()]).unwrap()
 }
 
-/// The shipped fields and the task's DualGF settings, from the Python package.
-fn load_fields(task: NavigationTask) -> PyResult<(PyFields, DualGfConfig)> {
+/// The shipped fields (as a TorchScript callback and natively) and the task's DualGF
+/// settings, from the Python package.
+fn load_fields(task: NavigationTask) -> PyResult<(PyFields, NativeFields, DualGfConfig)> {
     Python::initialize();
     Python::attach(|py| {
         let planning = py.import("dualgf.planning")?;
@@ -42,6 +44,14 @@ fn load_fields(task: NavigationTask) -> PyResult<(PyFields, DualGfConfig)> {
             .call1((&target, &support))?;
         py.import("torch")?.call_method1("set_num_threads", (1,))?;
         fused.call_method1("warm_up", (1,))?;
+        let native = py
+            .import("dualgf.fields.native")?
+            .call_method1("native_fields", (&target, &support))?;
+        let native = native
+            .cast::<_core::networks::NativeFields>()
+            .map_err(PyErr::from)?
+            .get()
+            .core();
         let params = planners.call_method1("default_params", ("dualgf", task.name()))?;
         let nav = NavigationConfig::default();
         let config = DualGfConfig {
@@ -54,7 +64,7 @@ fn load_fields(task: NavigationTask) -> PyResult<(PyFields, DualGfConfig)> {
             step_norm: StepNorm::Euclidean,
             settle: None,
         };
-        Ok((PyFields::fused(fused.unbind(), 24, 2), config))
+        Ok((PyFields::fused(fused.unbind(), 24, 2), native, config))
     })
 }
 
@@ -81,13 +91,23 @@ fn dualgf_step(c: &mut Criterion) {
                     task.name()
                 );
             }
-            Ok((mut fields, config)) => {
+            Ok((mut fields, mut native, config)) => {
                 group.bench_function(BenchmarkId::new("dualgf", task.name()), |b| {
                     b.iter_custom(|iters| {
                         per_step(iters, horizon, |seed| {
                             let mut e = env(task, seed);
                             let start = Instant::now();
                             black_box(run_dualgf(&mut e, &mut fields, &config, horizon).unwrap());
+                            start.elapsed()
+                        })
+                    })
+                });
+                group.bench_function(BenchmarkId::new("dualgf-native", task.name()), |b| {
+                    b.iter_custom(|iters| {
+                        per_step(iters, horizon, |seed| {
+                            let mut e = env(task, seed);
+                            let start = Instant::now();
+                            black_box(run_dualgf(&mut e, &mut native, &config, horizon).unwrap());
                             start.elapsed()
                         })
                     })

@@ -6,6 +6,7 @@
 
 use dualgf_core::PlanError;
 use dualgf_core::baselines::ConfigError;
+use dualgf_core::networks::NetworkError;
 use dualgf_sim::SimError;
 use pyo3::prelude::*;
 
@@ -18,6 +19,7 @@ pyo3::import_exception!(dualgf.errors, SamplingError);
 pyo3::import_exception!(dualgf.errors, InvalidSceneError);
 pyo3::import_exception!(dualgf.errors, FieldOutputError);
 pyo3::import_exception!(dualgf.errors, UnsupportedError);
+pyo3::import_exception!(dualgf.errors, FieldFileError);
 
 /// A core error on its way to Python (a newtype, for the orphan rule).
 pub struct CoreError(pub PyErr);
@@ -62,6 +64,12 @@ impl From<SimError> for CoreError {
 impl From<ConfigError> for CoreError {
     fn from(e: ConfigError) -> Self {
         CoreError(InvalidInputError::new_err(e.to_string()))
+    }
+}
+
+impl From<NetworkError> for CoreError {
+    fn from(e: NetworkError) -> Self {
+        CoreError(FieldFileError::new_err(e.to_string()))
     }
 }
 

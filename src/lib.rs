@@ -10,6 +10,7 @@ mod arrays;
 mod env;
 mod errors;
 mod exact;
+pub mod networks;
 pub mod planning;
 
 /// The compiled core of dualgf.
@@ -19,5 +20,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     env::register(m)?;
     planning::register(m)?;
     exact::register(m)?;
+    networks::register(m)?;
     Ok(())
 }

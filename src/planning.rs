@@ -5,6 +5,7 @@ use dualgf_core::baselines::{
     PrmPlanner, PrmPlannerConfig,
 };
 use dualgf_core::metrics::EpisodeMetrics;
+use dualgf_core::networks::NativeFields as CoreNativeFields;
 use dualgf_core::{
     Barrier, DualGfConfig, DualGfPlusConfig, EnvPolicy, Escape, FieldPair, LambdaRule,
     RolloutRecord, Settle, StepNorm, run_dualgf, run_dualgf_plus, run_policies, run_targf_orca,
@@ -19,6 +20,7 @@ use pyo3::types::PyDict;
 use crate::arrays::{f32_array, to_numpy};
 use crate::env::VecEnv;
 use crate::errors::{CoreResult, FieldOutputError, invalid_input, unsupported};
+use crate::networks::NativeFields;
 
 /// Registers this module's functions.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -223,7 +225,7 @@ fn run_dualgf_rollout<'py>(
         step_norm,
         settle,
     )?;
-    let mut fields = py_fields(&env, target, support, fused);
+    let mut fields = py_fields(py, &env, target, support, fused)?;
     let inner = &mut env.inner;
     let record =
         py.detach(|| with_family_env!(inner, e, F => run_dualgf(e, &mut fields, &config, steps)))?;
@@ -297,7 +299,7 @@ fn run_dualgf_plus_rollout<'py>(
             },
         ),
     };
-    let mut fields = py_fields(&env, target, support, fused);
+    let mut fields = py_fields(py, &env, target, support, fused)?;
     let inner = &mut env.inner;
     let record = py.detach(
         || with_family_env!(inner, e, F => run_dualgf_plus(e, &mut fields, &config, steps)),
@@ -332,14 +334,69 @@ fn dual_config(
     })
 }
 
-/// The fields of a rollout on `env`: two callables, or one fused (`target` returns both).
-fn py_fields(env: &VecEnv, target: Py<PyAny>, support: Py<PyAny>, fused: bool) -> PyFields {
+/// The fields of a rollout: Python callables, or the native networks of a
+/// [`NativeFields`] passed as the fused callable (evaluated without the GIL).
+pub enum Fields {
+    /// Callables, called back once per step.
+    Python(PyFields),
+    /// Native networks.
+    Native(CoreNativeFields),
+}
+
+impl FieldPair for Fields {
+    type Error = PyErr;
+
+    fn evaluate(
+        &mut self,
+        states: &[f32],
+        batch: usize,
+        target: &mut [f32],
+        support: Option<&mut [f32]>,
+    ) -> PyResult<()> {
+        match self {
+            Fields::Python(fields) => fields.evaluate(states, batch, target, support),
+            Fields::Native(fields) => {
+                let Ok(()) = fields.evaluate(states, batch, target, support);
+                Ok(())
+            }
+        }
+    }
+}
+
+/// The fields of a rollout on `env`: two callables, or one fused (`target` returns both;
+/// a [`NativeFields`] is evaluated natively).
+fn py_fields(
+    py: Python<'_>,
+    env: &VecEnv,
+    target: Py<PyAny>,
+    support: Py<PyAny>,
+    fused: bool,
+) -> CoreResult<Fields> {
     let layout = env.inner.layout();
     if fused {
-        PyFields::fused(target, layout.dim(), layout.agent_dim())
-    } else {
-        PyFields::new(target, support, layout.dim(), layout.agent_dim())
+        if let Ok(native) = target.bind(py).cast::<NativeFields>() {
+            let native = native.get();
+            if native.target.dim() != layout.dim() {
+                return Err(invalid_input(format!(
+                    "the native fields read states of width {}, the environment's are {}",
+                    native.target.dim(),
+                    layout.dim()
+                )));
+            }
+            return Ok(Fields::Native(native.core()));
+        }
+        return Ok(Fields::Python(PyFields::fused(
+            target,
+            layout.dim(),
+            layout.agent_dim(),
+        )));
     }
+    Ok(Fields::Python(PyFields::new(
+        target,
+        support,
+        layout.dim(),
+        layout.agent_dim(),
+    )))
 }
 
 /// The Navigation batch of `env`, or an error naming the planner that needs it.

@@ -472,11 +472,11 @@ def test_fused_fields_agree_with_the_separate_ones_and_plan_the_same() -> None:
     assert both.shape == (len(states), 4) and both.dtype == np.float32
     assert np.abs(both[:, :2] - target(states)).max() <= 1e-5
     assert np.abs(both[:, 2:] - support(states)).max() <= 1e-5
-    a = dualgf.plan("navigation-static", num_episodes=8, seed=0)
+    a = dualgf.plan("navigation-static", num_episodes=8, seed=0, field_backend="torchscript")
     b = dualgf.plan(
         "navigation-static", fields=(lambda s: target(s), lambda s: support(s)), num_episodes=8
     )
-    assert a.info["fused_fields"] and not b.info["fused_fields"]
+    assert a.info["field_backend"] == "torchscript" and b.info["field_backend"] == "callbacks"
     assert np.array_equal(a.states, b.states)
     with pytest.raises(DTypeError):
         fused(states.astype(np.float64))

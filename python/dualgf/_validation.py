@@ -17,6 +17,20 @@ from dualgf.layout import StateLayout
 
 _MAX_SEED = 2**64 - 1
 
+#: How the planner evaluates a pair of loaded fields (``plan(..., field_backend=...)``):
+#: ``"auto"`` natively when the core knows both networks (the shipped Navigation and
+#: Tracking fields), else one fused TorchScript call; ``"native"`` natively or an error;
+#: ``"torchscript"`` always the fused TorchScript call.
+FIELD_BACKENDS: tuple[str, ...] = ("auto", "native", "torchscript")
+
+
+def check_field_backend(backend: object) -> str:
+    """One of :data:`FIELD_BACKENDS`."""
+    if not isinstance(backend, str) or backend not in FIELD_BACKENDS:
+        choices = ", ".join(map(repr, FIELD_BACKENDS))
+        raise InvalidInputError(f"field_backend must be one of {choices}, got {backend!r}")
+    return backend
+
 
 def check_seed(seed: object, name: str = "seed") -> int:
     """A seed must be a non-negative integer below 2**64 (bools are refused)."""

@@ -101,6 +101,7 @@ def _plan(args: argparse.Namespace) -> None:
         num_episodes=args.episodes,
         seed=args.seed,
         horizon=args.horizon,
+        field_backend=args.field_backend,
     )
     from dualgf.families import family_of
 
@@ -142,6 +143,7 @@ def _eval(args: argparse.Namespace) -> None:
         progress=not args.quiet,
         step_norm=args.step_norm,
         references=not args.no_references,
+        field_backend=args.field_backend,
     )
     print(report.markdown_path.read_text())
     print(f"wrote {report.markdown_path} and {report.csv_path}")
@@ -152,6 +154,16 @@ def _figures(args: argparse.Namespace) -> None:
 
     for path in make_figures(args.out, seed=args.seed):
         print(f"wrote {path}")
+
+
+#: ``--field-backend``, shared by ``plan`` and ``eval`` (dualgf.planning.FIELD_BACKENDS).
+_BACKEND_FLAG = ("--field-backend",)
+_BACKEND_OPTIONS: dict[str, object] = {
+    "choices": ["auto", "native", "torchscript"],
+    "default": "auto",
+    "help": "how loaded fields are evaluated: natively in Rust where the core knows the "
+    "network (auto), or as one TorchScript call per step",
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -191,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--target", default=None, help="target field file (default: shipped)")
     plan.add_argument("--support", default=None, help="support field file (default: shipped)")
     plan.add_argument("--out", default=None, help="PNG of the fields and episode 0")
+    plan.add_argument(*_BACKEND_FLAG, **_BACKEND_OPTIONS)
     plan.set_defaults(run=_plan)
 
     from dualgf.evaluation import DEFAULT_SEEDS
@@ -212,6 +225,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="leave out the reference rows (exact fields, Oracle)",
     )
+    ev.add_argument(*_BACKEND_FLAG, **_BACKEND_OPTIONS)
     ev.set_defaults(run=_eval)
 
     figs = sub.add_parser("figures", help="fields, trajectories of all planners, λ traces")

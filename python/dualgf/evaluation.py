@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from dualgf._validation import check_count, check_seed
+from dualgf._validation import check_count, check_field_backend, check_seed
 from dualgf.errors import DTypeError, InvalidInputError
 from dualgf.families import FAMILIES, family_of
 from dualgf.planners import PLANNERS, DualGFParams, default_params
@@ -135,12 +135,20 @@ def _params(planner: str, task: str, step_norm: str | None) -> Any:
     return params
 
 
-def _settings(planner: str, task: str, fields: Any, step_norm: str | None = None) -> dict[str, Any]:
-    """What a run depends on besides its seed: planner settings and the fields' training."""
+def _settings(
+    planner: str,
+    task: str,
+    fields: Any,
+    step_norm: str | None = None,
+    field_backend: str = "auto",
+) -> dict[str, Any]:
+    """What a run depends on besides its seed: planner settings, the fields' training and
+    how they are evaluated."""
     if planner in family_of(task).references:
         return {"reference": planner, **family_of(task).reference_settings(planner, task)}
     settings: dict[str, Any] = {"params": repr(_params(planner, task, step_norm))}
     if fields is not None:
+        settings["field_backend"] = field_backend
         # The whole training record (examples' hash, settings, losses, time), so that a
         # field retrained on the same examples with other settings is a new field.
         settings["fields"] = [
@@ -180,6 +188,7 @@ def evaluate(
     progress: bool = True,
     step_norm: str | None = None,
     references: bool = True,
+    field_backend: str = "auto",
 ) -> EvalReport:
     """Runs every planner on every task for every seed and writes the tables.
 
@@ -188,10 +197,11 @@ def evaluate(
     ``step_norm`` (``"l2"`` or ``"inf"``) overrides the DualGF planners' controller (see
     :class:`dualgf.planners.DualGFParams`); by default each family's setting is used.
     ``references`` adds each family's reference rows (Navigation: DualGF with exact fields;
-    Ball Rearrangement: the Oracle).
+    Ball Rearrangement: the Oracle). ``field_backend`` is :func:`dualgf.plan`'s.
     """
     if step_norm not in (None, "l2", "inf"):
         raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {step_norm!r}")
+    field_backend = check_field_backend(field_backend)
     tasks = _check_names(tasks, TASKS, "tasks")
     planners = _check_names(planners, PLANNERS, "planners")
     if isinstance(seeds, str | int) or not isinstance(seeds, Sequence) or not seeds:
@@ -230,7 +240,7 @@ def evaluate(
         path = out / "runs" / f"{run_key(task, planner, seed)}.json"
         uses_fields = planner.startswith("dualgf") or planner == "targf-orca"
         fields = fields_of(task) if uses_fields else None
-        settings = _settings(planner, task, fields, step_norm)
+        settings = _settings(planner, task, fields, step_norm, field_backend)
         run = _load_run(path, episodes, steps, settings) if resume and path.exists() else None
         if run is None and planner in family_of(task).references:
             start = time.perf_counter()
@@ -251,6 +261,7 @@ def evaluate(
                 num_episodes=episodes,
                 seed=seed,
                 horizon=steps,
+                field_backend=field_backend,
             )
             summary = result.summary()
             summary.pop("episodes", None)

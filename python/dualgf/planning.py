@@ -12,8 +12,8 @@ from typing import Any
 import numpy as np
 
 from dualgf import _core
-from dualgf._validation import check_count, check_seed
-from dualgf.errors import DTypeError, FieldFileError, InvalidInputError
+from dualgf._validation import FIELD_BACKENDS, check_count, check_field_backend, check_seed
+from dualgf.errors import DTypeError, FieldFileError, InvalidInputError, UnsupportedError
 from dualgf.families import FAMILIES, family_of, get_family
 from dualgf.layout import StateLayout
 from dualgf.planners import (
@@ -29,7 +29,7 @@ from dualgf.planners import (
 from dualgf.tasks import TaskInfo, get_task
 from dualgf.threads import field_threads
 
-__all__ = ["PlanResult", "load_shipped_fields", "plan"]
+__all__ = ["FIELD_BACKENDS", "PlanResult", "load_shipped_fields", "plan"]
 
 FieldLike = Any  # a ScoreField, a path to a field file, or any callable states -> gradients
 
@@ -181,26 +181,41 @@ def _fields(fields: Sequence[FieldLike] | None, info: TaskInfo) -> tuple[Any, An
     return _resolve_field(target, "target", info), _resolve_field(support, "support", info)
 
 
-#: The last fused pair: ``(target, support, fused)``. One entry, so memory stays flat
-#: however many fields a process loads; a repeated plan with the same fields reuses it.
-_LAST_FUSED: list[tuple[Any, Any, Any]] = []
+#: The last fused pair: ``(target, support, backend, fused)``. One entry, so memory stays
+#: flat however many fields a process loads; a repeated plan with the same fields reuses it.
+_LAST_FUSED: list[tuple[Any, Any, str, Any]] = []
 
 
-def _fused(target: Any, support: Any) -> Any:
-    """Both shipped (or loaded) fields as one TorchScript call, when both are
-    :class:`dualgf.fields.ScoreField` of one layout; else ``None`` (two callbacks)."""
+def _fused(target: Any, support: Any, backend: str = "auto") -> Any:
+    """Both loaded fields as one evaluator when both are :class:`dualgf.fields.ScoreField`
+    of one layout: the core's native networks (``backend`` ``"auto"`` or ``"native"``, for
+    networks it knows) or one TorchScript call; else ``None`` (two callbacks)."""
     from dualgf.fields import ScoreField
     from dualgf.fields.fused import FusedFields
+    from dualgf.fields.native import native_fields
 
     if not (isinstance(target, ScoreField) and isinstance(support, ScoreField)):
+        if backend == "native":
+            raise UnsupportedError(
+                "field_backend='native' needs two loaded field files (ScoreFields), "
+                f"got {type(target).__name__} and {type(support).__name__}"
+            )
         return None
-    if _LAST_FUSED and _LAST_FUSED[0][0] is target and _LAST_FUSED[0][1] is support:
-        return _LAST_FUSED[0][2]
-    try:
-        fused = FusedFields(target, support)
-    except FieldFileError:
-        return None
-    _LAST_FUSED[:] = [(target, support, fused)]
+    if _LAST_FUSED and _LAST_FUSED[0][:3] == (target, support, backend):
+        return _LAST_FUSED[0][3]
+    fused = native_fields(target, support) if backend != "torchscript" else None
+    if fused is None and backend == "native":
+        raise UnsupportedError(
+            "the core has no native evaluator for these networks ("
+            + " / ".join(repr(getattr(f.module, "original_name", "?")) for f in (target, support))
+            + "); use field_backend='auto' or 'torchscript'"
+        )
+    if fused is None:
+        try:
+            fused = FusedFields(target, support)
+        except FieldFileError:
+            return None
+    _LAST_FUSED[:] = [(target, support, backend, fused)]
     return fused
 
 
@@ -221,11 +236,13 @@ def _prepared_fields(
     details: dict[str, Any],
     *,
     fuse: bool = True,
+    backend: str = "auto",
 ) -> tuple[Any, Any, Any]:
-    """``(target, support, fused)``: the fields resolved, fused into one call when ``fuse``
-    and they can be (else ``fused`` is ``None``), warmed up, and described in ``details``."""
+    """``(target, support, fused)``: the fields resolved, fused into one evaluator (native
+    or TorchScript, see :data:`FIELD_BACKENDS`) when ``fuse`` and they can be (else
+    ``fused`` is ``None``), warmed up, and described in ``details``."""
     target, support = _fields(fields, info)
-    fused = _fused(target, support) if fuse else None
+    fused = _fused(target, support, backend) if fuse else None
     for f in (target, support) if fused is None else (fused,):
         if hasattr(f, "warm_up"):
             f.warm_up(num_envs)
@@ -233,6 +250,13 @@ def _prepared_fields(
         k: getattr(f, "metadata", repr(f)) for k, f in (("target", target), ("support", support))
     }
     details["fused_fields"] = fused is not None
+    details["field_backend"] = (
+        "callbacks"
+        if fused is None
+        else "native"
+        if isinstance(fused, _core.NativeFields)
+        else "torchscript"
+    )
     return target, support, fused
 
 
@@ -243,11 +267,12 @@ def _run_dualgf_plus(
     fields: Sequence[FieldLike] | None,
     steps: int,
     details: dict[str, Any],
+    backend: str = "auto",
 ) -> dict[str, Any]:
     """DualGF+ in the core; ``details["modes"]`` gets what each step did."""
     from dualgf.fields.sde import FIELD_T, marginal_std
 
-    target, support, fused = _prepared_fields(fields, info, env.num_envs, details)
+    target, support, fused = _prepared_fields(fields, info, env.num_envs, details, backend=backend)
     barrier = (float(params.safe_clearance), float(params.barrier_rate)) if params.barrier else None
     escape = (
         (
@@ -317,6 +342,7 @@ def plan(
     horizon: int | None = None,
     num_episodes: int = 1,
     seed: int = 0,
+    field_backend: str = "auto",
 ) -> PlanResult:
     """Plans episodes with one planner, batched over episodes.
 
@@ -336,6 +362,11 @@ def plan(
         horizon: steps per episode (default: the task's).
         num_episodes: episodes when ``scene`` is a task name or a single scene.
         seed: base seed of the episodes.
+        field_backend: how loaded fields are evaluated (:data:`FIELD_BACKENDS`): ``"auto"``
+            runs networks the core knows (the shipped Navigation and Tracking fields) in
+            Rust inside the loop and any other in one TorchScript call per step;
+            ``"native"`` insists on the former, ``"torchscript"`` on the latter. The two
+            agree to float32 rounding (:mod:`dualgf.fields.native`).
 
     Returns:
         A :class:`PlanResult`.
@@ -346,6 +377,7 @@ def plan(
         )
     num_episodes = check_count(num_episodes, "num_episodes")
     seed = check_seed(seed)
+    field_backend = check_field_backend(field_backend)
     env, info = _make_env(scene, task, num_episodes, seed)
     get_family(info.family).check_planner(planner)
     steps = info.horizon if horizon is None else check_count(horizon, "horizon")
@@ -363,7 +395,7 @@ def plan(
         off = PLUS_ABLATIONS[planner]
         if off is not None and getattr(params, off):
             raise InvalidInputError(f"planner {planner!r} needs params with {off}=False")
-        record = _run_dualgf_plus(env, info, params, fields, steps, details)
+        record = _run_dualgf_plus(env, info, params, fields, steps, details, field_backend)
     elif planner.startswith("dualgf"):
         if not isinstance(params, DualGFParams):
             raise DTypeError(f"planner {planner!r} takes DualGFParams, got {type(params).__name__}")
@@ -381,7 +413,7 @@ def plan(
         if planner == "dualgf-settle" and not params.settle:
             raise InvalidInputError("planner 'dualgf-settle' needs params with settle=True")
         target, support, fused = _prepared_fields(
-            fields, info, env.num_envs, details, fuse=params.rule != "zero"
+            fields, info, env.num_envs, details, fuse=params.rule != "zero", backend=field_backend
         )
         with field_threads(env.num_envs):
             record = _core.run_dualgf_rollout(

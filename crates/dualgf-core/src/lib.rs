@@ -15,6 +15,7 @@ pub mod dualgf_plus;
 pub mod error;
 pub mod field;
 pub mod metrics;
+pub mod networks;
 pub mod policies;
 pub mod rollout;
 pub mod targf_orca;

@@ -1,0 +1,166 @@
+//! A [`FieldPair`] of two native networks.
+
+use std::convert::Infallible;
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use super::NetworkError;
+use super::navigation::{NavigationMlp, Scratch};
+use crate::field::FieldPair;
+
+/// Batches up to this size run on the calling thread; larger ones are split over rayon's
+/// pool (the rows are independent, and each is computed the same way in either case).
+const SERIAL_ROWS: usize = 64;
+/// Rows per parallel task.
+const TASK_ROWS: usize = 64;
+
+/// The target and support networks, evaluated natively. Cheap to clone: the weights are
+/// shared, the scratch is per instance.
+#[derive(Debug, Clone)]
+pub struct NativeFields {
+    target: Arc<NavigationMlp>,
+    support: Arc<NavigationMlp>,
+    scratch: Scratch,
+}
+
+impl NativeFields {
+    /// The pair; both must read the same state width and return the same agent part.
+    pub fn new(
+        target: Arc<NavigationMlp>,
+        support: Arc<NavigationMlp>,
+    ) -> Result<Self, NetworkError> {
+        if target.dim() != support.dim() || target.agent_dim() != support.agent_dim() {
+            return Err(NetworkError::Invalid(format!(
+                "the target and support networks read different states: d = {} / {}, d_a = {} / {}",
+                target.dim(),
+                support.dim(),
+                target.agent_dim(),
+                support.agent_dim()
+            )));
+        }
+        Ok(NativeFields {
+            target,
+            support,
+            scratch: Scratch::default(),
+        })
+    }
+
+    /// The state width d.
+    pub fn dim(&self) -> usize {
+        self.target.dim()
+    }
+
+    /// The agent part's width d_a.
+    pub fn agent_dim(&self) -> usize {
+        self.target.agent_dim()
+    }
+
+    fn run(
+        net: &NavigationMlp,
+        states: &[f32],
+        batch: usize,
+        out: &mut [f32],
+        scratch: &mut Scratch,
+    ) {
+        if batch <= SERIAL_ROWS {
+            net.evaluate(states, batch, out, scratch);
+            return;
+        }
+        let (d, da) = (net.dim(), net.agent_dim());
+        states[..batch * d]
+            .par_chunks(TASK_ROWS * d)
+            .zip(out[..batch * da].par_chunks_mut(TASK_ROWS * da))
+            .for_each_init(Scratch::default, |scratch, (s, o)| {
+                net.evaluate(s, s.len() / d, o, scratch);
+            });
+    }
+}
+
+impl FieldPair for NativeFields {
+    type Error = Infallible;
+
+    fn evaluate(
+        &mut self,
+        states: &[f32],
+        batch: usize,
+        target: &mut [f32],
+        support: Option<&mut [f32]>,
+    ) -> Result<(), Infallible> {
+        Self::run(&self.target, states, batch, target, &mut self.scratch);
+        if let Some(support) = support {
+            Self::run(&self.support, states, batch, support, &mut self.scratch);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::networks::{NavigationMlpSpec, Parameters};
+
+    /// An agent-only network (no goal, no obstacles) of width `hidden` on `da` entries.
+    fn net(hidden: usize, da: usize) -> Arc<NavigationMlp> {
+        let spec = NavigationMlpSpec {
+            agent_dim: da,
+            goal_dim: 0,
+            num_obstacles: 0,
+            obstacle_dim: 0,
+            goal_relative: false,
+            obstacle_frame: false,
+            t: 0.01,
+            sigma: 25.0,
+            std_eps: 1e-7,
+        };
+        let mut p = Parameters::new();
+        let mut add = |name: &str, shape: Vec<usize>| {
+            let n = shape.iter().product::<usize>();
+            let values = (0..n).map(|k| ((k % 13) as f32 - 6.0) * 0.05).collect();
+            p.insert(name, shape, values).unwrap();
+        };
+        add("time_embed.0.W", vec![2]);
+        add("time_embed.1.weight", vec![4, 4]);
+        add("time_embed.1.bias", vec![4]);
+        add("agent_encoder.0.weight", vec![hidden, da]);
+        add("agent_encoder.0.bias", vec![hidden]);
+        add("agent_encoder.2.weight", vec![hidden, hidden]);
+        add("agent_encoder.2.bias", vec![hidden]);
+        add("fusion.0.weight", vec![hidden, hidden + 4]);
+        add("fusion.0.bias", vec![hidden]);
+        add("fusion.2.weight", vec![hidden, hidden]);
+        add("fusion.2.bias", vec![hidden]);
+        add("fusion.4.weight", vec![da, hidden]);
+        add("fusion.4.bias", vec![da]);
+        Arc::new(NavigationMlp::new(spec, &p).unwrap())
+    }
+
+    #[test]
+    fn the_parallel_path_gives_the_serial_bits() {
+        let mut fields = NativeFields::new(net(16, 2), net(32, 2)).unwrap();
+        let batch = 3 * TASK_ROWS + 5;
+        let states: Vec<f32> = (0..batch * 2)
+            .map(|k| (k % 17) as f32 * 0.1 - 0.8)
+            .collect();
+        let (mut t, mut s) = (vec![0.0; batch * 2], vec![0.0; batch * 2]);
+        fields
+            .evaluate(&states, batch, &mut t, Some(&mut s))
+            .unwrap();
+        for row in [0, TASK_ROWS, batch - 1] {
+            let (mut t1, mut s1) = ([0.0; 2], [0.0; 2]);
+            fields
+                .evaluate(&states[2 * row..2 * row + 2], 1, &mut t1, Some(&mut s1))
+                .unwrap();
+            assert_eq!(t1, [t[2 * row], t[2 * row + 1]]);
+            assert_eq!(s1, [s[2 * row], s[2 * row + 1]]);
+        }
+    }
+
+    #[test]
+    fn a_pair_must_read_the_same_states() {
+        let err = NativeFields::new(net(16, 2), net(16, 3)).unwrap_err();
+        assert!(err.to_string().contains("different states"), "{err}");
+        let pair = NativeFields::new(net(16, 3), net(8, 3)).unwrap();
+        assert_eq!((pair.dim(), pair.agent_dim()), (3, 3));
+    }
+}

@@ -1,0 +1,479 @@
+//! `NavigationScoreNet` (python/dualgf/fields/networks.py) evaluated natively.
+//!
+//! The same computation, in the same order of layers, read top to bottom:
+//!
+//! ```text
+//! f_t   = SiLU(Linear(sin, cos(2π t W)))                 constant at the planner's t
+//! f_a   = MLP_a(s_a)
+//! f_g   = MLP_g([g, g − s_a])                             target network only
+//! h_i   = MLP_o([o_i, s_a − p_i, |s_a − p_i|, R_iᵀ(s_a − p_i), f_t])   per obstacle
+//! Φ     = MLP_f([f_a, f_t, f_g, Σ_i h_i, max_i h_i]) / (σ(t) + ε)
+//! ```
+//!
+//! Because t is fixed, `f_t` is computed once and its columns of the two layers that read
+//! it are folded into their biases ([`Dense::with_inputs_fixed`]).
+
+use super::dense::{Dense, silu_in_place};
+use super::{NetworkError, Parameters};
+
+/// Rows evaluated together: large enough to reuse each weight load across rows, small
+/// enough for the scratch to stay in L1/L2.
+const ROWS_PER_CHUNK: usize = 16;
+
+/// The architecture's settings (the TorchScript module's constants).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NavigationMlpSpec {
+    /// d_a, the agent part's width (the leading entries of the state).
+    pub agent_dim: usize,
+    /// d_g, the goal's width after the agent (0: no goal).
+    pub goal_dim: usize,
+    /// N, the number of obstacle blocks after the goal.
+    pub num_obstacles: usize,
+    /// w, the width of one obstacle block (its position first).
+    pub obstacle_dim: usize,
+    /// The goal encoder reads `[g, g − s_a]` (the goal has the agent's width).
+    pub goal_relative: bool,
+    /// The obstacle encoder also reads the agent in the obstacle's frame (`sin, cos` yaw
+    /// after its position).
+    pub obstacle_frame: bool,
+    /// The noise level t the field is read at.
+    pub t: f32,
+    /// σ of the VE-SDE.
+    pub sigma: f32,
+    /// Added to σ(t) before dividing the output by it.
+    pub std_eps: f32,
+}
+
+impl NavigationMlpSpec {
+    /// The state width `d_a + d_g + N·w`.
+    pub fn dim(&self) -> usize {
+        self.agent_dim + self.goal_dim + self.num_obstacles * self.obstacle_dim
+    }
+
+    fn obstacle_features(&self) -> usize {
+        self.obstacle_dim + self.agent_dim + 1 + if self.obstacle_frame { 2 } else { 0 }
+    }
+}
+
+/// A two- or three-layer SiLU MLP (no activation after the last layer).
+#[derive(Debug, Clone)]
+struct Mlp {
+    layers: Vec<Dense>,
+}
+
+impl Mlp {
+    fn load(
+        params: &Parameters,
+        prefix: &str,
+        shapes: &[(usize, usize)],
+    ) -> Result<Self, NetworkError> {
+        let layers = shapes
+            .iter()
+            .enumerate()
+            .map(|(i, &(outputs, inputs))| {
+                // nn.Sequential(Linear, SiLU, Linear, ...): linear layers at even indices.
+                let name = format!("{prefix}.{}", 2 * i);
+                let w = params.get(&format!("{name}.weight"), &[outputs, inputs])?;
+                let b = params.get(&format!("{name}.bias"), &[outputs])?;
+                Ok(Dense::from_torch(w, b, outputs, inputs))
+            })
+            .collect::<Result<_, NetworkError>>()?;
+        Ok(Mlp { layers })
+    }
+
+    /// `x` (`rows × inputs`) through every layer into `out`; `a`, `b` are scratch.
+    fn forward(&self, x: &[f32], rows: usize, out: &mut [f32], a: &mut Vec<f32>, b: &mut Vec<f32>) {
+        let last = self.layers.len() - 1;
+        for (i, layer) in self.layers.iter().enumerate() {
+            let input: &[f32] = if i == 0 { x } else { a };
+            if i == last {
+                layer.forward(input, rows, out);
+            } else {
+                grow(b, rows * layer.outputs());
+                layer.forward(input, rows, b);
+                silu_in_place(&mut b[..rows * layer.outputs()]);
+                std::mem::swap(a, b);
+            }
+        }
+    }
+}
+
+fn grow(v: &mut Vec<f32>, len: usize) {
+    if v.len() < len {
+        v.resize(len, 0.0);
+    }
+}
+
+/// Reusable buffers for [`NavigationMlp::evaluate`]; one per thread.
+#[derive(Debug, Default, Clone)]
+pub struct Scratch {
+    agent_in: Vec<f32>,
+    goal_in: Vec<f32>,
+    obstacle_in: Vec<f32>,
+    obstacle_out: Vec<f32>,
+    fused: Vec<f32>,
+    feature: Vec<f32>,
+    a: Vec<f32>,
+    b: Vec<f32>,
+}
+
+/// The network, ready to evaluate: `states (B × d) → ∇_{s_a} log p_t (B × d_a)`.
+#[derive(Debug, Clone)]
+pub struct NavigationMlp {
+    spec: NavigationMlpSpec,
+    hidden: usize,
+    agent: Mlp,
+    goal: Option<Mlp>,
+    obstacle: Option<Mlp>,
+    fusion: Mlp,
+    /// σ(t) + ε, the output's divisor.
+    divisor: f32,
+}
+
+impl NavigationMlp {
+    /// The network of `spec` from its PyTorch parameters (`state_dict` names).
+    pub fn new(spec: NavigationMlpSpec, params: &Parameters) -> Result<Self, NetworkError> {
+        let invalid = |m: String| Err(NetworkError::Invalid(m));
+        if spec.agent_dim == 0 {
+            return invalid("agent_dim must be at least 1".into());
+        }
+        if spec.goal_relative && spec.goal_dim != spec.agent_dim {
+            return invalid(format!(
+                "a relative goal needs goal_dim == agent_dim, got {} and {}",
+                spec.goal_dim, spec.agent_dim
+            ));
+        }
+        if spec.num_obstacles > 0 && spec.obstacle_dim < spec.agent_dim {
+            return invalid(format!(
+                "obstacle_dim ({}) must be >= agent_dim ({})",
+                spec.obstacle_dim, spec.agent_dim
+            ));
+        }
+        if spec.obstacle_frame && (spec.agent_dim != 2 || spec.obstacle_dim < 4) {
+            return invalid("the obstacle frame needs agent_dim 2 and obstacle_dim >= 4".into());
+        }
+        if !(spec.t.is_finite() && spec.t > 0.0 && spec.sigma.is_finite() && spec.sigma > 1.0) {
+            return invalid(format!(
+                "need t > 0 and sigma > 1, got t = {}, sigma = {}",
+                spec.t, spec.sigma
+            ));
+        }
+        let [hidden, first_in] = params
+            .shape("agent_encoder.0.weight")?
+            .try_into()
+            .map_err(|_| NetworkError::Invalid("agent_encoder.0.weight must be a matrix".into()))?;
+        if first_in != spec.agent_dim {
+            return Err(NetworkError::Shape {
+                name: "agent_encoder.0.weight".into(),
+                expected: vec![hidden, spec.agent_dim],
+                got: vec![hidden, first_in],
+            });
+        }
+        let fourier = 2 * params.shape("time_embed.0.W")?.iter().product::<usize>();
+        let f_t = time_features(&spec, params, fourier)?;
+        let (h, da) = (hidden, spec.agent_dim);
+
+        let agent = Mlp::load(params, "agent_encoder", &[(h, da), (h, h)])?;
+        let goal = if params.contains("goal_encoder.0.weight") {
+            let goal_in = if spec.goal_relative {
+                2 * spec.goal_dim
+            } else {
+                spec.goal_dim
+            };
+            Some(Mlp::load(params, "goal_encoder", &[(h, goal_in), (h, h)])?)
+        } else {
+            None
+        };
+        let obstacle = if spec.num_obstacles > 0 {
+            let features = spec.obstacle_features();
+            let mut mlp = Mlp::load(
+                params,
+                "obstacle_encoder",
+                &[(h, features + fourier), (h, h), (h, h)],
+            )?;
+            mlp.layers[0] = mlp.layers[0].with_inputs_fixed(features, &f_t);
+            Some(mlp)
+        } else {
+            None
+        };
+        let fused =
+            h + fourier + goal.as_ref().map_or(0, |_| h) + obstacle.as_ref().map_or(0, |_| 2 * h);
+        let mut fusion = Mlp::load(params, "fusion", &[(h, fused), (h, h), (da, h)])?;
+        // Fusion input order (networks.py): [f_a, f_t, f_g?, Σh, max h].
+        fusion.layers[0] = fusion.layers[0].with_inputs_fixed(h, &f_t);
+
+        let log_sigma = f64::from(spec.sigma).ln();
+        let std = ((2.0 * log_sigma * f64::from(spec.t)).exp_m1() / (2.0 * log_sigma)).sqrt();
+        let divisor = std as f32 + spec.std_eps;
+        Ok(NavigationMlp {
+            spec,
+            hidden,
+            agent,
+            goal,
+            obstacle,
+            fusion,
+            divisor,
+        })
+    }
+
+    /// The settings.
+    pub fn spec(&self) -> &NavigationMlpSpec {
+        &self.spec
+    }
+
+    /// The state width d.
+    pub fn dim(&self) -> usize {
+        self.spec.dim()
+    }
+
+    /// The output width d_a.
+    pub fn agent_dim(&self) -> usize {
+        self.spec.agent_dim
+    }
+
+    /// Evaluates `batch` rows of `states` (`batch × d`) into `out` (`batch × d_a`).
+    pub fn evaluate(&self, states: &[f32], batch: usize, out: &mut [f32], scratch: &mut Scratch) {
+        let (d, da) = (self.dim(), self.spec.agent_dim);
+        for (s, o) in states[..batch * d]
+            .chunks(ROWS_PER_CHUNK * d)
+            .zip(out[..batch * da].chunks_mut(ROWS_PER_CHUNK * da))
+        {
+            self.evaluate_chunk(s, s.len() / d, o, scratch);
+        }
+    }
+
+    fn evaluate_chunk(&self, states: &[f32], rows: usize, out: &mut [f32], sc: &mut Scratch) {
+        let sp = &self.spec;
+        let (d, da, h) = (sp.dim(), sp.agent_dim, self.hidden);
+        let width =
+            h * (1 + usize::from(self.goal.is_some()) + 2 * usize::from(self.obstacle.is_some()));
+        grow(&mut sc.fused, rows * width);
+        grow(&mut sc.feature, rows * h);
+        let Scratch {
+            agent_in,
+            goal_in,
+            obstacle_in,
+            obstacle_out,
+            fused,
+            feature,
+            a,
+            b,
+        } = sc;
+
+        // Each feature lands in its columns of `fused`, row by row.
+        let mut column = 0;
+        let mut place = |feature: &[f32], width_of: usize, fused: &mut [f32]| {
+            for r in 0..rows {
+                fused[r * width + column..][..width_of]
+                    .copy_from_slice(&feature[r * width_of..][..width_of]);
+            }
+            column += width_of;
+        };
+
+        // f_a.
+        agent_in.clear();
+        states
+            .chunks_exact(d)
+            .for_each(|s| agent_in.extend_from_slice(&s[..da]));
+        self.agent.forward(agent_in, rows, feature, a, b);
+        place(feature, h, fused);
+
+        // f_g: [g, g − s_a] or g.
+        if let Some(goal) = &self.goal {
+            let dg = sp.goal_dim;
+            let per = if sp.goal_relative { 2 * dg } else { dg };
+            goal_in.clear();
+            for s in states.chunks_exact(d) {
+                let (agent, g) = (&s[..da], &s[da..da + dg]);
+                goal_in.extend_from_slice(g);
+                if sp.goal_relative {
+                    goal_in.extend(g.iter().zip(agent.iter()).map(|(g, a)| g - a));
+                }
+            }
+            debug_assert_eq!(goal_in.len(), rows * per);
+            goal.forward(goal_in, rows, feature, a, b);
+            place(feature, h, fused);
+        }
+
+        // h_i per obstacle, pooled by sum and max.
+        if let Some(obstacle) = &self.obstacle {
+            let (n, w) = (sp.num_obstacles, sp.obstacle_dim);
+            let start = da + sp.goal_dim;
+            obstacle_in.clear();
+            for s in states.chunks_exact(d) {
+                let agent = &s[..da];
+                for o in s[start..start + n * w].chunks_exact(w) {
+                    obstacle_in.extend_from_slice(o);
+                    let rel_start = obstacle_in.len();
+                    obstacle_in.extend(agent.iter().zip(&o[..da]).map(|(a, p)| a - p));
+                    let rel = &obstacle_in[rel_start..];
+                    let norm = rel.iter().map(|r| r * r).sum::<f32>().sqrt();
+                    let (rx, ry) = (rel[0], rel.get(1).copied().unwrap_or(0.0));
+                    obstacle_in.push(norm);
+                    if sp.obstacle_frame {
+                        let (sin, cos) = (o[2], o[3]);
+                        obstacle_in.push(cos * rx + sin * ry);
+                        obstacle_in.push(cos * ry - sin * rx);
+                    }
+                }
+            }
+            grow(obstacle_out, rows * n * h);
+            obstacle.forward(obstacle_in, rows * n, obstacle_out, a, b);
+            for pooled_max in [false, true] {
+                for r in 0..rows {
+                    let dest = &mut feature[r * h..][..h];
+                    dest.copy_from_slice(&obstacle_out[r * n * h..][..h]);
+                    for i in 1..n {
+                        let hi = &obstacle_out[(r * n + i) * h..][..h];
+                        for (acc, v) in dest.iter_mut().zip(hi) {
+                            *acc = if pooled_max { acc.max(*v) } else { *acc + v };
+                        }
+                    }
+                }
+                place(feature, h, fused);
+            }
+        }
+
+        self.fusion.forward(fused, rows, out, a, b);
+        out[..rows * da].iter_mut().for_each(|v| *v /= self.divisor);
+    }
+}
+
+/// `f_t = SiLU(Linear([sin(2π t W), cos(2π t W)]))`, in the f32 operations of the module.
+fn time_features(
+    spec: &NavigationMlpSpec,
+    params: &Parameters,
+    fourier: usize,
+) -> Result<Vec<f32>, NetworkError> {
+    let w = params.get("time_embed.0.W", &[fourier / 2])?;
+    let angle: Vec<f32> = w
+        .iter()
+        .map(|w| spec.t * w * (2.0 * std::f32::consts::PI))
+        .collect();
+    let features: Vec<f32> = angle
+        .iter()
+        .map(|a| a.sin())
+        .chain(angle.iter().map(|a| a.cos()))
+        .collect();
+    let linear = Dense::from_torch(
+        params.get("time_embed.1.weight", &[fourier, fourier])?,
+        params.get("time_embed.1.bias", &[fourier])?,
+        fourier,
+        fourier,
+    );
+    let mut f_t = vec![0.0; fourier];
+    linear.forward(&features, 1, &mut f_t);
+    silu_in_place(&mut f_t);
+    Ok(f_t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec() -> NavigationMlpSpec {
+        NavigationMlpSpec {
+            agent_dim: 2,
+            goal_dim: 2,
+            num_obstacles: 3,
+            obstacle_dim: 5,
+            goal_relative: true,
+            obstacle_frame: true,
+            t: 0.01,
+            sigma: 25.0,
+            std_eps: 1e-7,
+        }
+    }
+
+    /// Parameters of the right shapes with deterministic values of ±0.2.
+    fn params(spec: &NavigationMlpSpec, hidden: usize, fourier: usize) -> Parameters {
+        let mut state = 7u32;
+        let mut values = |n: usize| -> Vec<f32> {
+            (0..n)
+                .map(|_| {
+                    state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                    ((state >> 8) as f32 / (1 << 24) as f32 - 0.5) * 0.4
+                })
+                .collect()
+        };
+        let mut p = Parameters::new();
+        let mut linear = |p: &mut Parameters, name: &str, o: usize, i: usize| {
+            p.insert(format!("{name}.weight"), vec![o, i], values(o * i))
+                .unwrap();
+            p.insert(format!("{name}.bias"), vec![o], values(o))
+                .unwrap();
+        };
+        let h = hidden;
+        linear(&mut p, "time_embed.1", fourier, fourier);
+        linear(&mut p, "agent_encoder.0", h, spec.agent_dim);
+        linear(&mut p, "agent_encoder.2", h, h);
+        linear(&mut p, "goal_encoder.0", h, 2 * spec.goal_dim);
+        linear(&mut p, "goal_encoder.2", h, h);
+        linear(
+            &mut p,
+            "obstacle_encoder.0",
+            h,
+            spec.obstacle_features() + fourier,
+        );
+        linear(&mut p, "obstacle_encoder.2", h, h);
+        linear(&mut p, "obstacle_encoder.4", h, h);
+        linear(&mut p, "fusion.0", h, 4 * h + fourier);
+        linear(&mut p, "fusion.2", h, h);
+        linear(&mut p, "fusion.4", spec.agent_dim, h);
+        let w: Vec<f32> = (0..fourier / 2).map(|k| k as f32 * 3.0 - 20.0).collect();
+        p.insert("time_embed.0.W", vec![fourier / 2], w).unwrap();
+        p
+    }
+
+    #[test]
+    fn a_row_gives_the_same_bits_alone_and_in_any_batch() {
+        let spec = spec();
+        let net = NavigationMlp::new(spec.clone(), &params(&spec, 32, 8)).unwrap();
+        let d = net.dim();
+        let batch = 37;
+        let states: Vec<f32> = (0..batch * d)
+            .map(|k| ((k * 37) % 101) as f32 / 50.0 - 1.0)
+            .collect();
+        let mut all = vec![0.0; batch * 2];
+        net.evaluate(&states, batch, &mut all, &mut Scratch::default());
+        assert!(all.iter().all(|v| v.is_finite()) && all.iter().any(|v| *v != 0.0));
+        for row in [0, 5, 16, 36] {
+            let mut one = [0.0; 2];
+            net.evaluate(
+                &states[row * d..(row + 1) * d],
+                1,
+                &mut one,
+                &mut Scratch::default(),
+            );
+            assert_eq!(one, [all[2 * row], all[2 * row + 1]], "row {row}");
+        }
+    }
+
+    #[test]
+    fn missing_or_misshapen_parameters_are_named() {
+        let spec = spec();
+        let mut p = params(&spec, 16, 8);
+        p.insert("fusion.2.weight", vec![16, 15], vec![0.0; 240])
+            .unwrap();
+        let err = NavigationMlp::new(spec.clone(), &p).unwrap_err();
+        assert!(err.to_string().contains("fusion.2.weight"), "{err}");
+
+        let mut bare = Parameters::new();
+        bare.insert("agent_encoder.0.weight", vec![16, 2], vec![0.0; 32])
+            .unwrap();
+        let err = NavigationMlp::new(spec.clone(), &bare).unwrap_err();
+        assert!(matches!(err, NetworkError::Missing(_)), "{err}");
+
+        let good = params(&spec, 16, 8);
+        let bad = NavigationMlpSpec {
+            goal_dim: 3,
+            ..spec
+        };
+        assert!(NavigationMlp::new(bad, &good).is_err());
+        assert!(
+            Parameters::new()
+                .insert("x", vec![2], vec![f32::NAN, 0.0])
+                .is_err()
+        );
+    }
+}

@@ -1,0 +1,151 @@
+"""The native evaluator of the shipped Navigation networks (dualgf.fields.native)."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+
+import dualgf
+from dualgf import _core
+from dualgf.errors import (
+    DTypeError,
+    FieldFileError,
+    InvalidInputError,
+    ShapeError,
+    UnsupportedError,
+)
+from dualgf.fields.native import (
+    NATIVE_TOLERANCE,
+    max_relative_difference,
+    native_fields,
+    network_description,
+    probe_states,
+)
+from dualgf.planning import load_shipped_fields
+
+
+@pytest.fixture(scope="module")
+def shipped():
+    target, support = load_shipped_fields("navigation-static")
+    return target, support, native_fields(target, support)
+
+
+def _float64_reference(field, states: np.ndarray) -> np.ndarray:
+    module = copy.deepcopy(field.module).double()
+    t = torch.full((len(states),), field.t, dtype=torch.float64)
+    with torch.no_grad():
+        return module(torch.from_numpy(states).double(), t).numpy()
+
+
+def test_shipped_fields_agree_with_torchscript_on_10000_states(shipped) -> None:
+    target, support, native = shipped
+    assert isinstance(native, _core.NativeFields)
+    states = probe_states(target.dim, 10_000, seed=123)
+    assert max_relative_difference(native, target, support, states=states) <= NATIVE_TOLERANCE
+    # Against a float64 evaluation of the same networks the native error is no larger than
+    # TorchScript's own float32 error (the absolute floor of both, see the module doc).
+    exact = np.concatenate([_float64_reference(f, states) for f in (target, support)], axis=1)
+    with torch.inference_mode():
+        scripted = np.concatenate([target(states), support(states)], axis=1)
+    native_err = np.abs(native(states) - exact)
+    script_err = np.abs(scripted - exact)
+    assert native_err.max() <= 2.0 * script_err.max()
+    assert np.sqrt((native_err**2).mean()) <= 1.5 * np.sqrt((script_err**2).mean())
+
+
+def test_a_row_gives_the_same_bits_in_any_batch(shipped) -> None:
+    target, _, native = shipped
+    states = probe_states(target.dim, 300, seed=5)
+    whole = native(states)
+    for i in (0, 63, 64, 299):
+        np.testing.assert_array_equal(native(states[i : i + 1]), whole[i : i + 1])
+
+
+def test_unknown_networks_fall_back_to_torchscript() -> None:
+    ball_target, ball_support = load_shipped_fields("clustering")
+    assert network_description(ball_target) is None
+    assert native_fields(ball_target, ball_support) is None
+    result = dualgf.plan("clustering", num_episodes=2, horizon=3, seed=0)
+    assert result.info["field_backend"] in ("torchscript", "callbacks")
+    with pytest.raises(UnsupportedError, match="no native evaluator"):
+        dualgf.plan("clustering", num_episodes=1, horizon=2, field_backend="native")
+
+
+def test_a_changed_network_of_the_same_name_is_not_taken_for_the_shipped_one(shipped) -> None:
+    target, support, _ = shipped
+    # Same class name and parameters, other arithmetic: TorchScript of an edited module.
+    description = network_description(target)
+    assert description is not None
+    described = copy.deepcopy(description)
+    described["spec"]["goal_relative"] = False  # reads the goal differently
+    with pytest.raises(FieldFileError, match=r"goal_encoder\.0\.weight"):
+        _core.NativeFields(described, network_description(support))
+
+    class Shifted(torch.nn.Module):
+        def __init__(self, inner: torch.nn.Module) -> None:
+            super().__init__()
+            self.inner = inner
+
+        def forward(self, states: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+            return self.inner(states, t) * 1.01
+
+    edited = copy.copy(target)
+    object.__setattr__(edited, "_module", Shifted(target.module))
+    assert native_fields(edited, support) is None  # not a NavigationScoreNet at all
+    native = _core.NativeFields(network_description(target), network_description(support))
+    assert max_relative_difference(native, edited, support) > NATIVE_TOLERANCE
+
+
+def test_plan_uses_the_native_path_by_default_and_reruns_bit_identically() -> None:
+    kwargs = dict(planner="dualgf", num_episodes=8, seed=3, horizon=40)
+    first = dualgf.plan("navigation-static", **kwargs)
+    again = dualgf.plan("navigation-static", **kwargs)
+    assert first.info["field_backend"] == "native"
+    np.testing.assert_array_equal(first.states, again.states)
+    scripted = dualgf.plan("navigation-static", field_backend="torchscript", **kwargs)
+    assert scripted.info["field_backend"] == "torchscript"
+    # The same fields to float32 rounding: the first steps coincide to rounding.
+    np.testing.assert_allclose(first.states[:5], scripted.states[:5], atol=1e-4)
+
+
+def test_dualgf_plus_runs_on_the_native_path() -> None:
+    result = dualgf.plan("navigation-dynamic", planner="dualgf-plus", num_episodes=4, horizon=30)
+    assert result.info["field_backend"] == "native"
+    assert np.isfinite(result.states).all()
+
+
+def test_bad_input_is_named(shipped) -> None:
+    target, support, native = shipped
+    with pytest.raises(InvalidInputError, match="field_backend"):
+        dualgf.plan("navigation-static", field_backend="gpu")
+    with pytest.raises(DTypeError, match="float32"):
+        native(np.zeros((2, target.dim), dtype=np.float64))
+    with pytest.raises(ShapeError):
+        native(np.zeros((2, target.dim + 1), dtype=np.float32))
+    with pytest.raises(UnsupportedError, match="ScoreFields"):
+        dualgf.plan(
+            "navigation-static",
+            fields=(lambda s: np.zeros((len(s), 2), np.float32),) * 2,
+            field_backend="native",
+        )
+    description = network_description(target)
+    assert description is not None
+    broken = copy.deepcopy(description)
+    del broken["parameters"]["fusion.2.bias"]
+    with pytest.raises(FieldFileError, match=r"fusion\.2\.bias"):
+        _core.NativeFields(broken, network_description(support))
+    broken = copy.deepcopy(description)
+    broken["parameters"]["fusion.0.weight"] = broken["parameters"]["fusion.0.weight"][:, :-1]
+    with pytest.raises(FieldFileError, match=r"fusion\.0\.weight"):
+        _core.NativeFields(broken, network_description(support))
+    broken = copy.deepcopy(description)
+    broken["parameters"]["fusion.2.bias"] = np.full(
+        broken["parameters"]["fusion.2.bias"].shape, np.nan, np.float32
+    )
+    with pytest.raises(FieldFileError, match="non-finite"):
+        _core.NativeFields(broken, network_description(support))
+    with pytest.raises(FieldFileError, match="spec"):
+        _core.NativeFields({"parameters": {}}, network_description(support))
