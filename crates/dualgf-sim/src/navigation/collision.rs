@@ -9,6 +9,11 @@ use crate::arena::wall_boxes;
 use crate::{SimError, SimResult};
 use rayon::prelude::*;
 
+/// Slack of the point-distance bound in [`CollisionChecker::is_segment_free`], in metres
+/// (ours): 1 µm, far above float32 rounding of distances in a 0.2 m arena (~1e-8 m) and far
+/// below anything the physics resolves.
+const BOUND_MARGIN: f32 = 1e-6;
+
 /// The static geometry of one scene, for point and swept-disc queries.
 ///
 /// Obstacles come first (indices `0..n`), then the four walls, so that a contact mask names
@@ -86,7 +91,19 @@ impl CollisionChecker {
     }
 
     /// Whether the disc swept along the segment `a → b` (a capsule) touches no body.
+    ///
+    /// Every point of the segment lies within `|b − a|` of `a`, so a disc at `a` that clears
+    /// every body by more than that (plus the tolerance) sweeps free: a few point distances
+    /// settle most steps in free space before the capsule queries (GJK, about ten times the
+    /// cost). The bound keeps a margin of [`BOUND_MARGIN`] so that it never answers where
+    /// the capsule query, with its own rounding, would answer otherwise.
     pub fn is_segment_free(&self, a: [f32; 2], b: [f32; 2]) -> bool {
+        let reach = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        self.clearance(a) > reach + self.tolerance + BOUND_MARGIN || self.capsule_is_free(a, b)
+    }
+
+    /// The exact swept-disc test: the capsule `a → b` against every body (GJK).
+    fn capsule_is_free(&self, a: [f32; 2], b: [f32; 2]) -> bool {
         let capsule = Capsule::new(
             Vector::new(a[0], a[1]),
             Vector::new(b[0], b[1]),
@@ -164,6 +181,45 @@ mod tests {
             yaw: std::f32::consts::FRAC_PI_4,
             side: 0.04,
         }
+    }
+
+    #[test]
+    fn the_point_distance_bound_never_changes_a_swept_disc_answer() {
+        let cfg = config();
+        let boxes = [
+            diamond(),
+            BoxObstacle {
+                center: [0.05, -0.04],
+                yaw: 0.3,
+                side: 0.03,
+            },
+            BoxObstacle {
+                center: [-0.06, 0.05],
+                yaw: 1.1,
+                side: 0.025,
+            },
+        ];
+        let checker = CollisionChecker::new(&cfg, &boxes);
+        let mut state = 11u32;
+        let mut next = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            (state >> 8) as f32 / (1 << 24) as f32 * 2.0 - 1.0
+        };
+        let (mut free, mut settled_by_bound) = (0, 0);
+        for _ in 0..20_000 {
+            let a = [next() * 0.095, next() * 0.095];
+            let step = 0.012 * (next() + 1.0);
+            let b = [a[0] + step * next(), a[1] + step * next()];
+            let exact = checker.capsule_is_free(a, b);
+            assert_eq!(checker.is_segment_free(a, b), exact, "{a:?} -> {b:?}");
+            free += usize::from(exact);
+            let reach = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+            settled_by_bound +=
+                usize::from(checker.clearance(a) > reach + cfg.contact_tolerance + BOUND_MARGIN);
+        }
+        // Both answers occur, and the bound settles most free segments.
+        assert!(free > 2000 && free < 19_000, "{free}");
+        assert!(settled_by_bound * 2 > free, "{settled_by_bound} of {free}");
     }
 
     #[test]
