@@ -20,6 +20,7 @@ use dualgf_core::{DualGfConfig, LambdaRule, StepNorm, run_dualgf, run_policies};
 use dualgf_sim::navigation::{NavigationConfig, NavigationEnv, NavigationTask};
 use dualgf_sim::{Environment, VecEnv};
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyModule};
 
 const TASKS: [NavigationTask; 2] = [NavigationTask::NavigationDynamic, NavigationTask::Tracking];
 
@@ -44,13 +45,13 @@ fn load_fields(task: NavigationTask) -> PyResult<(PyFields, NativeFields, DualGf
             .call1((&target, &support))?;
         py.import("torch")?.call_method1("set_num_threads", (1,))?;
         fused.call_method1("warm_up", (1,))?;
-        let native = py
-            .import("dualgf.fields.native")?
-            .call_method1("native_fields", (&target, &support))?;
-        let native = native
-            .cast::<_core::networks::NativeFields>()
+        // Built here from the networks' descriptions: this binary links its own copy of the
+        // bindings, whose classes are not the imported module's.
+        let native_module = py.import("dualgf.fields.native")?;
+        let target_net = describe(&native_module, &target)?;
+        let support_net = describe(&native_module, &support)?;
+        let native = _core::networks::NativeFields::from_descriptions(&target_net, &support_net)
             .map_err(PyErr::from)?
-            .get()
             .core();
         let params = planners.call_method1("default_params", ("dualgf", task.name()))?;
         let nav = NavigationConfig::default();
@@ -66,6 +67,16 @@ fn load_fields(task: NavigationTask) -> PyResult<(PyFields, NativeFields, DualGf
         };
         Ok((PyFields::fused(fused.unbind(), 24, 2), native, config))
     })
+}
+
+/// `dualgf.fields.native.network_description(field)`.
+fn describe<'py>(
+    module: &Bound<'py, PyModule>,
+    field: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyDict>> {
+    Ok(module
+        .call_method1("network_description", (field,))?
+        .cast_into::<PyDict>()?)
 }
 
 /// Runs `iters` steps in whole episodes (fresh seeded episode each time) and returns the

@@ -30,6 +30,17 @@ pub struct NativeFields {
 }
 
 impl NativeFields {
+    /// The pair from the two networks' description dicts (as the constructor takes them).
+    pub fn from_descriptions(
+        target: &Bound<'_, PyDict>,
+        support: &Bound<'_, PyDict>,
+    ) -> CoreResult<Self> {
+        let target = Arc::new(network("target", target)?);
+        let support = Arc::new(network("support", support)?);
+        CoreNativeFields::new(target.clone(), support.clone())?;
+        Ok(NativeFields { target, support })
+    }
+
     /// The pair as a core [`FieldPair`], with its own scratch.
     pub fn core(&self) -> CoreNativeFields {
         CoreNativeFields::new(self.target.clone(), self.support.clone())
@@ -41,10 +52,7 @@ impl NativeFields {
 impl NativeFields {
     #[new]
     fn new(target: &Bound<'_, PyDict>, support: &Bound<'_, PyDict>) -> CoreResult<Self> {
-        let target = Arc::new(network("target", target)?);
-        let support = Arc::new(network("support", support)?);
-        CoreNativeFields::new(target.clone(), support.clone())?;
-        Ok(NativeFields { target, support })
+        Self::from_descriptions(target, support)
     }
 
     /// The state width d.
