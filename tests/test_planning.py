@@ -7,8 +7,8 @@ import pytest
 
 import dualgf
 from dualgf import analytic, errors
-from dualgf.planners import DualGFParams, PRMParams
-from dualgf.planning import plan
+from dualgf.planners import LEARNED_PLANNERS, DualGFParams, PRMParams
+from dualgf.planning import plan, shipped_policy_path
 from dualgf.scenes import Box, Scene
 
 SCALE = dualgf.get_task("navigation-dynamic").position_scale
@@ -106,6 +106,7 @@ def test_every_planner_starts_from_the_same_initial_states() -> None:
             "navigation-dynamic", planner=p, horizon=2, num_episodes=5, seed=7, fields=ANALYTIC
         ).states[0]
         for p in dualgf.family_of("navigation-dynamic").planners
+        if p not in LEARNED_PLANNERS or shipped_policy_path(p, "navigation-dynamic").exists()
     }
     for s in starts.values():
         np.testing.assert_array_equal(s, starts["prm"])

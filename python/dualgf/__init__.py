@@ -17,6 +17,7 @@ from dualgf.examples import (
 )
 from dualgf.families import FAMILIES, family_of, get_family
 from dualgf.layout import StateLayout
+from dualgf.planners import LearnedParams
 from dualgf.planning import PlanResult, load_shipped_fields, plan
 from dualgf.tasks import TASKS, TaskInfo, get_task
 
@@ -27,6 +28,7 @@ __all__ = [
     "DualGFError",
     "DualGFVectorEnv",
     "Examples",
+    "LearnedParams",
     "NavigationEnv",
     "NavigationVectorEnv",
     "PlanResult",

@@ -129,6 +129,27 @@ def _plan(args: argparse.Namespace) -> None:
         print(f"wrote {path}")
 
 
+def _train_baseline(args: argparse.Namespace) -> None:
+    from dualgf.learned import train_baseline
+
+    result = train_baseline(
+        args.method,
+        args.task,
+        steps=args.steps,
+        seed=args.seed,
+        out=args.out,
+        eval_every=args.eval_every,
+        eval_episodes=args.eval_episodes,
+        checkpoint_every=args.checkpoint_every,
+        resume=args.resume,
+        progress=not args.quiet,
+    )
+    print(
+        f"wrote {result.policy} ({args.method} on {args.task}, {result.steps} steps, "
+        f"{result.wall_seconds:.0f} s); learning curve {result.curve}"
+    )
+
+
 def _eval(args: argparse.Namespace) -> None:
     from dualgf.evaluation import evaluate
 
@@ -192,7 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
     sample.set_defaults(run=_sample)
 
     from dualgf.fields.constants import BATCH_SIZE, HIDDEN_DIM, LEARNING_RATE
-    from dualgf.planners import PLANNERS
+    from dualgf.planners import LEARNED_PLANNERS, PLANNERS
 
     plan = sub.add_parser("plan", help="plan episodes of a task, print metrics, draw a PNG")
     plan.add_argument("--task", choices=TASKS, default="navigation-static")
@@ -207,6 +228,21 @@ def build_parser() -> argparse.ArgumentParser:
     plan.set_defaults(run=_plan)
 
     from dualgf.evaluation import DEFAULT_SEEDS
+
+    tb = sub.add_parser(
+        "train-baseline", help="train a learned baseline (SB3 SAC, TarGF(SAC), GAIL, RCE)"
+    )
+    tb.add_argument("method", choices=list(LEARNED_PLANNERS))
+    tb.add_argument("--task", choices=tasks_of("navigation"), default="navigation-static")
+    tb.add_argument("--steps", type=int, default=500_000, help="environment steps (paper: 0.5 M)")
+    tb.add_argument("--seed", type=int, default=0)
+    tb.add_argument("--out", default=None, help="run directory (default runs/learned/...)")
+    tb.add_argument("--eval-every", type=int, default=10_000, help="steps between curve points")
+    tb.add_argument("--eval-episodes", type=int, default=20, help="validation episodes per point")
+    tb.add_argument("--checkpoint-every", type=int, default=10_000)
+    tb.add_argument("--resume", action="store_true", help="continue the run in --out")
+    tb.add_argument("--quiet", action="store_true", help="no progress bar")
+    tb.set_defaults(run=_train_baseline)
 
     ev = sub.add_parser("eval", help="every planner on every task over seeds: the tables")
     ev.add_argument("--tasks", nargs="+", default=list(TASKS))

@@ -16,6 +16,7 @@ import math
 import os
 import tempfile
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -24,10 +25,10 @@ from typing import Any
 import numpy as np
 
 from dualgf._validation import check_count, check_field_backend, check_seed
-from dualgf.errors import DTypeError, InvalidInputError
+from dualgf.errors import DTypeError, FieldFileError, InvalidInputError
 from dualgf.families import FAMILIES, family_of
-from dualgf.planners import PLANNERS, DualGFParams, default_params
-from dualgf.planning import load_shipped_fields, plan
+from dualgf.planners import LEARNED_PLANNERS, PLANNERS, DualGFParams, default_params
+from dualgf.planning import load_shipped_fields, plan, shipped_policy_path
 from dualgf.tasks import TASKS, get_task
 
 __all__ = ["DEFAULT_SEEDS", "METRICS", "EvalReport", "RunMetrics", "evaluate"]
@@ -147,6 +148,10 @@ def _settings(
     if planner in family_of(task).references:
         return {"reference": planner, **family_of(task).reference_settings(planner, task)}
     settings: dict[str, Any] = {"params": repr(_params(planner, task, step_norm))}
+    if planner in LEARNED_PLANNERS:
+        # The policy file itself: a retrained policy is a new run.
+        policy = shipped_policy_path(planner, task).read_bytes()
+        settings["policy"] = hashlib.sha256(policy).hexdigest()
     if fields is not None:
         settings["field_backend"] = field_backend
         # The whole training record (examples' hash, settings, losses, time), so that a
@@ -212,12 +217,34 @@ def evaluate(
         horizon = check_count(horizon, "horizon")
     out = Path(out)
     _check_writable(out)
+    # A learned baseline runs where its policy ships; asked for by name, a missing one is
+    # an error before any work, left out of the default list with a warning.
+    missing = [
+        (t, p)
+        for t in tasks
+        for p in planners
+        if p in LEARNED_PLANNERS
+        and p in family_of(t).planners
+        and not shipped_policy_path(p, t).exists()
+    ]
+    if missing and tuple(planners) != PLANNERS:
+        raise FieldFileError(
+            "no shipped policy for "
+            + ", ".join(f"{p} on {t}" for t, p in missing)
+            + "; train them with `dualgf train-baseline`"
+        )
+    if missing:
+        warnings.warn(
+            "leaving out learned baselines without a shipped policy: "
+            + ", ".join(f"{p} on {t}" for t, p in missing),
+            stacklevel=2,
+        )
     # Each family runs the planners that serve it, and its reference rows (the Oracle).
     jobs = [
         (t, p, s)
         for t in tasks
         for p in [*planners, *(family_of(t).references if references else ())]
-        if p in family_of(t).planners or p in family_of(t).references
+        if (p in family_of(t).planners or p in family_of(t).references) and (t, p) not in missing
         for s in seeds
     ]
     loaded: dict[tuple[str, ...], Any] = {}
@@ -238,7 +265,7 @@ def evaluate(
     for task, planner, seed in jobs:
         steps = get_task(task).horizon if horizon is None else horizon
         path = out / "runs" / f"{run_key(task, planner, seed)}.json"
-        uses_fields = planner.startswith("dualgf") or planner == "targf-orca"
+        uses_fields = planner.startswith("dualgf") or planner in ("targf-orca", "targf-sac")
         fields = fields_of(task) if uses_fields else None
         settings = _settings(planner, task, fields, step_norm, field_backend)
         run = _load_run(path, episodes, steps, settings) if resume and path.exists() else None

@@ -145,11 +145,18 @@ def plot_trajectories(
     task: str, path: str | os.PathLike[str], *, seed: int = 0, episodes: int = 3
 ) -> Path:
     """Every planner's trajectory on the same ``episodes`` initial scenes."""
-    from dualgf.planning import plan
+    from dualgf.planners import LEARNED_PLANNERS
+    from dualgf.planning import plan, shipped_policy_path
 
     info = get_task(task)
-    # DualGF+'s ablations have their own picture (the stalled episode).
-    planners = [p for p in family_of(task).planners if not p.startswith("dualgf-plus-no")]
+    # DualGF+'s ablations have their own picture (the stalled episode); learned baselines
+    # are drawn where their policy ships.
+    planners = [
+        p
+        for p in family_of(task).planners
+        if not p.startswith("dualgf-plus-no")
+        and (p not in LEARNED_PLANNERS or shipped_policy_path(p, task).exists())
+    ]
     results = {p: plan(task, planner=p, num_episodes=episodes, seed=seed) for p in planners}
     fig, axes = plt.subplots(1, episodes, figsize=(5 * episodes, 5.4), squeeze=False)
     first = next(iter(results.values()))

@@ -12,9 +12,11 @@ from typing import Any, Literal
 from dualgf.errors import DTypeError, InvalidInputError
 
 __all__ = [
+    "LEARNED_PLANNERS",
     "PLANNERS",
     "DualGFParams",
     "DualGFPlusParams",
+    "LearnedParams",
     "PRMParams",
     "PotentialFieldParams",
     "TarGFORCAParams",
@@ -37,7 +39,15 @@ PLANNERS: tuple[str, ...] = (
     "prm",
     "potential-field",
     "targf-orca",
+    "sac",
+    "targf-sac",
+    "gail",
+    "rce",
 )
+
+#: The learned baselines (``dualgf.learned``): SB3 policies trained by
+#: ``dualgf train-baseline``, run by ``plan`` from a policy file (:class:`LearnedParams`).
+LEARNED_PLANNERS: tuple[str, ...] = ("sac", "targf-sac", "gail", "rce")
 
 LambdaRule = Literal["adaptive", "fixed", "zero"]
 
@@ -229,9 +239,29 @@ class TarGFORCAParams:
             )
 
 
+@dataclass(frozen=True)
+class LearnedParams:
+    """A learned baseline (``sac``, ``targf-sac``, ``gail``, ``rce``; paper App. C.2–C.5).
+
+    Attributes:
+        policy: the policy file written by ``dualgf train-baseline`` (or
+            ``dualgf.learned.train_baseline``), or a loaded policy; ``None``: the policy that
+            ships with the package for the task, where one does.
+    """
+
+    policy: Any = None
+
+
 def default_params(
     planner: str, task: str
-) -> DualGFParams | DualGFPlusParams | PRMParams | PotentialFieldParams | TarGFORCAParams:
+) -> (
+    DualGFParams
+    | DualGFPlusParams
+    | PRMParams
+    | PotentialFieldParams
+    | TarGFORCAParams
+    | LearnedParams
+):
     """The default settings of ``planner`` on ``task`` (each family keeps its own, with
     how they were chosen)."""
     from dualgf.families import family_of

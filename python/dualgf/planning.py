@@ -17,10 +17,12 @@ from dualgf.errors import DTypeError, FieldFileError, InvalidInputError, Unsuppo
 from dualgf.families import FAMILIES, family_of, get_family
 from dualgf.layout import StateLayout
 from dualgf.planners import (
+    LEARNED_PLANNERS,
     PLANNERS,
     PLUS_ABLATIONS,
     DualGFParams,
     DualGFPlusParams,
+    LearnedParams,
     PotentialFieldParams,
     PRMParams,
     TarGFORCAParams,
@@ -310,6 +312,69 @@ def _run_dualgf_plus(
     return record
 
 
+def shipped_policy_path(planner: str, task: str) -> Path:
+    """Where the package keeps the policy of learned baseline ``planner`` for ``task`` (the
+    file may not exist: not every policy ships)."""
+    return Path(str(resources.files("dualgf") / "data" / "policies" / f"{planner}-{task}.zip"))
+
+
+def _learned_policy(planner: str, info: TaskInfo, params: LearnedParams) -> Any:
+    """The policy of a learned baseline: a loaded one, a file, or the shipped file."""
+    from dualgf.learned.policy import LoadedPolicy, load_policy
+
+    policy = params.policy
+    if isinstance(policy, LoadedPolicy):
+        if (policy.method, policy.task) != (planner, info.name):
+            raise FieldFileError(
+                f"the policy is {policy.method!r} on {policy.task!r}, "
+                f"not {planner!r} on {info.name!r}"
+            )
+        return policy
+    if policy is None:
+        path = Path(
+            str(resources.files("dualgf") / "data" / "policies" / f"{planner}-{info.name}.zip")
+        )
+        if not path.exists():
+            raise FieldFileError(
+                f"no shipped {planner!r} policy for {info.name!r}; train one with "
+                f"`dualgf train-baseline {planner} --task {info.name}` and pass "
+                "params=LearnedParams(policy=<its policy.zip>)"
+            )
+        policy = path
+    if not isinstance(policy, str | os.PathLike):
+        raise DTypeError(f"LearnedParams.policy must be a path or a loaded policy, got {policy!r}")
+    return load_policy(policy, method=planner, task=info.name)
+
+
+def _run_policy(env: Any, policy: Any, steps: int) -> dict[str, Any]:
+    """Steps ``env`` for ``steps`` steps with ``policy.act`` on the whole batch; the record
+    of the Rust rollouts (no λ)."""
+    import time
+
+    states = [env.states()]
+    actions, rewards, collisions, policy_s, sim_s = [], [], [], [], []
+    with field_threads(env.num_envs):
+        for _ in range(steps):
+            start = time.perf_counter()
+            command = policy.act(states[-1])
+            middle = time.perf_counter()
+            next_states, reward, touched, _, _ = env.step(command)
+            policy_s.append(middle - start)
+            sim_s.append(time.perf_counter() - middle)
+            states.append(next_states)
+            actions.append(command)
+            rewards.append(reward)
+            collisions.append(touched)
+    return {
+        "states": np.stack(states),
+        "actions": np.stack(actions),
+        "rewards": np.stack(rewards),
+        "collisions": np.stack(collisions),
+        "policy_seconds": np.asarray(policy_s),
+        "simulation_seconds": np.asarray(sim_s),
+    }
+
+
 def _make_env(scene: Any, task: str | None, num_episodes: int, seed: int) -> tuple[Any, TaskInfo]:
     if isinstance(scene, str):
         if task is not None and task != scene:
@@ -338,6 +403,7 @@ def plan(
     | PRMParams
     | PotentialFieldParams
     | TarGFORCAParams
+    | LearnedParams
     | None = None,
     horizon: int | None = None,
     num_episodes: int = 1,
@@ -431,6 +497,14 @@ def plan(
                 settle=_settle(params, info),
                 fused=fused is not None,
             )
+    elif planner in LEARNED_PLANNERS:
+        if not isinstance(params, LearnedParams):
+            raise DTypeError(
+                f"planner {planner!r} takes LearnedParams, got {type(params).__name__}"
+            )
+        policy = _learned_policy(planner, info, params)
+        details["policy"] = policy.metadata
+        record = _run_policy(env, policy, steps)
     elif planner == "prm":
         if not isinstance(params, PRMParams):
             raise DTypeError(f"planner 'prm' takes PRMParams, got {type(params).__name__}")

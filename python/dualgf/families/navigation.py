@@ -16,10 +16,12 @@ from dualgf import _core
 from dualgf._validation import as_float32
 from dualgf.errors import DTypeError, InvalidInputError
 from dualgf.planners import (
+    LEARNED_PLANNERS,
     PLANNERS,
     PLUS_ABLATIONS,
     DualGFParams,
     DualGFPlusParams,
+    LearnedParams,
     PotentialFieldParams,
     PRMParams,
 )
@@ -289,6 +291,8 @@ class NavigationFamily(TaskFamily):
             return params if off is None else replace(params, **{off: False})
         if planner == "prm":
             return PRMParams()
+        if planner in LEARNED_PLANNERS:
+            return LearnedParams()
         return PotentialFieldParams()
 
     def summarize(self, result: PlanResult) -> dict[str, float | None]:

@@ -1,0 +1,312 @@
+"""``train_baseline``: train a learned baseline with checkpoints, a learning curve and a
+policy file.
+
+A run lives in one directory:
+
+* ``checkpoint.zip`` (the SB3 model), ``replay_buffer.pkl`` and ``state.pt`` (the
+  environments' next episode seed, discriminators, reward statistics, random states),
+  written together every ``checkpoint_every`` steps and at the end; ``resume=True``
+  continues from them and refuses to start when any is missing or damaged;
+* ``curve.csv``: every ``eval_every`` steps, the policy's metrics on ``eval_episodes``
+  validation episodes (seeds from :data:`VALIDATION_SEED`, disjoint from the evaluation's),
+  the wall time and the environment steps per second; ``curve.png`` draws it;
+* ``policy.zip``: the final policy, for ``plan(..., params=LearnedParams(policy=...))``.
+
+Training episodes start from seeds ``TRAINING_SEED + seed · 10⁸ + k``, disjoint from the
+evaluation (0–4099) and validation seeds.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+
+from dualgf._validation import check_count, check_seed
+from dualgf.errors import FieldFileError, InvalidInputError
+from dualgf.tasks import get_task
+
+from .methods import NUM_ENVS, Method, Setup, get_method
+from .policy import policy_from_model, save_policy
+from .vec_env import RustVecEnv
+
+__all__ = ["TRAINING_SEED", "VALIDATION_SEED", "TrainBaselineResult", "train_baseline"]
+
+#: First training episode seed (ours): far above the evaluation and validation seeds.
+TRAINING_SEED: int = 10**9
+#: First validation episode seed, as the planners' settings were chosen on (benches/tune_*.py).
+VALIDATION_SEED: int = 1_000_000
+#: The paper's budget (App. C.4: "0.5 million" training steps for every method).
+PAPER_STEPS: int = 500_000
+
+_FILES = ("checkpoint.zip", "replay_buffer.pkl", "state.pt")
+
+
+@dataclass
+class TrainBaselineResult:
+    """What a finished run left: the directory, the policy file, the curve, the steps."""
+
+    out: Path
+    policy: Path
+    curve: Path
+    steps: int
+    wall_seconds: float
+
+
+class _Progress(BaseCallback):
+    """Evaluates on validation episodes, writes the curve, checkpoints, shows tqdm."""
+
+    def __init__(self, run: _Run, progress: bool) -> None:
+        super().__init__()
+        self.run = run
+        self.bar = None
+        self.progress = progress
+
+    def _on_training_start(self) -> None:
+        if self.progress:
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                total=self.run.steps,
+                initial=self.model.num_timesteps,
+                desc=f"{self.run.method.name} {self.run.task}",
+                unit="step",
+            )
+
+    def _on_step(self) -> bool:
+        n = self.model.num_timesteps
+        if self.bar is not None:
+            self.bar.update(n - self.bar.n)
+        if n >= self.run.next_eval:
+            self.run.evaluate(self.model)
+            self.run.next_eval += self.run.eval_every
+        if n >= self.run.next_checkpoint:
+            self.run.checkpoint(self.model)
+            self.run.next_checkpoint += self.run.checkpoint_every
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+class _Run:
+    def __init__(
+        self,
+        method: Method,
+        task: str,
+        seed: int,
+        steps: int,
+        out: Path,
+        eval_every: int,
+        eval_episodes: int,
+        checkpoint_every: int,
+    ) -> None:
+        self.method, self.task, self.seed, self.steps, self.out = method, task, seed, steps, out
+        self.info = get_task(task)
+        self.eval_every, self.eval_episodes = eval_every, eval_episodes
+        self.checkpoint_every = checkpoint_every
+        self.next_eval = eval_every
+        self.next_checkpoint = checkpoint_every
+        self.wall_before = 0.0  # wall seconds of earlier sessions of this run
+        self.started = time.perf_counter()
+        self.setup = Setup(self.info, seed)
+        self.env = RustVecEnv(
+            task,
+            NUM_ENVS,
+            seed=TRAINING_SEED + seed * 10**8,
+            reward=method.reward(self.setup),
+            base_action=method.base_action(self.setup),
+        )
+
+    @property
+    def wall(self) -> float:
+        return self.wall_before + time.perf_counter() - self.started
+
+    def metadata(self, model: Any) -> dict[str, Any]:
+        return {
+            "method": self.method.name,
+            "title": self.method.title,
+            "task": self.info.name,
+            "layout": self.info.layout.signature,
+            "steps": int(model.num_timesteps),
+            "seed": self.seed,
+            "wall_seconds": round(self.wall, 1),
+        }
+
+    def evaluate(self, model: Any) -> None:
+        from dualgf.planners import LearnedParams
+        from dualgf.planning import plan
+
+        policy = policy_from_model(model, self.method.name, self.info, self.seed)
+        result = plan(
+            self.task,
+            planner=self.method.name,
+            params=LearnedParams(policy=policy),
+            num_episodes=self.eval_episodes,
+            seed=VALIDATION_SEED,
+        )
+        summary = result.summary()
+        row = {
+            "steps": int(model.num_timesteps),
+            "wall_seconds": round(self.wall, 2),
+            "env_steps_per_second": round(model.num_timesteps / max(self.wall, 1e-9), 1),
+            **{k: (None if v is None else float(v)) for k, v in summary.items() if k != "episodes"},
+        }
+        path = self.out / "curve.csv"
+        new = not path.exists()
+        with path.open("a", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(row))
+            if new:
+                writer.writeheader()
+            writer.writerow(row)
+
+    def checkpoint(self, model: Any) -> None:
+        """The model, the replay buffer and the rest, each written aside and then moved in
+        place, so an interruption leaves the previous checkpoint whole."""
+        partial = {name: self.out / name.replace(".", ".partial.", 1) for name in _FILES}
+        model.save(partial["checkpoint.zip"])
+        model.save_replay_buffer(partial["replay_buffer.pkl"])
+        torch.save(self.extra_state(model), partial["state.pt"])
+        for name, path in partial.items():
+            os.replace(path, self.out / name)
+
+    def extra_state(self, model: Any) -> dict[str, Any]:
+        state: dict[str, Any] = {
+            "method": self.method.name,
+            "task": self.task,
+            "seed": self.seed,
+            "steps": self.steps,
+            "next_seed": self.env.next_seed,
+            "next_eval": self.next_eval,
+            "next_checkpoint": self.next_checkpoint,
+            "wall_seconds": self.wall,
+            "reward": getattr(self.env.reward, "state", lambda: None)(),
+        }
+        discriminator = getattr(model, "discriminator", None)
+        if discriminator is not None:
+            state["discriminator"] = discriminator.state_dict()
+            state["discriminator_optimizer"] = discriminator.optimizer.state_dict()
+        return state
+
+
+def train_baseline(
+    method: str,
+    task: str,
+    *,
+    steps: int = PAPER_STEPS,
+    seed: int = 0,
+    out: str | os.PathLike[str] | None = None,
+    eval_every: int = 10_000,
+    eval_episodes: int = 20,
+    checkpoint_every: int = 10_000,
+    resume: bool = False,
+    progress: bool = True,
+    settings: dict[str, Any] | None = None,
+) -> TrainBaselineResult:
+    """Trains ``method`` on ``task`` for ``steps`` environment steps (see the module doc).
+
+    Args:
+        method: ``sac``, ``targf-sac``, ``gail`` or ``rce``.
+        task: a Navigation/Tracking task.
+        steps: environment steps in total (the paper: 0.5 M).
+        seed: the run's seed (networks, exploration, training episodes).
+        out: the run directory (default ``runs/learned/{method}-{task}-s{seed}``).
+        eval_every, eval_episodes: the learning curve's period and validation episodes.
+        checkpoint_every: steps between checkpoints.
+        resume: continue the run in ``out`` (an error if its checkpoint is missing or
+            damaged); without it, a directory that holds a checkpoint is refused.
+        progress: a tqdm bar.
+        settings: overrides of :data:`dualgf.learned.SAC_SETTINGS` for a new run (a resumed
+            run keeps its own).
+    """
+    spec = get_method(method)
+    info = get_task(task)
+    seed = check_seed(seed)
+    steps = check_count(steps, "steps")
+    eval_every = check_count(eval_every, "eval_every")
+    eval_episodes = check_count(eval_episodes, "eval_episodes")
+    checkpoint_every = check_count(checkpoint_every, "checkpoint_every")
+    out = Path(out) if out is not None else Path("runs/learned") / f"{method}-{info.name}-s{seed}"
+    present = [name for name in _FILES if (out / name).exists()]
+    if not resume and present:
+        raise InvalidInputError(
+            f"{out} already holds a run ({', '.join(present)}); pass resume=True "
+            "(--resume) to continue it, or choose another directory"
+        )
+    if resume and len(present) < len(_FILES):
+        missing = [name for name in _FILES if name not in present]
+        raise FieldFileError(f"cannot resume {out}: missing {', '.join(missing)}")
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(1)
+    run = _Run(spec, info.name, seed, steps, out, eval_every, eval_episodes, checkpoint_every)
+    if resume:
+        model = _restore(run, spec)
+    else:
+        model = spec.build(run.env, run.setup, buffer_size=steps, settings=settings)
+        (out / "curve.csv").unlink(missing_ok=True)
+    remaining = steps - model.num_timesteps
+    if remaining > 0:
+        model.learn(remaining, callback=_Progress(run, progress), reset_num_timesteps=not resume)
+    run.checkpoint(model)
+    policy = save_policy(model, out / "policy.zip", run.metadata(model))
+    _plot_curve(out / "curve.csv", out / "curve.png", f"{spec.title} on {info.name}")
+    return TrainBaselineResult(out, policy, out / "curve.csv", int(model.num_timesteps), run.wall)
+
+
+def _restore(run: _Run, spec: Method) -> Any:
+    out = run.out
+    try:
+        state = torch.load(out / "state.pt", weights_only=False)
+        model = spec.algorithm.load(out / "checkpoint.zip", env=run.env, device="cpu")
+        model.load_replay_buffer(out / "replay_buffer.pkl")
+    except Exception as err:  # a damaged file of any of the three
+        raise FieldFileError(f"cannot resume {out}: a checkpoint file is damaged ({err})") from err
+    for key, value in (("method", spec.name), ("task", run.task), ("seed", run.seed)):
+        if state.get(key) != value:
+            raise FieldFileError(f"{out} is a run of {key} {state.get(key)!r}, not {value!r}")
+    spec.attach(model, run.setup)
+    discriminator = getattr(model, "discriminator", None)
+    if discriminator is not None:
+        discriminator.load_state_dict(state["discriminator"])
+        discriminator.optimizer.load_state_dict(state["discriminator_optimizer"])
+    if state["reward"] is not None:
+        run.env.reward.load_state(state["reward"])
+    run.env.seed(state["next_seed"])
+    run.next_eval, run.next_checkpoint = state["next_eval"], state["next_checkpoint"]
+    run.wall_before = float(state["wall_seconds"])
+    return model
+
+
+def _plot_curve(csv_path: Path, png_path: Path, title: str) -> None:
+    if not csv_path.exists():
+        return
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with csv_path.open() as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return
+    steps = np.array([float(r["steps"]) for r in rows])
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3))
+    for ax, key, label in zip(
+        axes, ("trs", "sr", "sr_reached"), ("TRS", "SR", "SR ∧ reached"), strict=True
+    ):
+        values = [float(r[key]) if r.get(key) not in (None, "", "None") else np.nan for r in rows]
+        ax.plot(steps, values, marker="o", markersize=3)
+        ax.set_xlabel("environment steps")
+        ax.set_title(label)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(png_path, dpi=100)
+    plt.close(fig)

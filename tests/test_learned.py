@@ -1,0 +1,206 @@
+"""Learned baselines on Stable-Baselines3 (dualgf.learned); each trains a few hundred steps."""
+
+from __future__ import annotations
+
+import zipfile
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import dualgf
+from dualgf.errors import FieldFileError, InvalidInputError
+from dualgf.learned import METHODS, RustVecEnv, TaskReward, load_policy, train_baseline
+from dualgf.learned.methods import Setup
+from dualgf.learned.rce import RCE
+from dualgf.learned.training import VALIDATION_SEED
+
+#: Settings that let a few hundred steps include updates.
+QUICK = {"learning_starts": 64, "batch_size": 32}
+
+
+def test_the_vec_env_resets_in_the_same_step_with_the_terminal_observation() -> None:
+    env = RustVecEnv("navigation-static", 3, seed=50, reward=TaskReward(collision_penalty=2.0))
+    obs = first = env.reset()
+    # Episode k starts from seed 50 + k, as plan() would start it.
+    np.testing.assert_array_equal(
+        obs, dualgf.sample_initial_states("navigation-static", 3, 50).states
+    )
+    horizon = dualgf.get_task("navigation-static").horizon
+    still = np.zeros((3, 2), np.float32)
+    for t in range(horizon):
+        obs, rewards, dones, infos = env.step(still)
+        assert rewards.dtype == np.float32
+        assert (dones if t == horizon - 1 else ~dones).all()
+    assert all(info["TimeLimit.truncated"] for info in infos)
+    # Held still, each agent ended where it started.
+    for i in range(3):
+        np.testing.assert_array_equal(infos[i]["terminal_observation"][:2], first[i][:2])
+    assert infos[1]["episode"]["l"] == horizon
+    np.testing.assert_array_equal(
+        obs, dualgf.sample_initial_states("navigation-static", 3, 53).states
+    )
+    assert env.next_seed == 56
+
+
+def test_task_reward_subtracts_the_collision_penalty() -> None:
+    from dualgf.learned.vec_env import Transitions
+
+    batch = Transitions(
+        np.zeros((2, 4), np.float32),
+        np.zeros((2, 2), np.float32),
+        np.zeros((2, 4), np.float32),
+        np.array([0.5, 0.25], np.float32),
+        np.array([0, 2], np.uint32),
+    )
+    np.testing.assert_allclose(TaskReward(collision_penalty=1.0)(batch), [0.5, -1.75])
+    with pytest.raises(InvalidInputError, match="collision_penalty"):
+        TaskReward(collision_penalty=-1.0)
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_every_method_trains_saves_and_plans(method: str, tmp_path) -> None:
+    result = train_baseline(
+        method,
+        "navigation-static",
+        steps=320,
+        out=tmp_path,
+        eval_every=160,
+        eval_episodes=2,
+        checkpoint_every=160,
+        progress=False,
+        settings=QUICK,
+    )
+    rows = (tmp_path / "curve.csv").read_text().splitlines()
+    assert rows[0].startswith("steps,wall_seconds,env_steps_per_second,trs,sr")
+    assert len(rows) == 3 and (tmp_path / "curve.png").exists()
+    policy = load_policy(result.policy, method=method, task="navigation-static")
+    assert policy.metadata["steps"] == result.steps >= 320
+    run = dualgf.plan(
+        "navigation-static",
+        planner=method,
+        params=dualgf.LearnedParams(policy=result.policy),
+        num_episodes=3,
+        seed=VALIDATION_SEED,
+        horizon=20,
+    )
+    assert run.states.shape == (21, 3, 24) and np.isfinite(run.actions).all()
+    assert np.linalg.norm(run.actions, axis=-1).max() <= 2 * run.task_info.v_max + 1e-6
+
+
+def test_a_run_resumes_and_refuses_what_it_cannot_resume(tmp_path) -> None:
+    kwargs = dict(eval_every=200, eval_episodes=2, checkpoint_every=200, progress=False)
+    train_baseline("gail", "navigation-static", steps=200, out=tmp_path, settings=QUICK, **kwargs)
+    with pytest.raises(InvalidInputError, match="already holds a run"):
+        train_baseline("gail", "navigation-static", steps=400, out=tmp_path, **kwargs)
+    resumed = train_baseline(
+        "gail", "navigation-static", steps=400, out=tmp_path, resume=True, **kwargs
+    )
+    assert resumed.steps >= 400
+    assert len((tmp_path / "curve.csv").read_text().splitlines()) == 3
+    with pytest.raises(FieldFileError, match="is a run of method"):
+        train_baseline("sac", "navigation-static", steps=600, out=tmp_path, resume=True, **kwargs)
+    (tmp_path / "checkpoint.zip").write_bytes(b"not a zip")
+    with pytest.raises(FieldFileError, match="damaged"):
+        train_baseline("gail", "navigation-static", steps=600, out=tmp_path, resume=True, **kwargs)
+    (tmp_path / "replay_buffer.pkl").unlink()
+    with pytest.raises(FieldFileError, match=r"missing replay_buffer\.pkl"):
+        train_baseline("gail", "navigation-static", steps=600, out=tmp_path, resume=True, **kwargs)
+    with pytest.raises(FieldFileError, match="missing checkpoint"):
+        train_baseline("sac", "navigation-static", out=tmp_path / "new", resume=True, **kwargs)
+
+
+def test_the_same_seed_trains_the_same_policy(tmp_path) -> None:
+    kwargs = dict(steps=200, eval_every=1000, checkpoint_every=1000, progress=False, settings=QUICK)
+    a = train_baseline("sac", "navigation-static", out=tmp_path / "a", **kwargs)
+    b = train_baseline("sac", "navigation-static", out=tmp_path / "b", **kwargs)
+    pa = load_policy(a.policy, method="sac", task="navigation-static").model
+    pb = load_policy(b.policy, method="sac", task="navigation-static").model
+    for x, y in zip(pa.actor.state_dict().values(), pb.actor.state_dict().values(), strict=True):
+        torch.testing.assert_close(x, y, rtol=0, atol=0)
+
+
+def test_policy_files_for_another_task_method_or_damaged_are_refused(tmp_path) -> None:
+    result = train_baseline(
+        "sac", "navigation-static", steps=100, out=tmp_path, eval_every=1000, progress=False
+    )
+    with pytest.raises(FieldFileError, match="task 'navigation-static', not 'tracking'"):
+        load_policy(result.policy, method="sac", task="tracking")
+    with pytest.raises(FieldFileError, match="method 'sac', not 'rce'"):
+        load_policy(result.policy, method="rce", task="navigation-static")
+    with pytest.raises(FieldFileError, match="task"):
+        dualgf.plan("tracking", planner="sac", params=dualgf.LearnedParams(policy=result.policy))
+    damaged = tmp_path / "damaged.zip"
+    with zipfile.ZipFile(result.policy) as src, zipfile.ZipFile(damaged, "w") as dst:
+        dst.writestr("dualgf.json", src.read("dualgf.json"))
+        dst.writestr("actor.pth", b"garbage")
+    with pytest.raises(FieldFileError, match="actor could not be loaded"):
+        load_policy(damaged, method="sac", task="navigation-static")
+    (tmp_path / "text.zip").write_text("no zip")
+    with pytest.raises(FieldFileError, match="not a dualgf policy file"):
+        load_policy(tmp_path / "text.zip", method="sac", task="navigation-static")
+    with pytest.raises(FieldFileError, match="no policy file"):
+        load_policy(tmp_path / "absent.zip", method="sac", task="navigation-static")
+    with pytest.raises(InvalidInputError, match="unknown SAC settings"):
+        train_baseline("sac", "navigation-static", steps=10, out=tmp_path / "x", settings={"lr": 1})
+
+
+class _Line(gym.Env):
+    """A point on [-1, 1] moved by its action; success examples sit at x = 0.8."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+    action_space = gym.spaces.Box(-0.1, 0.1, (1,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.x = np.array([self.np_random.uniform(-0.5, 0.5)], np.float32)
+        self.t = 0
+        return self.x.copy(), {}
+
+    def step(self, action):
+        self.x = np.clip(self.x + np.asarray(action, np.float32), -1.0, 1.0).astype(np.float32)
+        self.t += 1
+        return self.x.copy(), 0.0, False, self.t >= 30, {}
+
+
+def test_rce_learns_to_reach_its_success_examples_on_a_line() -> None:
+    env = DummyVecEnv([_Line])
+    env.seed(0)
+    model = RCE(
+        "MlpPolicy",
+        env,
+        gamma=0.95,
+        learning_starts=200,
+        batch_size=64,
+        buffer_size=5000,
+        ent_coef="auto_0.1",  # the logits are O(1); α = 1 would dominate this short run
+        policy_kwargs={"net_arch": [32, 32]},
+        seed=0,
+        device="cpu",
+    )
+    examples = np.random.default_rng(0).normal(0.8, 0.02, (500, 1)).astype(np.float32)
+    model.set_examples(examples, seed=0)
+    model.learn(3000)
+    # From anywhere on the line the learned policy heads for x = 0.8 and stays near it.
+    for start in (-0.5, 0.0, 0.5, 0.95):
+        x = np.array([start], np.float32)
+        for _ in range(40):
+            action, _ = model.predict(x, deterministic=True)
+            x = np.clip(x + action, -1.0, 1.0)
+        assert abs(float(x[0]) - 0.8) < 0.15, (start, float(x[0]))
+    # and it is the classifier that says so: success is likelier near the examples.
+    xs = torch.tensor([[-0.5], [0.8]])
+    with torch.no_grad():
+        actions, _ = model.predict(xs.numpy(), deterministic=True)
+        logits = torch.cat(model.critic(xs, torch.as_tensor(actions)), 1).min(1)[0]
+    assert logits[1] > logits[0] + 0.5
+
+
+def test_setup_draws_the_shipped_fields_example_sets() -> None:
+    setup = Setup(dualgf.get_task("navigation-static"), 0)
+    np.testing.assert_array_equal(
+        setup.examples("target")[:5],
+        dualgf.sample_target_examples("navigation-static", 100_000, 0).states[:5],
+    )
