@@ -146,16 +146,15 @@ def plot_trajectories(
 ) -> Path:
     """Every planner's trajectory on the same ``episodes`` initial scenes."""
     from dualgf.planners import LEARNED_PLANNERS
-    from dualgf.planning import plan, shipped_policy_path
+    from dualgf.planning import plan
 
     info = get_task(task)
-    # DualGF+'s ablations have their own picture (the stalled episode); learned baselines
-    # are drawn where their policy ships.
+    # DualGF+'s ablations have their own picture (the stalled episode), the learned
+    # baselines their learning curves (docs/learned-curves.png).
     planners = [
         p
         for p in family_of(task).planners
-        if not p.startswith("dualgf-plus-no")
-        and (p not in LEARNED_PLANNERS or shipped_policy_path(p, task).exists())
+        if not p.startswith("dualgf-plus-no") and p not in LEARNED_PLANNERS
     ]
     results = {p: plan(task, planner=p, num_episodes=episodes, seed=seed) for p in planners}
     fig, axes = plt.subplots(1, episodes, figsize=(5 * episodes, 5.4), squeeze=False)
