@@ -106,17 +106,28 @@ fn network(which: &str, description: &Bound<'_, PyDict>) -> CoreResult<Navigatio
     let spec_dict = spec_dict
         .cast::<PyDict>()
         .map_err(|_| bad("\"spec\" must be a dict".into()))?;
-    let get = |key: &str| entry(spec_dict, key, &bad);
+    fn field<'py, T: FromPyObjectOwned<'py>>(
+        spec: &Bound<'py, PyDict>,
+        key: &str,
+        bad: &impl Fn(String) -> PyErr,
+    ) -> PyResult<T> {
+        entry(spec, key, bad)?.extract().map_err(|e| {
+            bad(format!(
+                "spec[{key:?}] has the wrong type ({})",
+                Into::<PyErr>::into(e)
+            ))
+        })
+    }
     let spec = NavigationMlpSpec {
-        agent_dim: get("agent_dim")?.extract()?,
-        goal_dim: get("goal_dim")?.extract()?,
-        num_obstacles: get("num_obstacles")?.extract()?,
-        obstacle_dim: get("obstacle_dim")?.extract()?,
-        goal_relative: get("goal_relative")?.extract()?,
-        obstacle_frame: get("obstacle_frame")?.extract()?,
-        t: get("t")?.extract()?,
-        sigma: get("sigma")?.extract()?,
-        std_eps: get("std_eps")?.extract()?,
+        agent_dim: field(spec_dict, "agent_dim", &bad)?,
+        goal_dim: field(spec_dict, "goal_dim", &bad)?,
+        num_obstacles: field(spec_dict, "num_obstacles", &bad)?,
+        obstacle_dim: field(spec_dict, "obstacle_dim", &bad)?,
+        goal_relative: field(spec_dict, "goal_relative", &bad)?,
+        obstacle_frame: field(spec_dict, "obstacle_frame", &bad)?,
+        t: field(spec_dict, "t", &bad)?,
+        sigma: field(spec_dict, "sigma", &bad)?,
+        std_eps: field(spec_dict, "std_eps", &bad)?,
     };
     let tensors = entry(description, "parameters", &bad)?;
     let tensors = tensors

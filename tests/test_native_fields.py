@@ -149,3 +149,7 @@ def test_bad_input_is_named(shipped) -> None:
         _core.NativeFields(broken, network_description(support))
     with pytest.raises(FieldFileError, match="spec"):
         _core.NativeFields({"parameters": {}}, network_description(support))
+    broken = copy.deepcopy(description)
+    broken["spec"]["agent_dim"] = "two"
+    with pytest.raises(FieldFileError, match="agent_dim"):
+        _core.NativeFields(broken, network_description(support))

@@ -1,0 +1,90 @@
+"""Property-based tests (hypothesis) of the public API: the native fields, plan's argument
+checks and the SB3 environment."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+import dualgf
+from dualgf.errors import DualGFError
+from dualgf.fields.native import NATIVE_TOLERANCE, native_fields
+from dualgf.learned import RustVecEnv
+from dualgf.planning import load_shipped_fields
+
+QUICK = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@pytest.fixture(scope="module")
+def pair():
+    target, support = load_shipped_fields("navigation-dynamic")
+    return target, support, native_fields(target, support)
+
+
+states = arrays(
+    np.float32,
+    st.tuples(st.integers(1, 40), st.just(24)),
+    elements=st.floats(-1.5, 1.5, width=32),
+)
+
+
+@QUICK
+@given(batch=states)
+def test_native_fields_agree_with_torchscript_on_any_states(pair, batch: np.ndarray) -> None:
+    target, support, native = pair
+    reference = np.concatenate([target(batch), support(batch)], axis=1)
+    got = native(batch)
+    assert np.isfinite(got).all()
+    assert (np.abs(got - reference) <= NATIVE_TOLERANCE * np.maximum(1.0, np.abs(reference))).all()
+
+
+@QUICK
+@given(batch=states, order=st.randoms(use_true_random=False))
+def test_a_native_row_does_not_depend_on_its_batch(pair, batch: np.ndarray, order) -> None:
+    _, _, native = pair
+    perm = list(range(len(batch)))
+    order.shuffle(perm)
+    np.testing.assert_array_equal(native(batch)[perm], native(np.ascontiguousarray(batch[perm])))
+
+
+@QUICK
+@given(
+    num_episodes=st.one_of(
+        st.integers(-3, 3), st.booleans(), st.floats(-1, 3), st.text(max_size=3)
+    ),
+    seed=st.one_of(st.integers(-5, 2**65), st.none(), st.floats(0, 5)),
+    backend=st.one_of(st.sampled_from(["auto", "native", "torchscript"]), st.text(max_size=6)),
+    horizon=st.one_of(st.none(), st.integers(-2, 3)),
+)
+def test_plan_either_plans_or_raises_a_named_error(num_episodes, seed, backend, horizon) -> None:
+    try:
+        result = dualgf.plan(
+            "navigation-static",
+            num_episodes=num_episodes,
+            seed=seed,
+            field_backend=backend,
+            horizon=horizon,
+        )
+    except DualGFError:
+        return
+    assert result.states.shape[1] == num_episodes
+    assert np.isfinite(result.states).all()
+
+
+@QUICK
+@given(
+    actions=arrays(np.float32, (4, 2), elements=st.floats(-10, 10, width=32)),
+    steps=st.integers(1, 5),
+    seed=st.integers(0, 2**32),
+)
+def test_the_sb3_environment_stays_finite_and_in_range(actions, steps, seed) -> None:
+    env = RustVecEnv("navigation-dynamic", 4, seed=seed)
+    obs = env.reset()
+    for _ in range(steps):
+        obs, rewards, _, infos = env.step(actions)
+        assert np.isfinite(obs).all() and np.isfinite(rewards).all()
+        assert (np.abs(obs) <= 1.0 + 1e-6).all()
+        assert len(infos) == 4
