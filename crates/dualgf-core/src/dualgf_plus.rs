@@ -34,6 +34,7 @@
 use std::collections::VecDeque;
 
 use nalgebra::{DVectorView, DVectorViewMut};
+use rayon::prelude::*;
 
 use crate::dualgf::{DualGfConfig, DualGfState, StepNorm, ZERO_GRADIENT, dual_step, settle_step};
 
@@ -218,6 +219,149 @@ struct Follow {
     timeout: usize,
 }
 
+/// Batches from this size on plan their environments over rayon's pool (each is planned
+/// the same way either way, so the results do not change).
+const PARALLEL_MIN_BATCH: usize = 256;
+
+/// Scratch vectors of one environment's step, reused across environments.
+struct Scratch {
+    normal: Vec<f32>,
+    dir: Vec<f32>,
+    tangent: Vec<f32>,
+}
+
+impl Scratch {
+    fn new(da: usize) -> Self {
+        Scratch {
+            normal: vec![0.0; da],
+            dir: vec![0.0; da],
+            tangent: vec![0.0; da],
+        }
+    }
+}
+
+/// What one environment's step reads: its fields, `L_t`, `L_{t−W}` once the window is full,
+/// and its λ.
+struct EnvStep<'a> {
+    g_tar: &'a [f32],
+    g_sup: &'a [f32],
+    log_density: f32,
+    window_start: Option<f32>,
+    lambda: f32,
+}
+
+impl EnvStep<'_> {
+    /// Plans this environment's step into `action` (SI); returns its [`mode`] flags.
+    fn plan(
+        &self,
+        config: &DualGfPlusConfig,
+        follow: &mut Option<Follow>,
+        action: &mut [f32],
+        scratch: &mut Scratch,
+    ) -> u8 {
+        let (gt, gs) = (self.g_tar, self.g_sup);
+        let Scratch {
+            normal,
+            dir,
+            tangent,
+        } = scratch;
+        let clearance = boundary_estimate(gs, config.noise_std, normal);
+        if let Some(settle) = config.dual.settle
+            && settle_step(gt, settle, &config.dual, action)
+        {
+            *follow = None;
+            return mode::SETTLE;
+        }
+        let mut flags = 0;
+        let target_norm = gt.iter().map(|g| g * g).sum::<f32>().sqrt();
+        if let Some(escape) = config.escape {
+            self.leave_or_turn(follow, escape, normal);
+            self.detect_stall(follow, escape, clearance, target_norm, normal, config);
+        }
+        match follow {
+            Some(follow) => {
+                let escape = config.escape.expect("following needs the escape settings");
+                unit_tangent(&follow.direction, normal, tangent);
+                let c = (escape.follow_gain
+                    * (escape.follow_clearance * config.noise_std - clearance)
+                    / config.step_length)
+                    .clamp(-MAX_NORMAL_SHARE, MAX_NORMAL_SHARE);
+                let share = (1.0 - c * c).sqrt();
+                for ((d, t), n) in dir.iter_mut().zip(tangent.iter()).zip(normal.iter()) {
+                    *d = share * t + c * n;
+                }
+                flags |= mode::FOLLOW;
+            }
+            None => {
+                let sup = config.dual.uses_support().then_some(gs);
+                dual_step(gt, sup, self.lambda, 1.0, dir);
+            }
+        }
+        if let Some(barrier) = config.barrier
+            && dir.iter().any(|d| *d != 0.0)
+            && apply_barrier(barrier, clearance, normal, config, tangent, dir)
+        {
+            flags |= mode::BARRIER;
+        }
+        if let Some(follow) = follow {
+            follow.direction.copy_from_slice(dir);
+        }
+        let da = dir.len();
+        let mut a = DVectorViewMut::from_slice(action, da);
+        a.copy_from(&DVectorView::from_slice(dir, da));
+        a.scale_mut(config.dual.v_max);
+        flags
+    }
+
+    fn detect_stall(
+        &self,
+        follow: &mut Option<Follow>,
+        escape: Escape,
+        clearance: f32,
+        target_norm: f32,
+        normal: &[f32],
+        config: &DualGfPlusConfig,
+    ) {
+        // The window is full once W steps have been taken since the start.
+        let Some(window_start) = self.window_start else {
+            return;
+        };
+        if follow.is_some() || target_norm <= ZERO_GRADIENT {
+            return;
+        }
+        let progress = self.log_density - window_start;
+        let straight = target_norm * config.step_length * escape.window as f32;
+        let near = clearance < escape.near_boundary * config.noise_std;
+        if progress < escape.min_progress * straight && near {
+            let mut direction = vec![0.0; self.g_tar.len()];
+            unit_tangent(self.g_tar, normal, &mut direction);
+            *follow = Some(Follow {
+                direction,
+                start_log_density: self.log_density,
+                steps: 0,
+                timeout: escape.timeout,
+            });
+        }
+    }
+
+    fn leave_or_turn(&self, follow: &mut Option<Follow>, escape: Escape, normal: &[f32]) {
+        let Some(current) = follow else {
+            return;
+        };
+        let gained = self.log_density > current.start_log_density + escape.exit_margin;
+        if gained && dot(self.g_tar, normal) > 0.0 {
+            *follow = None;
+            return;
+        }
+        current.steps += 1;
+        if current.steps > current.timeout {
+            current.direction.iter_mut().for_each(|d| *d = -*d);
+            current.steps = 0;
+            current.timeout *= 2;
+        }
+    }
+}
+
 /// The per-environment state of DualGF+ across an episode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DualGfPlusState {
@@ -319,114 +463,53 @@ impl DualGfPlusState {
         };
         current.clone_from(&self.log_density);
         self.history.push_back(current);
-        // Scratch vectors of one environment, reused across the batch.
-        let (mut normal, mut dir, mut tangent) = (vec![0.0; da], vec![0.0; da], vec![0.0; da]);
-        let v_max = config.dual.v_max;
-        for i in 0..b {
-            let r = i * da..(i + 1) * da;
-            let (gt, gs) = (&g_tar[r.clone()], &g_sup[r.clone()]);
-            let action = &mut actions[r.clone()];
-            self.modes[i] = 0;
-            let clearance = boundary_estimate(gs, config.noise_std, &mut normal);
-            if let Some(settle) = config.dual.settle
-                && settle_step(gt, settle, &config.dual, action)
+        let (da_, window_full) = (da, self.history.len() > window);
+        let window_start = window_full.then(|| &self.history[0]);
+        let log_density = &self.log_density;
+        let lambda = &self.dual.lambda;
+        let one = |i: usize,
+                   mode: &mut u8,
+                   follow: &mut Option<Follow>,
+                   action: &mut [f32],
+                   scratch: &mut Scratch| {
+            let r = i * da_..(i + 1) * da_;
+            let env = EnvStep {
+                g_tar: &g_tar[r.clone()],
+                g_sup: &g_sup[r],
+                log_density: log_density[i],
+                window_start: window_start.map(|h| h[i]),
+                lambda: lambda[i],
+            };
+            *mode = env.plan(config, follow, action, scratch);
+        };
+        let modes = &mut self.modes;
+        let follows = &mut self.follow;
+        if b < PARALLEL_MIN_BATCH {
+            let mut scratch = Scratch::new(da);
+            for (i, ((mode, follow), action)) in modes
+                .iter_mut()
+                .zip(follows.iter_mut())
+                .zip(actions.chunks_exact_mut(da))
+                .enumerate()
             {
-                self.follow[i] = None;
-                self.modes[i] = mode::SETTLE;
-                continue;
+                one(i, mode, follow, action, &mut scratch);
             }
-            let target_norm = gt.iter().map(|g| g * g).sum::<f32>().sqrt();
-            if let Some(escape) = config.escape {
-                self.leave_or_turn(i, escape, gt, &normal);
-                self.detect_stall(i, escape, clearance, target_norm, gt, &normal, config);
-            }
-            match &mut self.follow[i] {
-                Some(follow) => {
-                    let escape = config.escape.expect("following needs the escape settings");
-                    unit_tangent(&follow.direction, &normal, &mut tangent);
-                    let c = (escape.follow_gain
-                        * (escape.follow_clearance * config.noise_std - clearance)
-                        / config.step_length)
-                        .clamp(-MAX_NORMAL_SHARE, MAX_NORMAL_SHARE);
-                    let share = (1.0 - c * c).sqrt();
-                    for ((d, t), n) in dir.iter_mut().zip(&tangent).zip(&normal) {
-                        *d = share * t + c * n;
-                    }
-                    self.modes[i] |= mode::FOLLOW;
-                }
-                None => {
-                    let sup = config.dual.uses_support().then_some(gs);
-                    dual_step(gt, sup, self.dual.lambda[i], 1.0, &mut dir);
-                }
-            }
-            if let Some(barrier) = config.barrier
-                && dir.iter().any(|d| *d != 0.0)
-                && apply_barrier(barrier, clearance, &normal, config, &mut tangent, &mut dir)
-            {
-                self.modes[i] |= mode::BARRIER;
-            }
-            if let Some(follow) = &mut self.follow[i] {
-                follow.direction.copy_from_slice(&dir);
-            }
-            let mut a = DVectorViewMut::from_slice(action, da);
-            a.copy_from(&DVectorView::from_slice(&dir, da));
-            a.scale_mut(v_max);
+        } else {
+            modes
+                .par_iter_mut()
+                .zip(follows.par_iter_mut())
+                .zip(actions.par_chunks_exact_mut(da))
+                .enumerate()
+                .for_each_init(
+                    || Scratch::new(da),
+                    |scratch, (i, ((mode, follow), action))| one(i, mode, follow, action, scratch),
+                );
         }
         let (g_prev, x_prev) = self.previous.get_or_insert_with(Default::default);
         g_prev.clear();
         g_prev.extend_from_slice(g_tar);
         x_prev.clear();
         x_prev.extend_from_slice(agent);
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn detect_stall(
-        &mut self,
-        i: usize,
-        escape: Escape,
-        clearance: f32,
-        target_norm: f32,
-        g_tar: &[f32],
-        normal: &[f32],
-        config: &DualGfPlusConfig,
-    ) {
-        // The window is full once W steps have been taken since the start.
-        if self.follow[i].is_some()
-            || self.history.len() <= escape.window
-            || target_norm <= ZERO_GRADIENT
-        {
-            return;
-        }
-        let progress = self.log_density[i] - self.history[0][i];
-        let straight = target_norm * config.step_length * escape.window as f32;
-        let near = clearance < escape.near_boundary * config.noise_std;
-        if progress < escape.min_progress * straight && near {
-            let mut direction = vec![0.0; g_tar.len()];
-            unit_tangent(g_tar, normal, &mut direction);
-            self.follow[i] = Some(Follow {
-                direction,
-                start_log_density: self.log_density[i],
-                steps: 0,
-                timeout: escape.timeout,
-            });
-        }
-    }
-
-    fn leave_or_turn(&mut self, i: usize, escape: Escape, g_tar: &[f32], normal: &[f32]) {
-        let Some(follow) = &mut self.follow[i] else {
-            return;
-        };
-        let gained = self.log_density[i] > follow.start_log_density + escape.exit_margin;
-        if gained && dot(g_tar, normal) > 0.0 {
-            self.follow[i] = None;
-            return;
-        }
-        follow.steps += 1;
-        if follow.steps > follow.timeout {
-            follow.direction.iter_mut().for_each(|d| *d = -*d);
-            follow.steps = 0;
-            follow.timeout *= 2;
-        }
     }
 
     /// After the environments moved from `before` to `after` (agent parts), updates λ of
