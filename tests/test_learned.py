@@ -132,6 +132,8 @@ def test_policy_files_for_another_task_method_or_damaged_are_refused(tmp_path) -
         load_policy(result.policy, method="rce", task="navigation-static")
     with pytest.raises(FieldFileError, match="task"):
         dualgf.plan("tracking", planner="sac", params=dualgf.LearnedParams(policy=result.policy))
+    with pytest.raises(InvalidInputError, match="takes no fields"):
+        dualgf.plan("navigation-static", planner="targf-sac", fields="exact")
     damaged = tmp_path / "damaged.zip"
     with zipfile.ZipFile(result.policy) as src, zipfile.ZipFile(damaged, "w") as dst:
         dst.writestr("dualgf.json", src.read("dualgf.json"))

@@ -103,7 +103,12 @@ def test_same_seed_gives_identical_trajectories() -> None:
 def test_every_planner_starts_from_the_same_initial_states() -> None:
     starts = {
         p: plan(
-            "navigation-dynamic", planner=p, horizon=2, num_episodes=5, seed=7, fields=ANALYTIC
+            "navigation-dynamic",
+            planner=p,
+            horizon=2,
+            num_episodes=5,
+            seed=7,
+            fields=None if p in LEARNED_PLANNERS else ANALYTIC,
         ).states[0]
         for p in dualgf.family_of("navigation-dynamic").planners
         if p not in LEARNED_PLANNERS or shipped_policy_path(p, "navigation-dynamic").exists()

@@ -283,7 +283,7 @@ def evaluate(
             result = plan(
                 task,
                 planner=planner,
-                fields=fields,
+                fields=None if planner in LEARNED_PLANNERS else fields,
                 params=_params(planner, task, step_norm),
                 num_episodes=episodes,
                 seed=seed,

@@ -502,6 +502,11 @@ def plan(
             raise DTypeError(
                 f"planner {planner!r} takes LearnedParams, got {type(params).__name__}"
             )
+        if fields is not None:
+            raise InvalidInputError(
+                f"planner {planner!r} is a trained policy: it takes no fields (TarGF(SAC) "
+                "uses the shipped target field it was trained with)"
+            )
         policy = _learned_policy(planner, info, params)
         details["policy"] = policy.metadata
         record = _run_policy(env, policy, steps)
