@@ -100,6 +100,13 @@ def test_a_run_resumes_and_refuses_what_it_cannot_resume(tmp_path) -> None:
     )
     assert resumed.steps >= 400
     assert len((tmp_path / "curve.csv").read_text().splitlines()) == 3
+    # The buffer grew to the new budget and kept what it held (the first 200 steps).
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    buffer = load_from_pkl(tmp_path / "replay_buffer.pkl")
+    assert buffer.buffer_size * buffer.n_envs >= 400 - buffer.n_envs
+    assert buffer.pos * buffer.n_envs >= resumed.steps - buffer.n_envs
+    assert np.abs(buffer.observations[: buffer.pos]).sum() > 0
     with pytest.raises(FieldFileError, match="is a run of method"):
         train_baseline("sac", "navigation-static", steps=600, out=tmp_path, resume=True, **kwargs)
     (tmp_path / "checkpoint.zip").write_bytes(b"not a zip")

@@ -222,7 +222,9 @@ def train_baseline(
         eval_every, eval_episodes: the learning curve's period and validation episodes.
         checkpoint_every: steps between checkpoints.
         resume: continue the run in ``out`` (an error if its checkpoint is missing or
-            damaged); without it, a directory that holds a checkpoint is refused.
+            damaged); without it, a directory that holds a checkpoint is refused. A run
+            resumed for more ``steps`` than its replay buffer holds gets a buffer of
+            ``steps`` transitions, its old ones kept.
         progress: a tqdm bar.
         settings: overrides of :data:`dualgf.learned.SAC_SETTINGS` for a new run (a resumed
             run keeps its own).
@@ -272,6 +274,7 @@ def _restore(run: _Run, spec: Method) -> Any:
     for key, value in (("method", spec.name), ("task", run.task), ("seed", run.seed)):
         if state.get(key) != value:
             raise FieldFileError(f"{out} is a run of {key} {state.get(key)!r}, not {value!r}")
+    _grow_replay_buffer(model, run.steps)
     spec.attach(model, run.setup)
     discriminator = getattr(model, "discriminator", None)
     if discriminator is not None:
@@ -283,6 +286,40 @@ def _restore(run: _Run, spec: Method) -> Any:
     run.next_eval, run.next_checkpoint = state["next_eval"], state["next_checkpoint"]
     run.wall_before = float(state["wall_seconds"])
     return model
+
+
+#: The replay buffer's arrays (SB3's ``ReplayBuffer``), copied when it grows.
+_BUFFER_ARRAYS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+
+
+def _grow_replay_buffer(model: Any, steps: int) -> None:
+    """A run resumed for more steps than its buffer holds gets a buffer of ``steps``
+    transitions (as a new run of that length would), the old transitions copied oldest
+    first."""
+    old = model.replay_buffer
+    if steps <= old.buffer_size * old.n_envs:
+        return
+    new = type(old)(
+        steps,
+        old.observation_space,
+        old.action_space,
+        device=old.device,
+        n_envs=old.n_envs,
+        optimize_memory_usage=old.optimize_memory_usage,
+        handle_timeout_termination=old.handle_timeout_termination,
+    )
+    if old.full:
+        order = (np.arange(old.buffer_size) + old.pos) % old.buffer_size
+    else:
+        order = np.arange(old.pos)
+    for name in _BUFFER_ARRAYS:
+        source = getattr(old, name, None)
+        if source is not None and getattr(new, name, None) is not None:
+            getattr(new, name)[: len(order)] = source[order]
+    new.pos = len(order) % new.buffer_size
+    new.full = len(order) == new.buffer_size
+    model.replay_buffer = new
+    model.buffer_size = steps
 
 
 def _plot_curve(csv_path: Path, png_path: Path, title: str) -> None:
