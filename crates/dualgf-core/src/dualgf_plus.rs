@@ -463,8 +463,8 @@ impl DualGfPlusState {
         };
         current.clone_from(&self.log_density);
         self.history.push_back(current);
-        let (da_, window_full) = (da, self.history.len() > window);
-        let window_start = window_full.then(|| &self.history[0]);
+        // Each environment's step reads only its own rows, so the batch can be split freely.
+        let window_start = (self.history.len() > window).then(|| &self.history[0]);
         let log_density = &self.log_density;
         let lambda = &self.dual.lambda;
         let one = |i: usize,
@@ -472,7 +472,7 @@ impl DualGfPlusState {
                    follow: &mut Option<Follow>,
                    action: &mut [f32],
                    scratch: &mut Scratch| {
-            let r = i * da_..(i + 1) * da_;
+            let r = i * da..(i + 1) * da;
             let env = EnvStep {
                 g_tar: &g_tar[r.clone()],
                 g_sup: &g_sup[r],
