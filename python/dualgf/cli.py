@@ -7,6 +7,7 @@ import sys
 import time
 from collections.abc import Sequence
 
+from dualgf._validation import FIELD_BACKENDS
 from dualgf.errors import DualGFError
 from dualgf.tasks import TASKS, tasks_of
 
@@ -180,7 +181,7 @@ def _figures(args: argparse.Namespace) -> None:
 #: ``--field-backend``, shared by ``plan`` and ``eval`` (dualgf.planning.FIELD_BACKENDS).
 _BACKEND_FLAG = ("--field-backend",)
 _BACKEND_OPTIONS: dict[str, object] = {
-    "choices": ["auto", "native", "torchscript"],
+    "choices": list(FIELD_BACKENDS),
     "default": "auto",
     "help": "how loaded fields are evaluated: natively in Rust where the core knows the "
     "network (auto), or as one TorchScript call per step",

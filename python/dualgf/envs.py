@@ -32,7 +32,8 @@ __all__ = ["GYM_IDS", "DualGFEnv", "DualGFVectorEnv", "NavigationEnv", "Navigati
 _SEED_RANGE = 2**63
 
 
-def _spaces(info: TaskInfo) -> tuple[spaces.Box, spaces.Box]:
+def task_spaces(info: TaskInfo) -> tuple[spaces.Box, spaces.Box]:
+    """The observation space (normalised states) and action space (m/s) of a task."""
     low, high = get_family(info.family).observation_bounds(info)
     obs = spaces.Box(low, high, dtype=np.float32)
     act = spaces.Box(-info.v_max, info.v_max, shape=(info.layout.agent_dim,), dtype=np.float32)
@@ -63,7 +64,7 @@ class DualGFEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"got {render_mode!r}"
             )
         self.render_mode = render_mode
-        self.observation_space, self.action_space = _spaces(self.task_info)
+        self.observation_space, self.action_space = task_spaces(self.task_info)
         self._core = _core.VecEnv(task, 1, 0)
         self._seeded = False
 
@@ -121,7 +122,7 @@ class DualGFVectorEnv(VectorEnv):
         self.task_info = get_task(task)
         self.family = get_family(self.task_info.family)
         self.num_envs = check_count(num_envs, "num_envs")
-        self.single_observation_space, self.single_action_space = _spaces(self.task_info)
+        self.single_observation_space, self.single_action_space = task_spaces(self.task_info)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._core = _core.VecEnv(task, self.num_envs, 0)

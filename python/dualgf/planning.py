@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -221,6 +222,17 @@ def _fused(target: Any, support: Any, backend: str = "auto") -> Any:
     return fused
 
 
+def _lambda_settings(params: DualGFParams | DualGFPlusParams) -> dict[str, Any]:
+    """The λ arguments both field-planner bindings take (Eq. 12's settings and rule)."""
+    return {
+        "lambda0": float(params.lambda0),
+        "mu_lambda": float(params.mu_lambda),
+        "c_prime": float(params.c_prime),
+        "lambda_grad_clip": float(params.lambda_grad_clip),
+        "rule_name": params.rule,
+    }
+
+
 def _settle(params: DualGFParams | DualGFPlusParams, info: TaskInfo) -> tuple[float, float] | None:
     """The core's settling parameters: ``(σ(t)², position_scale / Δt)`` at the fields'
     noise level t = 0.01, or ``None`` when off."""
@@ -296,11 +308,7 @@ def _run_dualgf_plus(
             support,
             steps=steps,
             v_max=info.v_max,
-            lambda0=float(params.lambda0),
-            mu_lambda=float(params.mu_lambda),
-            c_prime=float(params.c_prime),
-            lambda_grad_clip=float(params.lambda_grad_clip),
-            rule_name=params.rule,
+            **_lambda_settings(params),
             noise_std=float(marginal_std(FIELD_T)),
             step_length=info.v_max * info.dt / info.position_scale,
             barrier=barrier,
@@ -349,8 +357,6 @@ def _learned_policy(planner: str, info: TaskInfo, params: LearnedParams) -> Any:
 def _run_policy(env: Any, policy: Any, steps: int) -> dict[str, Any]:
     """Steps ``env`` for ``steps`` steps with ``policy.act`` on the whole batch; the record
     of the Rust rollouts (no λ)."""
-    import time
-
     states = [env.states()]
     actions, rewards, collisions, policy_s, sim_s = [], [], [], [], []
     with field_threads(env.num_envs):
@@ -488,11 +494,7 @@ def plan(
                 support,
                 steps=steps,
                 v_max=info.v_max,
-                lambda0=float(params.lambda0),
-                mu_lambda=float(params.mu_lambda),
-                c_prime=float(params.c_prime),
-                lambda_grad_clip=float(params.lambda_grad_clip),
-                rule_name=params.rule,
+                **_lambda_settings(params),
                 step_norm=params.step_norm,
                 settle=_settle(params, info),
                 fused=fused is not None,

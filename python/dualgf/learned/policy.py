@@ -134,9 +134,10 @@ def build_policy(info: TaskInfo) -> Any:
     """An untrained SB3 SAC policy with the methods' architecture for ``info``'s task."""
     from stable_baselines3.sac.policies import SACPolicy
 
-    from .methods import SAC_SETTINGS, policy_kwargs
-    from .vec_env import spaces_of
+    from dualgf.envs import task_spaces
 
-    observation_space, action_space = spaces_of(info)
+    from .methods import SAC_SETTINGS, policy_kwargs
+
+    observation_space, action_space = task_spaces(info)
     rate = float(SAC_SETTINGS["learning_rate"])
     return SACPolicy(observation_space, action_space, lambda _: rate, **policy_kwargs(info))

@@ -33,6 +33,7 @@ from dualgf._validation import check_count, check_seed
 from dualgf.errors import FieldFileError, InvalidInputError
 from dualgf.tasks import get_task
 
+from .curves import plot_learning_curves
 from .methods import NUM_ENVS, Method, Setup, get_method
 from .policy import policy_from_model, save_policy
 from .vec_env import RustVecEnv
@@ -259,7 +260,7 @@ def train_baseline(
         model.learn(remaining, callback=_Progress(run, progress), reset_num_timesteps=not resume)
     run.checkpoint(model)
     policy = save_policy(model, out / "policy.zip", run.metadata(model))
-    _plot_curve(out / "curve.csv", out / "curve.png", f"{spec.title} on {info.name}")
+    _plot_curve(out / "curve.csv", out / "curve.png", spec.title, info.name)
     return TrainBaselineResult(out, policy, out / "curve.csv", int(model.num_timesteps), run.wall)
 
 
@@ -322,28 +323,6 @@ def _grow_replay_buffer(model: Any, steps: int) -> None:
     model.buffer_size = steps
 
 
-def _plot_curve(csv_path: Path, png_path: Path, title: str) -> None:
-    if not csv_path.exists():
-        return
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    with csv_path.open() as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        return
-    steps = np.array([float(r["steps"]) for r in rows])
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3))
-    for ax, key, label in zip(
-        axes, ("trs", "sr", "sr_reached"), ("TRS", "SR", "SR ∧ reached"), strict=True
-    ):
-        values = [float(r[key]) if r.get(key) not in (None, "", "None") else np.nan for r in rows]
-        ax.plot(steps, values, marker="o", markersize=3)
-        ax.set_xlabel("environment steps")
-        ax.set_title(label)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(png_path, dpi=100)
-    plt.close(fig)
+def _plot_curve(csv_path: Path, png_path: Path, method: str, task: str) -> None:
+    if csv_path.exists():
+        plot_learning_curves({task: {method: csv_path}}, png_path)

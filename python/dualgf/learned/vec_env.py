@@ -24,17 +24,16 @@ from collections.abc import Sequence
 from typing import Any, Protocol
 
 import numpy as np
-from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 from dualgf import _core
 from dualgf._validation import check_count, check_seed
+from dualgf.envs import task_spaces
 from dualgf.errors import UnsupportedError
-from dualgf.families import get_family
 from dualgf.tasks import TaskInfo, get_task
 
-__all__ = ["BaseAction", "RewardFn", "RustVecEnv", "Transitions", "spaces_of"]
+__all__ = ["BaseAction", "RewardFn", "RustVecEnv", "Transitions"]
 
 
 class Transitions:
@@ -71,14 +70,6 @@ class BaseAction(Protocol):
     def __call__(self, states: np.ndarray) -> np.ndarray: ...
 
 
-def spaces_of(info: TaskInfo) -> tuple[spaces.Box, spaces.Box]:
-    """The observation space (normalised states) and action space (m/s) of a task."""
-    low, high = get_family(info.family).observation_bounds(info)
-    v_max = info.v_max
-    actions = spaces.Box(-v_max, v_max, shape=(info.layout.agent_dim,), dtype=np.float32)
-    return spaces.Box(low, high, dtype=np.float32), actions
-
-
 class RustVecEnv(VecEnv):
     """``num_envs`` environments of ``task`` for SB3 (see the module docstring).
 
@@ -102,7 +93,7 @@ class RustVecEnv(VecEnv):
         self.task_info: TaskInfo = get_task(task)
         if not self.task_info.layout.segments[0].agent:
             raise UnsupportedError(f"learned baselines need the agent part first ({task!r})")
-        observation_space, action_space = spaces_of(self.task_info)
+        observation_space, action_space = task_spaces(self.task_info)
         self.render_mode = None
         super().__init__(check_count(num_envs, "num_envs"), observation_space, action_space)
         self._core = _core.VecEnv(task, self.num_envs, 0)
@@ -153,11 +144,9 @@ class RustVecEnv(VecEnv):
         if self._states is None or self._actions is None:
             raise RuntimeError("call reset() and step_async() before step_wait()")
         states, policy_actions = self._states, self._actions
-        commands = policy_actions
         if self._base_action is not None:
-            commands = np.ascontiguousarray(policy_actions + self._base_action(states), np.float32)
-        else:
-            commands = np.ascontiguousarray(commands)
+            policy_actions = policy_actions + self._base_action(states)
+        commands = np.ascontiguousarray(policy_actions, dtype=np.float32)
         next_states, task_rewards, collisions, terminated, truncated = self._core.step(commands)
         batch = Transitions(states, commands, next_states, task_rewards, collisions)
         rewards = task_rewards if self._reward is None else self._reward(batch)
