@@ -11,10 +11,13 @@ import torch
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import dualgf
-from dualgf.errors import FieldFileError, InvalidInputError
+from dualgf import _core
+from dualgf.errors import FieldFileError, InvalidInputError, UnsupportedError
+from dualgf.families import family_of
 from dualgf.learned import METHODS, RustVecEnv, TaskReward, load_policy, train_baseline
 from dualgf.learned.methods import Setup
 from dualgf.learned.rce import RCE
+from dualgf.learned.rewards import PseudoLikelihoodReward
 from dualgf.learned.training import VALIDATION_SEED
 
 #: Settings that let a few hundred steps include updates.
@@ -60,11 +63,26 @@ def test_task_reward_subtracts_the_collision_penalty() -> None:
         TaskReward(collision_penalty=-1.0)
 
 
-@pytest.mark.parametrize("method", list(METHODS))
-def test_every_method_trains_saves_and_plans(method: str, tmp_path) -> None:
+#: Each method on a task of every family that serves it.
+METHOD_TASKS = [
+    (method, task)
+    for method in METHODS
+    for task in ("navigation-static", "circling")
+    if method in family_of(task).planners
+]
+
+
+def test_every_method_serves_a_family() -> None:
+    assert {m for m, _ in METHOD_TASKS} == set(METHODS)
+    assert ("heuristic-sac", "circling") in METHOD_TASKS
+    assert ("targf-sac", "circling") in METHOD_TASKS
+
+
+@pytest.mark.parametrize(("method", "task"), METHOD_TASKS)
+def test_every_method_trains_saves_and_plans(method: str, task: str, tmp_path) -> None:
     result = train_baseline(
         method,
-        "navigation-static",
+        task,
         steps=320,
         out=tmp_path,
         eval_every=160,
@@ -74,20 +92,83 @@ def test_every_method_trains_saves_and_plans(method: str, tmp_path) -> None:
         settings=QUICK,
     )
     rows = (tmp_path / "curve.csv").read_text().splitlines()
-    assert rows[0].startswith("steps,wall_seconds,env_steps_per_second,trs,sr")
+    header = rows[0].split(",")
+    assert header[:3] == ["steps", "wall_seconds", "env_steps_per_second"]
+    assert {key for key, _ in family_of(task).curve_metrics} <= set(header)
     assert len(rows) == 3 and (tmp_path / "curve.png").exists()
-    policy = load_policy(result.policy, method=method, task="navigation-static")
+    policy = load_policy(result.policy, method=method, task=task)
     assert policy.metadata["steps"] == result.steps >= 320
     run = dualgf.plan(
-        "navigation-static",
+        task,
         planner=method,
         params=dualgf.LearnedParams(policy=result.policy),
         num_episodes=3,
         seed=VALIDATION_SEED,
         horizon=20,
     )
-    assert run.states.shape == (21, 3, 24) and np.isfinite(run.actions).all()
-    assert np.linalg.norm(run.actions, axis=-1).max() <= 2 * run.task_info.v_max + 1e-6
+    info = run.task_info
+    assert run.states.shape == (21, 3, info.layout.dim) and np.isfinite(run.actions).all()
+    assert run.actions.shape == (20, 3, info.layout.agent_dim)
+    # The policy's action and a base action (TarGF(SAC)) are each within the speed limit.
+    assert np.abs(run.actions).max() <= 2 * info.v_max + 1e-6
+
+
+def test_a_method_is_refused_on_a_family_it_does_not_serve(tmp_path) -> None:
+    with pytest.raises(UnsupportedError, match="does not serve the 'balls' family"):
+        train_baseline("gail", "circling", steps=10, out=tmp_path, progress=False)
+    with pytest.raises(UnsupportedError, match="does not serve the 'navigation' family"):
+        train_baseline("heuristic-sac", "tracking", steps=10, out=tmp_path, progress=False)
+    with pytest.raises(UnsupportedError, match="does not serve"):
+        dualgf.plan("tracking", planner="heuristic-sac", num_episodes=1)
+
+
+def test_heuristic_reward_is_the_normalised_pseudo_likelihood_increment() -> None:
+    from dualgf.learned.vec_env import Transitions
+
+    before = dualgf.sample_initial_states("circling", 4, 3).states
+    after = dualgf.sample_target_examples("circling", 4, 3).states
+    reward = PseudoLikelihoodReward("circling", collision_penalty=0.5)
+    batch = Transitions(
+        before,
+        np.zeros((4, 42), np.float32),
+        after,
+        np.zeros(4, np.float32),
+        np.array([0, 1, 0, 3], np.uint32),
+    )
+    values = reward(batch)
+    increment = _core.ball_likelihoods("circling", after) - _core.ball_likelihoods(
+        "circling", before
+    )
+    assert (increment > 0).all()  # circles are likelier circles than random starts
+    expected = (increment - increment.mean()) / (increment.std() + 1e-8) - 0.5 * np.array(
+        [0, 1, 0, 3]
+    )
+    np.testing.assert_allclose(values, expected, rtol=1e-5, atol=1e-5)
+
+
+def test_families_set_the_collision_penalty() -> None:
+    assert family_of("navigation-static").collision_penalty("navigation-static") == 1.0
+    # The reference SAC's λ_col per ball collision, 3 (Circling) and 5, per pair of 21 balls.
+    assert family_of("circling").collision_penalty("circling") == pytest.approx(6 / 21)
+    assert family_of("clustering").collision_penalty("clustering") == pytest.approx(10 / 21)
+
+
+def test_ball_features_keep_every_ball_apart_and_read_the_layout() -> None:
+    from dualgf.envs import task_spaces
+    from dualgf.learned.features import BallFeatures
+
+    info = dualgf.get_task("circling")
+    space, _ = task_spaces(info)
+    features = BallFeatures(space, info.layout.signature)
+    states = torch.as_tensor(dualgf.sample_initial_states("circling", 5, 0).states)
+    out = features(states)
+    assert out.shape == (5, features.features_dim)
+    # Moving one ball changes its own node features and not only a pooled summary.
+    moved = states.clone()
+    moved[:, 0] += 0.1
+    assert not torch.allclose(features(moved)[:, 42 : 42 + 16], out[:, 42 : 42 + 16])
+    with pytest.raises(InvalidInputError, match="ball layout"):
+        BallFeatures(space, dualgf.get_task("tracking").layout.signature)
 
 
 def test_a_run_resumes_and_refuses_what_it_cannot_resume(tmp_path) -> None:

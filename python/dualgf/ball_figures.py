@@ -1,5 +1,8 @@
-"""Pictures of Ball Rearrangement: snapshots (the paper's Fig. 7), PL curves (Fig. 5) and
-DualGF against fixed λ over λ_0 (Fig. 6)."""
+"""Pictures of Ball Rearrangement: snapshots (the paper's Fig. 7), PL curves (Fig. 5),
+DualGF against fixed λ over λ_0 (Fig. 6) and DualGF against Heuristic(SAC) (Fig. 18).
+
+Learned baselines are drawn where their policy ships (:func:`dualgf.planning.runnable_planners`).
+"""
 
 from __future__ import annotations
 
@@ -12,13 +15,14 @@ import numpy as np
 
 from dualgf.families import get_family
 from dualgf.planners import DualGFParams
-from dualgf.planning import PlanResult, plan
+from dualgf.planning import PlanResult, plan, runnable_planners
 from dualgf.plotting import save_figure
 from dualgf.tasks import get_task, tasks_of
 
 __all__ = [
     "make_ball_figures",
     "plot_ball_plan",
+    "plot_heuristic_comparison",
     "plot_lambda_sweep",
     "plot_pl_curves",
     "plot_snapshots",
@@ -32,8 +36,8 @@ def plot_snapshots(
 ) -> Path:
     """Initial and final states of DualGF and TarGF(ORCA) on the same episodes (Fig. 7)."""
     info = get_task(task)
-    results = {p: plan(task, planner=p, num_episodes=episodes, seed=seed) for p in BALLS.planners}
     shown = ("dualgf", "targf-orca", "dualgf-wo-sup")
+    results = {p: plan(task, planner=p, num_episodes=episodes, seed=seed) for p in shown}
     fig, axes = plt.subplots(
         episodes, 1 + len(shown), figsize=(3.2 * (1 + len(shown)), 3.2 * episodes), squeeze=False
     )
@@ -84,7 +88,7 @@ def plot_pl_curves(
     """Mean log pseudo-likelihood over time and cumulative collisions of every ball planner
     on the same episodes (Fig. 5)."""
     fig, (ax_pl, ax_col) = plt.subplots(1, 2, figsize=(11, 4))
-    for planner in BALLS.planners:
+    for planner in runnable_planners(task):
         r = plan(task, planner=planner, num_episodes=episodes, seed=seed)
         log_pl = np.log(BALLS.likelihoods(r) + 1e-300)
         ax_pl.plot(log_pl.mean(axis=1), label=planner)
@@ -137,6 +141,36 @@ def plot_lambda_sweep(
     return save_figure(fig, path)
 
 
+def plot_heuristic_comparison(
+    path: str | os.PathLike[str],
+    *,
+    task: str = "circling",
+    seed: int = 0,
+    episodes: int = 100,
+    planners: Sequence[str] = ("dualgf", "heuristic-sac", "targf-sac"),
+) -> Path:
+    """PL over time and CS of DualGF and the SAC agents on the same episodes (Fig. 18:
+    Heuristic(SAC) is SAC on the task's hand-made pseudo-likelihood); planners whose
+    policy does not ship are left out."""
+    shown = [p for p in planners if p in runnable_planners(task)]
+    fig, (ax_pl, ax_cs) = plt.subplots(1, 2, figsize=(11, 4))
+    coverage = []
+    for planner in shown:
+        r = plan(task, planner=planner, num_episodes=episodes, seed=seed)
+        pl = BALLS.likelihoods(r)
+        mean, std = pl.mean(axis=1), pl.std(axis=1)
+        steps = np.arange(len(mean))
+        ax_pl.plot(steps, mean, label=planner)
+        ax_pl.fill_between(steps, mean - std, mean + std, alpha=0.15)
+        coverage.append(BALLS.summarize(r)["cs"])
+    ax_pl.set_title(f"{task}: PL over {episodes} episodes (mean ± std)")
+    ax_pl.set_xlabel("step")
+    ax_pl.legend()
+    ax_cs.bar(shown, coverage, color="tab:gray")
+    ax_cs.set_title("CS of the final states (lower is better)")
+    return save_figure(fig, path)
+
+
 def make_ball_figures(out: str | os.PathLike[str] = "out/figures", *, seed: int = 0) -> list[Path]:
     """Every ball picture into ``out``."""
     out = Path(out)
@@ -145,4 +179,6 @@ def make_ball_figures(out: str | os.PathLike[str] = "out/figures", *, seed: int 
         paths.append(plot_snapshots(task, out / f"snapshots-{task}.png", seed=seed))
         paths.append(plot_pl_curves(task, out / f"pl-{task}.png", seed=seed))
     paths.append(plot_lambda_sweep(out / "lambda-sweep-clustering.png", seed=seed))
+    if "heuristic-sac" in runnable_planners("circling"):
+        paths.append(plot_heuristic_comparison(out / "heuristic-sac-circling.png", seed=seed))
     return paths

@@ -231,10 +231,11 @@ def build_parser() -> argparse.ArgumentParser:
     from dualgf.evaluation import DEFAULT_SEEDS
 
     tb = sub.add_parser(
-        "train-baseline", help="train a learned baseline (SB3 SAC, TarGF(SAC), GAIL, RCE)"
+        "train-baseline",
+        help="train a learned baseline (SB3 SAC, TarGF(SAC), GAIL, RCE, Heuristic(SAC))",
     )
     tb.add_argument("method", choices=list(LEARNED_PLANNERS))
-    tb.add_argument("--task", choices=tasks_of("navigation"), default="navigation-static")
+    tb.add_argument("--task", choices=list(TASKS), default="navigation-static")
     tb.add_argument("--steps", type=int, default=500_000, help="environment steps (paper: 0.5 M)")
     tb.add_argument("--seed", type=int, default=0)
     tb.add_argument("--out", default=None, help="run directory (default runs/learned/...)")

@@ -43,11 +43,12 @@ PLANNERS: tuple[str, ...] = (
     "targf-sac",
     "gail",
     "rce",
+    "heuristic-sac",
 )
 
 #: The learned baselines (``dualgf.learned``): SB3 policies trained by
 #: ``dualgf train-baseline``, run by ``plan`` from a policy file (:class:`LearnedParams`).
-LEARNED_PLANNERS: tuple[str, ...] = ("sac", "targf-sac", "gail", "rce")
+LEARNED_PLANNERS: tuple[str, ...] = ("sac", "targf-sac", "gail", "rce", "heuristic-sac")
 
 LambdaRule = Literal["adaptive", "fixed", "zero"]
 
@@ -241,7 +242,8 @@ class TarGFORCAParams:
 
 @dataclass(frozen=True)
 class LearnedParams:
-    """A learned baseline (``sac``, ``targf-sac``, ``gail``, ``rce``; paper App. C.2–C.5).
+    """A learned baseline (``sac``, ``targf-sac``, ``gail``, ``rce``, ``heuristic-sac``; paper
+    App. C.2–C.5, D.9).
 
     Attributes:
         policy: the policy file written by ``dualgf train-baseline`` (or

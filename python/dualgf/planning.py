@@ -326,6 +326,17 @@ def shipped_policy_path(planner: str, task: str) -> Path:
     return Path(str(resources.files("dualgf") / "data" / "policies" / f"{planner}-{task}.zip"))
 
 
+def runnable_planners(task: str) -> tuple[str, ...]:
+    """The planners of ``task``'s family that run with no training: all but the learned
+    baselines whose policy for ``task`` does not ship."""
+    info = get_task(task)
+    return tuple(
+        p
+        for p in get_family(info.family).planners
+        if p not in LEARNED_PLANNERS or shipped_policy_path(p, info.name).exists()
+    )
+
+
 def _learned_policy(planner: str, info: TaskInfo, params: LearnedParams) -> Any:
     """The policy of a learned baseline: a loaded one, a file, or the shipped file."""
     from dualgf.learned.policy import LoadedPolicy, load_policy

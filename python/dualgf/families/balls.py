@@ -21,7 +21,7 @@ from dualgf import _core
 from dualgf._validation import as_float32
 from dualgf.errors import DTypeError, InvalidInputError
 from dualgf.layout import StateLayout
-from dualgf.planners import DualGFParams, TarGFORCAParams
+from dualgf.planners import LEARNED_PLANNERS, DualGFParams, LearnedParams, TarGFORCAParams
 from dualgf.tasks import TaskInfo, get_task
 
 from .base import TaskFamily
@@ -43,6 +43,11 @@ COVERAGE_EXAMPLES: Mapping[str, int] = MappingProxyType(
     {"circling": 20, "clustering": 50, "circling-clustering": 20}
 )
 COVERAGE_SEED = 10
+
+#: The reference SAC's collision weight λ_col per task (reference-environments §3).
+BALL_COLLISION_WEIGHT: Mapping[str, float] = MappingProxyType(
+    {"circling": 3.0, "clustering": 5.0, "circling-clustering": 5.0}
+)
 
 #: The Oracle's perturbation of target examples, normalised units (ours: 0.01, i.e.
 #: 2.75 mm, a tenth of a ball radius; the paper's "small Gaussian noise" has no size).
@@ -94,7 +99,14 @@ class BallFamily(TaskFamily):
 
     name = "balls"
     network = "ball-gnn"
-    planners = ("dualgf", "dualgf-wo-sup", "dualgf-fixed", "targf-orca")
+    planners = (
+        "dualgf",
+        "dualgf-wo-sup",
+        "dualgf-fixed",
+        "targf-orca",
+        "targf-sac",
+        "heuristic-sac",
+    )
     gym_ids: ClassVar[Mapping[str, str]] = {
         "circling": "dualgf/Circling-v0",
         "clustering": "dualgf/Clustering-v0",
@@ -102,6 +114,8 @@ class BallFamily(TaskFamily):
     }
     support_group = 1
     references = ("oracle",)
+    policy_features = "balls"
+    curve_metrics = (("pl_final", "PL (last step)"), ("cs", "CS"), ("acn", "ACN"))
     tables = (
         ("Ball Rearrangement: pseudo-likelihood (Fig. 5)", ("pl_final", "log_pl_final")),
         ("Ball Rearrangement: coverage and collisions (Fig. 5, Fig. 15)", ("cs", "acn", "sr")),
@@ -182,12 +196,21 @@ class BallFamily(TaskFamily):
             "classes": np.ascontiguousarray(np.stack([s.classes for s in parsed])),
         }
 
+    def collision_penalty(self, task: str) -> float:
+        """The reference SAC's ``λ_col · r_col`` with ``r_col`` the collisions per ball
+        (reference-environments §3: λ_col = 3 on Circling, 5 on the others): a colliding
+        pair gives each of its two balls one, so ``2 λ_col / N`` per pair."""
+        weight = BALL_COLLISION_WEIGHT[task]
+        return 2.0 * weight / get_task(task).layout.objects
+
     def default_params(self, planner: str, task: str) -> Any:
         """Paper App. D.1 (Clustering): c′ = 8 and λ_0 ≥ 1; we use λ_0 = 1 on every ball
         task until a validation sweep chooses otherwise."""
         self.check_planner(planner)
         if planner == "targf-orca":
             return TarGFORCAParams()
+        if planner in LEARNED_PLANNERS:
+            return LearnedParams()
         base = DualGFParams(lambda0=1.0, c_prime=8.0)
         rule = {"dualgf": "adaptive", "dualgf-fixed": "fixed", "dualgf-wo-sup": "zero"}[planner]
         return replace(base, rule=rule)

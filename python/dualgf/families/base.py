@@ -48,6 +48,10 @@ class TaskFamily(ABC):
     #: Column title and decimals of each metric.
     metric_titles: Mapping[str, str] = MappingProxyType({})
     metric_digits: Mapping[str, int] = MappingProxyType({})
+    #: The learned baselines' SB3 features extractor (a name in ``dualgf.learned.FEATURES``).
+    policy_features: str = ""
+    #: A learned baseline's learning curve: ``(summary key, title)`` per panel.
+    curve_metrics: tuple[tuple[str, str], ...] = ()
 
     @property
     def tasks(self) -> tuple[str, ...]:
@@ -125,6 +129,11 @@ class TaskFamily(ABC):
     @abstractmethod
     def make_figures(self, out: Any, seed: int) -> list[Any]:
         """The family's pictures (``dualgf figures``) into folder ``out``."""
+
+    def collision_penalty(self, task: str) -> float:
+        """The learned baselines' training reward subtracted per collision the environment
+        reports, per step (``dualgf.learned.rewards``)."""
+        raise UnsupportedError(f"the {self.name!r} family has no learned baselines")
 
     def goals(self, result: PlanResult) -> np.ndarray:
         """Goal positions in metres ``(T + 1, B, 2)``, for families with a goal state."""

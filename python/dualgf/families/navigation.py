@@ -175,13 +175,17 @@ def reaching_metrics(
     }
 
 
+#: The learned baselines' penalty per body touched and step (:meth:`collision_penalty`).
+COLLISION_PENALTY: float = 1.0
+
+
 class NavigationFamily(TaskFamily):
     """Navigation (static / dynamic) and Tracking."""
 
     name = "navigation"
     network = "navigation-mlp"
-    #: Every planner but TarGF(ORCA), which is Ball Rearrangement's.
-    planners = tuple(p for p in PLANNERS if p != "targf-orca")
+    #: Every planner but Ball Rearrangement's TarGF(ORCA) and Heuristic(SAC).
+    planners = tuple(p for p in PLANNERS if p not in ("targf-orca", "heuristic-sac"))
     gym_ids: ClassVar[Mapping[str, str]] = {
         "navigation-static": "dualgf/NavigationStatic-v0",
         "navigation-dynamic": "dualgf/NavigationDynamic-v0",
@@ -189,6 +193,8 @@ class NavigationFamily(TaskFamily):
     }
     #: App. A.1: 1000 agents per layout (200 layouts).
     support_group = 1000
+    policy_features = "navigation"
+    curve_metrics = (("trs", "TRS"), ("sr", "SR"), ("sr_reached", "SR ∧ reached"))
     #: DualGF, DualGF-settle and DualGF+ with the exact fields of App. D.8
     #: (:mod:`dualgf.exact`), same settings and episodes: what each planner achieves when the
     #: fields are perfect.
@@ -294,6 +300,11 @@ class NavigationFamily(TaskFamily):
         if planner in LEARNED_PLANNERS:
             return LearnedParams()
         return PotentialFieldParams()
+
+    def collision_penalty(self, task: str) -> float:
+        """Ours: 1 per body touched. The task reward is at most 1 per step (a Gaussian of the
+        distance to the goal), so a collision costs a step at the goal."""
+        return COLLISION_PENALTY
 
     def summarize(self, result: PlanResult) -> dict[str, float | None]:
         """TRS, SR, TR (over successful episodes; ``None`` if none), ACN, ms per step, and

@@ -1,7 +1,9 @@
 """The learned baselines, one entry each: how to build, reward and re-attach them.
 
 Every method is SB3's SAC (or a subclass of it) on a :class:`~dualgf.learned.RustVecEnv`, with
-:class:`~dualgf.learned.NavigationFeatures` in the actor and the critics:
+the task family's features extractor (:data:`~dualgf.learned.FEATURES`) in the actor and the
+critics. A family serves the methods its ``planners`` list (Navigation: the first four;
+Ball Rearrangement: ``targf-sac`` and ``heuristic-sac``):
 
 ============  ====================  =====================================================
 name          paper                 reward / critic
@@ -13,7 +15,11 @@ name          paper                 reward / critic
 ``gail``      GAIL, App. C.4        two state-only discriminators (target and support
                                     examples against the agent's states)
 ``rce``       RCE, App. C.4         the recursive classifier of success (target) examples
+``heuristic-  Heuristic(SAC),       the normalised increment of the task's hand-made
+sac``         App. D.9              pseudo-likelihood (App. B.1) minus a collision penalty
 ============  ====================  =====================================================
+
+Collision penalties are the family's (:meth:`dualgf.families.TaskFamily.collision_penalty`).
 """
 
 from __future__ import annotations
@@ -29,10 +35,10 @@ from stable_baselines3 import SAC
 from dualgf.errors import InvalidInputError
 from dualgf.tasks import TaskInfo
 
-from .features import NavigationFeatures
+from .features import get_features
 from .gail import GAILSAC, DualDiscriminator, RelabellingReplayBuffer
 from .rce import RCE, RCE_GAMMA
-from .rewards import TarGFReward, TaskReward
+from .rewards import PseudoLikelihoodReward, TarGFReward, TaskReward
 from .vec_env import BaseAction, RewardFn
 
 __all__ = ["METHODS", "SAC_SETTINGS", "Method", "TargetBaseAction", "get_method"]
@@ -87,6 +93,13 @@ class Setup:
             self._fields = load_shipped_fields(self.info.name)
         return self._fields[0]
 
+    @property
+    def collision_penalty(self) -> float:
+        """The family's training penalty per collision and step."""
+        from dualgf.families import get_family
+
+        return get_family(self.info.family).collision_penalty(self.info.name)
+
     def examples(self, kind: str) -> np.ndarray:
         if kind not in self._examples:
             from dualgf.examples import sample_support_examples, sample_target_examples
@@ -102,10 +115,16 @@ class Setup:
         return self._examples[kind]
 
 
+def _features_class(info: TaskInfo) -> type[torch.nn.Module]:
+    from dualgf.families import get_family
+
+    return get_features(get_family(info.family).policy_features)
+
+
 def policy_kwargs(info: TaskInfo) -> dict[str, Any]:
-    """SB3's ``policy_kwargs`` of every method: our features, 256 × 256 heads."""
+    """SB3's ``policy_kwargs`` of every method: the family's features, 256 × 256 heads."""
     return {
-        "features_extractor_class": NavigationFeatures,
+        "features_extractor_class": _features_class(info),
         "features_extractor_kwargs": {"layout": info.layout.signature},
         "net_arch": [256, 256],
     }
@@ -113,7 +132,7 @@ def policy_kwargs(info: TaskInfo) -> dict[str, Any]:
 
 def _make_features(info: TaskInfo, space: Any) -> Callable[[], tuple[torch.nn.Module, int]]:
     def make() -> tuple[torch.nn.Module, int]:
-        extractor = NavigationFeatures(space, info.layout.signature)
+        extractor = _features_class(info)(space, info.layout.signature)
         return extractor, extractor.features_dim
 
     return make
@@ -192,12 +211,19 @@ def _attach_rce(model: SAC, setup: Setup) -> None:
 METHODS: dict[str, Method] = {
     m.name: m
     for m in (
-        Method("sac", "RL(SAC)", SAC, reward=lambda setup: TaskReward()),
+        Method(
+            "sac",
+            "RL(SAC)",
+            SAC,
+            reward=lambda setup: TaskReward(setup.collision_penalty),
+        ),
         Method(
             "targf-sac",
             "TarGF(SAC)",
             SAC,
-            reward=lambda setup: TarGFReward(setup.target_field, setup.info.layout.agent_dim),
+            reward=lambda setup: TarGFReward(
+                setup.target_field, setup.info.layout, setup.collision_penalty
+            ),
             base_action=lambda setup: TargetBaseAction(setup.target_field, setup.info.v_max),
         ),
         Method(
@@ -215,6 +241,12 @@ METHODS: dict[str, Method] = {
             reward=lambda setup: None,
             extra_kwargs={"gamma": RCE_GAMMA},
             attach=_attach_rce,
+        ),
+        Method(
+            "heuristic-sac",
+            "Heuristic(SAC)",
+            SAC,
+            reward=lambda setup: PseudoLikelihoodReward(setup.info.name, setup.collision_penalty),
         ),
     )
 }

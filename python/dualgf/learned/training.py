@@ -31,6 +31,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from dualgf._validation import check_count, check_seed
 from dualgf.errors import FieldFileError, InvalidInputError
+from dualgf.families import get_family
 from dualgf.tasks import get_task
 
 from .curves import plot_learning_curves
@@ -215,8 +216,9 @@ def train_baseline(
     """Trains ``method`` on ``task`` for ``steps`` environment steps (see the module doc).
 
     Args:
-        method: ``sac``, ``targf-sac``, ``gail`` or ``rce``.
-        task: a Navigation/Tracking task.
+        method: ``sac``, ``targf-sac``, ``gail``, ``rce`` or ``heuristic-sac``.
+        task: a task whose family serves ``method`` (Navigation/Tracking: the first four;
+            Ball Rearrangement: ``targf-sac`` and ``heuristic-sac``).
         steps: environment steps in total (the paper: 0.5 M).
         seed: the run's seed (networks, exploration, training episodes).
         out: the run directory (default ``runs/learned/{method}-{task}-s{seed}``).
@@ -232,6 +234,7 @@ def train_baseline(
     """
     spec = get_method(method)
     info = get_task(task)
+    get_family(info.family).check_planner(spec.name)
     seed = check_seed(seed)
     steps = check_count(steps, "steps")
     eval_every = check_count(eval_every, "eval_every")
@@ -325,4 +328,5 @@ def _grow_replay_buffer(model: Any, steps: int) -> None:
 
 def _plot_curve(csv_path: Path, png_path: Path, method: str, task: str) -> None:
     if csv_path.exists():
-        plot_learning_curves({task: {method: csv_path}}, png_path)
+        metrics = get_family(get_task(task).family).curve_metrics
+        plot_learning_curves({task: {method: csv_path}}, png_path, metrics)

@@ -37,9 +37,10 @@ __all__ = ["BaseAction", "RewardFn", "RustVecEnv", "Transitions"]
 
 
 class Transitions:
-    """One batched step: ``states`` (B, d) before, ``actions`` (B, a) the commands sent (m/s,
-    base action included), ``next_states`` (B, d) after (before any reset), the task's
-    ``rewards`` (B,) and ``collisions`` (B,) pairs touched."""
+    """One batched step: ``states`` (B, d) before; ``actions`` (B, d_a) the commands sent
+    (m/s, base action included, one entry per column of the layout's agent part);
+    ``next_states`` (B, d) after (before any reset); the task's ``rewards`` (B,) and
+    ``collisions`` (B,) pairs touched."""
 
     __slots__ = ("actions", "collisions", "next_states", "rewards", "states")
 
@@ -91,8 +92,6 @@ class RustVecEnv(VecEnv):
         base_action: BaseAction | None = None,
     ) -> None:
         self.task_info: TaskInfo = get_task(task)
-        if not self.task_info.layout.segments[0].agent:
-            raise UnsupportedError(f"learned baselines need the agent part first ({task!r})")
         observation_space, action_space = task_spaces(self.task_info)
         self.render_mode = None
         super().__init__(check_count(num_envs, "num_envs"), observation_space, action_space)
