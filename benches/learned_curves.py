@@ -1,5 +1,7 @@
 """The learned baselines' curves: copies each run's ``curve.csv`` to ``docs/learned/``, draws
-them together (``docs/learned-curves.png``) and prints the last and best validation TRS.
+them together per family (``docs/learned-curves.png`` for Navigation/Tracking,
+``docs/learned-curves-balls.png`` for Ball Rearrangement) and prints the last and best
+validation value of each family's first curve metric (TRS; final PL).
 
 Run after ``dualgf train-baseline`` for each method and task (default run directories):
 ``python benches/learned_curves.py``.
@@ -13,9 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
+from dualgf.families import FAMILIES
 from dualgf.learned.curves import plot_learning_curves, read_curve
 from dualgf.planners import LEARNED_PLANNERS
-from dualgf.tasks import tasks_of
+
+#: Picture of each family's curves, in ``--docs``.
+PICTURES = {"navigation": "learned-curves.png", "balls": "learned-curves-balls.png"}
 
 
 def main() -> None:
@@ -26,26 +31,34 @@ def main() -> None:
     args = parser.parse_args()
     docs = Path(args.docs)
     (docs / "learned").mkdir(parents=True, exist_ok=True)
-    runs: dict[str, dict[str, Path]] = {}
-    print("| method | task | steps | last TRS | best TRS (at steps) | last SR | env steps/s |")
-    print("|---|---|---|---|---|---|---|")
-    for task in tasks_of("navigation"):
-        for method in LEARNED_PLANNERS:
-            path = Path(args.runs) / f"{method}-{task}-s{args.seed}" / "curve.csv"
-            if not path.exists():
-                continue
-            copy = docs / "learned" / f"{method}-{task}.csv"
-            shutil.copyfile(path, copy)
-            runs.setdefault(task, {})[method] = copy
-            c = read_curve(copy)
-            best = int(np.nanargmax(c["trs"]))
-            print(
-                f"| {method} | {task} | {int(c['steps'][-1])} | {c['trs'][-1]:.1f} | "
-                f"{c['trs'][best]:.1f} ({int(c['steps'][best])}) | {c['sr'][-1]:.2f} | "
-                f"{c['env_steps_per_second'][-1]:.0f} |"
-            )
-    if runs:
-        print(f"wrote {plot_learning_curves(runs, docs / 'learned-curves.png')}")
+    for family in FAMILIES.values():
+        key, title = family.curve_metrics[0]
+        other, other_title = family.curve_metrics[1]
+        runs: dict[str, dict[str, Path]] = {}
+        print(
+            f"\n| method | task | steps | last {title} | best {title} (at steps) | "
+            f"last {other_title} | env steps/s |"
+        )
+        print("|---|---|---|---|---|---|---|")
+        for task in family.tasks:
+            for method in LEARNED_PLANNERS:
+                path = Path(args.runs) / f"{method}-{task}-s{args.seed}" / "curve.csv"
+                if method not in family.planners or not path.exists():
+                    continue
+                copy = docs / "learned" / f"{method}-{task}.csv"
+                shutil.copyfile(path, copy)
+                runs.setdefault(task, {})[method] = copy
+                c = read_curve(copy)
+                best = int(np.nanargmax(c[key]))
+                k, o = family.metric_digits.get(key, 3), family.metric_digits.get(other, 3)
+                print(
+                    f"| {method} | {task} | {int(c['steps'][-1])} | {c[key][-1]:.{k}f} | "
+                    f"{c[key][best]:.{k}f} ({int(c['steps'][best])}) | {c[other][-1]:.{o}f} | "
+                    f"{c['env_steps_per_second'][-1]:.0f} |"
+                )
+        if runs:
+            picture = docs / PICTURES[family.name]
+            print(f"wrote {plot_learning_curves(runs, picture, family.curve_metrics)}")
 
 
 if __name__ == "__main__":

@@ -1,13 +1,20 @@
-"""Choose DualGF+'s barrier and follower clearances per task on validation episodes.
+"""Choose DualGF+'s barrier and follower clearances and its lookahead per task on
+validation episodes.
 
 A grid of ``safe_clearance`` (the barrier's ``d_safe``) × ``follow_clearance`` (the
-follower's ``d_f``), both in units of the fields' noise σ(t), on validation episodes whose
-seeds (from 1,000,000 on) are disjoint from the evaluation seeds (from 0), with the
-shipped fields. For each task it names the pair that maximises ``SR + SR∧reached``: an
-episode should be collision-free and end at its goal (Tracking: reach at least one), and
-SR alone would reward an agent that never moves. The other settings stay at the defaults of
-:class:`dualgf.planners.DualGFPlusParams`; the pairs chosen are the defaults in
-``dualgf/families/navigation.py``.
+follower's ``d_f``), both in units of the fields' noise σ(t), × ``lookahead`` (the imagined
+steps that choose the follower's course), on validation episodes whose seeds (from
+1,000,000 on) are disjoint from the evaluation seeds (from 0), with the shipped fields. For
+each task it names the setting that maximises ``SR + SR∧reached``: an episode should be
+collision-free and end at its goal (Tracking: reach at least one), and SR alone would reward
+an agent that never moves. The other settings stay at the defaults of
+:class:`dualgf.planners.DualGFPlusParams`; the settings chosen are the defaults in
+``dualgf/families/navigation.py``. The clearances were chosen with no lookahead, and the
+lookahead then at those clearances:
+
+    python benches/tune_dualgf_plus.py --lookahead 0
+    python benches/tune_dualgf_plus.py --safe 1.0 --follow 1.1 --lookahead 0 30 50 \
+        --tasks navigation-static      # likewise dynamic (1.2 / 1.3), Tracking (1.0 / 1.6)
 
 Run: ``python benches/tune_dualgf_plus.py [--episodes 200]``.
 """
@@ -29,16 +36,21 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--safe", type=float, nargs="+", default=[0.6, 0.8, 1.0, 1.2, 1.4])
     parser.add_argument("--follow", type=float, nargs="+", default=[1.1, 1.3, 1.6])
+    parser.add_argument("--lookahead", type=int, nargs="+", default=[0, 30, 50])
     parser.add_argument("--tasks", nargs="+", default=list(TASKS))
     args = parser.parse_args()
     fields = load_shipped_fields()
-    print("| d_safe | d_f | " + " | ".join(f"{t} SR / SR∧reached / TRS" for t in args.tasks) + " |")
-    print("|---|---|" + "---|" * len(args.tasks))
-    scores: dict[str, list[tuple[float, float, float, float]]] = {t: [] for t in args.tasks}
-    for safe, follow in itertools.product(args.safe, args.follow):
+    print(
+        "| d_safe | d_f | K | "
+        + " | ".join(f"{t} SR / SR∧reached / TRS" for t in args.tasks)
+        + " |"
+    )
+    print("|---|---|---|" + "---|" * len(args.tasks))
+    scores: dict[str, list[tuple[float, float, float, float, int]]] = {t: [] for t in args.tasks}
+    for safe, follow, lookahead in itertools.product(args.safe, args.follow, args.lookahead):
         if follow <= safe:
             continue  # the follower must keep outside the barrier's layer
-        params = DualGFPlusParams(safe_clearance=safe, follow_clearance=follow)
+        params = DualGFPlusParams(safe_clearance=safe, follow_clearance=follow, lookahead=lookahead)
         cells = []
         for task in args.tasks:
             s = plan(
@@ -50,12 +62,15 @@ def main() -> None:
                 seed=VALIDATION_SEED,
             ).summary()
             cells.append(f"{s['sr']:.3f} / {s['sr_reached']:.3f} / {s['trs']:.1f}")
-            scores[task].append((s["sr"], s["sr_reached"], safe, follow))
-        print(f"| {safe} | {follow} | " + " | ".join(cells) + " |", flush=True)
+            scores[task].append((s["sr"], s["sr_reached"], safe, follow, lookahead))
+        print(f"| {safe} | {follow} | {lookahead} | " + " | ".join(cells) + " |", flush=True)
     print()
     for task, rows in scores.items():
-        sr, sr_reached, safe, follow = max(rows, key=lambda r: r[0] + r[1])
-        print(f"{task}: d_safe = {safe}, d_f = {follow} (SR {sr:.3f}, SR∧reached {sr_reached:.3f})")
+        sr, sr_reached, safe, follow, lookahead = max(rows, key=lambda r: r[0] + r[1])
+        print(
+            f"{task}: d_safe = {safe}, d_f = {follow}, K = {lookahead} "
+            f"(SR {sr:.3f}, SR∧reached {sr_reached:.3f})"
+        )
 
 
 if __name__ == "__main__":

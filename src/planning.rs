@@ -166,9 +166,9 @@ impl FieldPair for PyFields {
 }
 
 /// The arrays of a rollout record, step-major: `states (T+1, B, d)`, `actions (T, B, a)`,
-/// `rewards (T, B)`, `collisions (T, B)`, `lambdas (T, B)` and `modes (T, B)` (when
-/// recorded), and the
-/// per-step wall times `policy_seconds`, `simulation_seconds` (T,).
+/// `rewards (T, B)`, `collisions (T, B)`, `lambdas (T, B)`, `modes (T, B)` and
+/// `imagined_rows (T,)` (when recorded), and the per-step wall times `policy_seconds`,
+/// `simulation_seconds` (T,).
 pub fn record_dict(py: Python<'_>, r: RolloutRecord) -> PyResult<Bound<'_, PyDict>> {
     let (t, b) = (r.steps, r.batch);
     let dict = PyDict::new(py);
@@ -181,6 +181,9 @@ pub fn record_dict(py: Python<'_>, r: RolloutRecord) -> PyResult<Bound<'_, PyDic
     }
     if !r.modes.is_empty() {
         dict.set_item("modes", to_numpy(py, &[t, b], r.modes)?)?;
+    }
+    if !r.imagined_rows.is_empty() {
+        dict.set_item("imagined_rows", to_numpy(py, &[t], r.imagined_rows)?)?;
     }
     dict.set_item("policy_seconds", to_numpy(py, &[t], r.times.policy)?)?;
     dict.set_item(
@@ -232,10 +235,15 @@ fn run_dualgf_rollout<'py>(
     Ok(record_dict(py, record)?)
 }
 
+/// DualGF+'s escape settings as Python passes them: `(window, min_progress, near_boundary,
+/// follow_clearance, follow_gain, timeout, exit_margin, lookahead)`.
+type EscapeArgs = (usize, f32, f32, f32, f32, usize, f32, usize);
+
 /// Runs DualGF+ (`dualgf_core::dualgf_plus`) for `steps` steps on `env` (any family), with
 /// the fields as in [`run_dualgf_rollout`]. `barrier` is `(safe_clearance, rate)`,
 /// `escape` `(window, min_progress, near_boundary, follow_clearance, follow_gain, timeout,
-/// exit_margin)`; either may be `None` (off). The record gains `modes`.
+/// exit_margin, lookahead)`; either may be `None` (off). The record gains `modes` and
+/// `imagined_rows`.
 #[pyfunction]
 #[pyo3(signature = (env, target, support, *, steps, v_max, lambda0, mu_lambda, c_prime,
                     lambda_grad_clip, rule_name, noise_std, step_length, barrier=None,
@@ -256,7 +264,7 @@ fn run_dualgf_plus_rollout<'py>(
     noise_std: f32,
     step_length: f32,
     barrier: Option<(f32, f32)>,
-    escape: Option<(usize, f32, f32, f32, f32, usize, f32)>,
+    escape: Option<EscapeArgs>,
     settle: Option<(f32, f32)>,
     fused: bool,
 ) -> CoreResult<Bound<'py, PyDict>> {
@@ -286,6 +294,7 @@ fn run_dualgf_plus_rollout<'py>(
                 follow_gain,
                 timeout,
                 exit_margin,
+                lookahead,
             )| {
                 Escape {
                     window,
@@ -295,6 +304,7 @@ fn run_dualgf_plus_rollout<'py>(
                     follow_gain,
                     timeout,
                     exit_margin,
+                    lookahead,
                 }
             },
         ),

@@ -58,6 +58,24 @@ def test_shipped_fields_same_seed_same_result_for_every_ablation() -> None:
         assert np.isfinite(a.states).all()
 
 
+def test_the_lookahead_is_counted_and_switched_off_by_its_ablation() -> None:
+    task = "navigation-dynamic"
+    plus = plan(task, planner="dualgf-plus", num_episodes=20, seed=1_000_000)
+    ablated = plan(task, planner="dualgf-plus-no-lookahead", num_episodes=20, seed=1_000_000)
+    assert plus.info["params"].lookahead > 0 and ablated.info["params"].lookahead == 0
+    # Each field row the lookahead imagines is counted; without it one row per step.
+    assert plus.info["field_evaluations_per_step"] > 1.0
+    assert ablated.info["field_evaluations_per_step"] == 1.0
+    # The same episodes start alike and part where a follower first chose its side.
+    np.testing.assert_array_equal(plus.states[0], ablated.states[0])
+    with pytest.raises(errors.InvalidInputError, match="lookahead=0"):
+        plan(task, planner="dualgf-plus-no-lookahead", params=DualGFPlusParams(lookahead=5))
+    with pytest.raises(errors.InvalidInputError, match="lookahead"):
+        DualGFPlusParams(lookahead=-1)
+    with pytest.raises(errors.InvalidInputError, match="lookahead"):
+        DualGFPlusParams(lookahead=True)  # type: ignore[arg-type]
+
+
 def test_fields_that_return_zeros_hold_the_agent_still() -> None:
     zero = analytic.zero_score
     r = plan("navigation-static", planner="dualgf-plus", fields=(zero, zero), horizon=30)

@@ -6,7 +6,7 @@ this implementation where the paper is silent, with the reason.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 from dualgf.errors import DTypeError, InvalidInputError
@@ -35,6 +35,7 @@ PLANNERS: tuple[str, ...] = (
     "dualgf-plus",
     "dualgf-plus-no-barrier",
     "dualgf-plus-no-escape",
+    "dualgf-plus-no-lookahead",
     "dualgf-plus-no-settle",
     "prm",
     "potential-field",
@@ -107,13 +108,34 @@ class DualGFParams:
             raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {self.step_norm!r}")
 
 
-#: Each DualGF+ planner and the parts it switches off (an ablation per part).
+#: Each DualGF+ planner and the part it switches off (an ablation per part).
 PLUS_ABLATIONS: dict[str, str | None] = {
     "dualgf-plus": None,
     "dualgf-plus-no-barrier": "barrier",
     "dualgf-plus-no-escape": "escape",
+    "dualgf-plus-no-lookahead": "lookahead",
     "dualgf-plus-no-settle": "settle",
 }
+#: The setting of :class:`DualGFPlusParams` that switches each part off.
+_PART_OFF: dict[str, bool | int] = {
+    "barrier": False,
+    "escape": False,
+    "lookahead": 0,
+    "settle": False,
+}
+
+
+def plus_ablation(params: DualGFPlusParams, planner: str) -> DualGFPlusParams:
+    """``params`` with the part that DualGF+ planner ``planner`` ablates switched off."""
+    part = PLUS_ABLATIONS[planner]
+    return params if part is None else replace(params, **{part: _PART_OFF[part]})
+
+
+def check_plus_ablation(params: DualGFPlusParams, planner: str) -> None:
+    """Refuses settings that keep on the part ``planner`` ablates."""
+    part = PLUS_ABLATIONS[planner]
+    if part is not None and getattr(params, part) != _PART_OFF[part]:
+        raise InvalidInputError(f"planner {planner!r} needs params with {part}={_PART_OFF[part]!r}")
 
 
 @dataclass(frozen=True)
@@ -145,6 +167,10 @@ class DualGFPlusParams:
         follow_timeout: steps after which the follower turns round (doubled each time).
         exit_margin: the follower leaves once the target log-density is this far above
             its value at the stall (and the target points away from the boundary).
+        lookahead: ``K``: a new stall rolls the follower out on the fields for ``K`` steps
+            to each side (imagined states, ``2K`` field rows more) and keeps the side that
+            gains more target log-density; 0 (``dualgf-plus-no-lookahead``): the side the
+            target leans to.
         settle: the settling step of :class:`DualGFParams` (off in
             ``dualgf-plus-no-settle``).
     """
@@ -165,6 +191,7 @@ class DualGFPlusParams:
     follow_gain: float = 0.5
     follow_timeout: int = 60
     exit_margin: float = 0.0
+    lookahead: int = 0
     settle: bool = True
 
     def __post_init__(self) -> None:
@@ -179,10 +206,10 @@ class DualGFPlusParams:
             "exit_margin",
         )
         _check_fields(self, numbers=numbers, flags=("barrier", "escape", "settle"))
-        for name in ("stall_window", "follow_timeout"):
+        for name, low in (("stall_window", 1), ("follow_timeout", 1), ("lookahead", 0)):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 2**31:
-                raise InvalidInputError(f"{name} must be an int in [1, 2**31], got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= 2**31:
+                raise InvalidInputError(f"{name} must be an int in [{low}, 2**31], got {value!r}")
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from dualgf.planners import (
     PotentialFieldParams,
     PRMParams,
     TarGFORCAParams,
+    check_plus_ablation,
     default_params,
 )
 from dualgf.tasks import TaskInfo, get_task
@@ -297,6 +298,7 @@ def _run_dualgf_plus(
             float(params.follow_gain),
             params.follow_timeout,
             float(params.exit_margin),
+            params.lookahead,
         )
         if params.escape
         else None
@@ -317,6 +319,11 @@ def _run_dualgf_plus(
             fused=fused is not None,
         )
     details["modes"] = record.pop("modes")
+    # Field rows per environment and step: the batch's own, plus the lookahead's.
+    imagined = record.pop("imagined_rows")
+    details["field_evaluations_per_step"] = 1.0 + float(imagined.sum()) / max(
+        imagined.size * env.num_envs, 1
+    )
     return record
 
 
@@ -475,9 +482,7 @@ def plan(
             raise DTypeError(
                 f"planner {planner!r} takes DualGFPlusParams, got {type(params).__name__}"
             )
-        off = PLUS_ABLATIONS[planner]
-        if off is not None and getattr(params, off):
-            raise InvalidInputError(f"planner {planner!r} needs params with {off}=False")
+        check_plus_ablation(params, planner)
         record = _run_dualgf_plus(env, info, params, fields, steps, details, field_backend)
     elif planner.startswith("dualgf"):
         if not isinstance(params, DualGFParams):

@@ -13,7 +13,9 @@
 //!              stalled ⇔ L_t − L_{t−W} < ρ · ‖g_tar‖ · ε · W  and  d̂ < d_near
 //! 5. escape    follow the support field's level set: Δ = ε (√(1−c²) τ + c n),
 //!              τ the committed tangent, c = clip(k (d_f − d̂)/ε, ±0.7);
-//!              leave when L > L_stall + margin and ⟨g_tar, n⟩ > 0; flip τ after a timeout
+//!              leave when L > L_stall + margin and ⟨g_tar, n⟩ > 0; flip τ after a timeout;
+//!              side: τ = ±(g_tar's tangent part), the sign the target leans to, or (with
+//!              a lookahead K) the one whose imagined K-step rollout on the fields gains more L
 //! 6. barrier   if ⟨n, Δ⟩ < −α (d̂ − d_safe): set ⟨n, Δ⟩ to that bound and refill the
 //!              tangential part to length ε                              (a control barrier function)
 //! ```
@@ -28,14 +30,25 @@
 //! (a gap, a corner) the magnitudes partly cancel or add; the estimate is then only a
 //! local reading, which is what the safety margin `d_safe` absorbs.
 //!
+//! **The lookahead.** Which way round an obstacle is shorter is not visible in the fields at
+//! the stall: the target's tangential lean points to the side nearer the goal's direction,
+//! which in a pocket or along the arena wall is often the long way. With a lookahead of K
+//! steps, a new stall rolls the follower out on the fields alone for K steps to each side
+//! (imagined states: the fields are evaluated there, nothing is simulated), leaving the
+//! boundary by the same rule as the real follower and then following the nominal step, and
+//! keeps the side whose imagined path gains more target log-density `Σ ⟨g_tar, Δ⟩`.
+//!
 //! Everything reads the fields alone: no geometry, no collision model, any state
-//! dimension. Each step evaluates each field once, as DualGF does.
+//! dimension. Each step evaluates each field once, as DualGF does; a new stall with the
+//! lookahead on costs K evaluations of two rows more ([`DualGfPlusState::evaluations`]
+//! counts them).
 
 use std::collections::VecDeque;
 
 use nalgebra::{DVectorView, DVectorViewMut};
 use rayon::prelude::*;
 
+use crate::FieldPair;
 use crate::dualgf::{DualGfConfig, DualGfState, StepNorm, ZERO_GRADIENT, dual_step, settle_step};
 
 /// The barrier's settings: the step never enters the layer `d̂ < d_safe` faster than the
@@ -66,6 +79,9 @@ pub struct Escape {
     /// The follower leaves once the target log-density is this far above its value at
     /// the stall.
     pub exit_margin: f32,
+    /// `K`: steps of the imagined rollouts that choose the follower's side (0: the side the
+    /// target leans to).
+    pub lookahead: usize,
 }
 
 /// Settings of DualGF+.
@@ -206,6 +222,63 @@ fn apply_barrier(
     true
 }
 
+/// The unit direction of a step into `scratch.dir` (the normal already in `scratch.normal`,
+/// read from `g_sup` with the clearance `clearance`): the follower's along `following` (its
+/// committed direction) or the nominal dual step, then the barrier. Returns the [`mode`]
+/// flags it set.
+fn step_direction(
+    config: &DualGfPlusConfig,
+    g_tar: &[f32],
+    g_sup: &[f32],
+    lambda: f32,
+    following: Option<&[f32]>,
+    clearance: f32,
+    scratch: &mut Scratch,
+) -> u8 {
+    let Scratch {
+        normal,
+        dir,
+        tangent,
+    } = scratch;
+    let mut flags = 0;
+    match following {
+        Some(direction) => {
+            let escape = config.escape.expect("following needs the escape settings");
+            unit_tangent(direction, normal, tangent);
+            let c = (escape.follow_gain * (escape.follow_clearance * config.noise_std - clearance)
+                / config.step_length)
+                .clamp(-MAX_NORMAL_SHARE, MAX_NORMAL_SHARE);
+            let share = (1.0 - c * c).sqrt();
+            for ((d, t), n) in dir.iter_mut().zip(tangent.iter()).zip(normal.iter()) {
+                *d = share * t + c * n;
+            }
+            flags |= mode::FOLLOW;
+        }
+        None => {
+            let sup = config.dual.uses_support().then_some(g_sup);
+            dual_step(g_tar, sup, lambda, 1.0, dir);
+        }
+    }
+    if let Some(barrier) = config.barrier
+        && dir.iter().any(|d| *d != 0.0)
+        && apply_barrier(barrier, clearance, normal, config, tangent, dir)
+    {
+        flags |= mode::BARRIER;
+    }
+    flags
+}
+
+/// An option the lookahead weighs for a follower.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Choice {
+    /// Go on along the committed direction.
+    Keep,
+    /// Turn round.
+    Turn,
+    /// Leave the boundary for the nominal step.
+    Leave,
+}
+
 /// One environment's escape state.
 #[derive(Debug, Clone, PartialEq)]
 struct Follow {
@@ -217,6 +290,8 @@ struct Follow {
     steps: usize,
     /// Steps before the next turn.
     timeout: usize,
+    /// Started at this step, its side not yet chosen by the lookahead.
+    fresh: bool,
 }
 
 /// Batches from this size on plan their environments over rayon's pool (each is planned
@@ -260,12 +335,7 @@ impl EnvStep<'_> {
         scratch: &mut Scratch,
     ) -> u8 {
         let (gt, gs) = (self.g_tar, self.g_sup);
-        let Scratch {
-            normal,
-            dir,
-            tangent,
-        } = scratch;
-        let clearance = boundary_estimate(gs, config.noise_std, normal);
+        let clearance = boundary_estimate(gs, config.noise_std, &mut scratch.normal);
         if let Some(settle) = config.dual.settle
             && settle_step(gt, settle, &config.dual, action)
         {
@@ -275,40 +345,24 @@ impl EnvStep<'_> {
         let mut flags = 0;
         let target_norm = gt.iter().map(|g| g * g).sum::<f32>().sqrt();
         if let Some(escape) = config.escape {
-            self.leave_or_turn(follow, escape, normal);
-            self.detect_stall(follow, escape, clearance, target_norm, normal, config);
+            self.leave_or_turn(follow, escape, &scratch.normal);
+            self.detect_stall(
+                follow,
+                escape,
+                clearance,
+                target_norm,
+                &scratch.normal,
+                config,
+            );
         }
-        match follow {
-            Some(follow) => {
-                let escape = config.escape.expect("following needs the escape settings");
-                unit_tangent(&follow.direction, normal, tangent);
-                let c = (escape.follow_gain
-                    * (escape.follow_clearance * config.noise_std - clearance)
-                    / config.step_length)
-                    .clamp(-MAX_NORMAL_SHARE, MAX_NORMAL_SHARE);
-                let share = (1.0 - c * c).sqrt();
-                for ((d, t), n) in dir.iter_mut().zip(tangent.iter()).zip(normal.iter()) {
-                    *d = share * t + c * n;
-                }
-                flags |= mode::FOLLOW;
-            }
-            None => {
-                let sup = config.dual.uses_support().then_some(gs);
-                dual_step(gt, sup, self.lambda, 1.0, dir);
-            }
-        }
-        if let Some(barrier) = config.barrier
-            && dir.iter().any(|d| *d != 0.0)
-            && apply_barrier(barrier, clearance, normal, config, tangent, dir)
-        {
-            flags |= mode::BARRIER;
-        }
+        let following = follow.as_ref().map(|f| f.direction.as_slice());
+        flags |= step_direction(config, gt, gs, self.lambda, following, clearance, scratch);
         if let Some(follow) = follow {
-            follow.direction.copy_from_slice(dir);
+            follow.direction.copy_from_slice(&scratch.dir);
         }
-        let da = dir.len();
+        let da = scratch.dir.len();
         let mut a = DVectorViewMut::from_slice(action, da);
-        a.copy_from(&DVectorView::from_slice(dir, da));
+        a.copy_from(&DVectorView::from_slice(&scratch.dir, da));
         a.scale_mut(config.dual.v_max);
         flags
     }
@@ -340,6 +394,7 @@ impl EnvStep<'_> {
                 start_log_density: self.log_density,
                 steps: 0,
                 timeout: escape.timeout,
+                fresh: escape.lookahead > 0,
             });
         }
     }
@@ -371,6 +426,12 @@ pub struct DualGfPlusState {
     pub log_density: Vec<f32>,
     /// What each environment's last step did ([`mode`] flags).
     pub modes: Vec<u8>,
+    /// Field rows the last step evaluated beyond the batch's own (the lookahead's imagined
+    /// states).
+    pub evaluations: usize,
+    /// Steps during which no stall is detected, per environment (after the lookahead left a
+    /// boundary).
+    cooldown: Vec<usize>,
     /// `L` of the last `W + 1` steps, oldest first (the stall window).
     history: VecDeque<Vec<f32>>,
     previous: Option<(Vec<f32>, Vec<f32>)>,
@@ -424,6 +485,8 @@ impl DualGfPlusState {
             dual: DualGfState::new(&config.dual, batch),
             log_density: vec![0.0; batch],
             modes: vec![0; batch],
+            evaluations: 0,
+            cooldown: vec![0; batch],
             history: VecDeque::new(),
             previous: None,
             follow: vec![None; batch],
@@ -467,6 +530,7 @@ impl DualGfPlusState {
         let window_start = (self.history.len() > window).then(|| &self.history[0]);
         let log_density = &self.log_density;
         let lambda = &self.dual.lambda;
+        let cooldown = &self.cooldown;
         let one = |i: usize,
                    mode: &mut u8,
                    follow: &mut Option<Follow>,
@@ -477,7 +541,7 @@ impl DualGfPlusState {
                 g_tar: &g_tar[r.clone()],
                 g_sup: &g_sup[r],
                 log_density: log_density[i],
-                window_start: window_start.map(|h| h[i]),
+                window_start: window_start.map(|h| h[i]).filter(|_| cooldown[i] == 0),
                 lambda: lambda[i],
             };
             *mode = env.plan(config, follow, action, scratch);
@@ -510,6 +574,166 @@ impl DualGfPlusState {
         g_prev.extend_from_slice(g_tar);
         x_prev.clear();
         x_prev.extend_from_slice(agent);
+    }
+
+    /// The lookahead (see the module docs): for each environment at a decision point, its
+    /// options rolled out on `fields` for `K` imagined steps from the current `states`
+    /// (`B × d`, agent part at `agent_columns`), and the option whose path gains the most
+    /// target log-density taken: this step's command in `actions` is re-planned for it. A
+    /// follower that has just started chooses its side; one that has followed for a multiple
+    /// of `W` steps chooses between going on, turning round and leaving. Call after
+    /// [`plan`](Self::plan) with the fields it read. Sets [`evaluations`](Self::evaluations).
+    #[allow(clippy::too_many_arguments)]
+    pub fn lookahead<F: FieldPair>(
+        &mut self,
+        config: &DualGfPlusConfig,
+        fields: &mut F,
+        states: &[f32],
+        agent_columns: &[usize],
+        g_tar: &[f32],
+        g_sup: &[f32],
+        actions: &mut [f32],
+    ) -> Result<(), F::Error> {
+        self.evaluations = 0;
+        self.cooldown
+            .iter_mut()
+            .for_each(|c| *c = c.saturating_sub(1));
+        let Some(escape) = config.escape.filter(|e| e.lookahead > 0) else {
+            return Ok(());
+        };
+        // (environment, its options), options in order of preference on a tie.
+        let decisions: Vec<(usize, &[Choice])> = self
+            .follow
+            .iter()
+            .enumerate()
+            .filter_map(|(i, f)| {
+                let f = f.as_ref()?;
+                if f.fresh {
+                    Some((i, &[Choice::Keep, Choice::Turn][..]))
+                } else if f.steps > 0 && f.steps % escape.window == 0 {
+                    Some((i, &[Choice::Keep, Choice::Leave, Choice::Turn][..]))
+                } else {
+                    None
+                }
+            })
+            .collect();
+        if decisions.is_empty() {
+            return Ok(());
+        }
+        let b = self.follow.len();
+        let (d, da) = (states.len() / b, g_tar.len() / b);
+        let rows: Vec<(usize, Choice)> = decisions
+            .iter()
+            .flat_map(|&(i, options)| options.iter().map(move |&c| (i, c)))
+            .collect();
+        let n = rows.len();
+        let mut imagined = Vec::with_capacity(n * d);
+        let mut committed = Vec::with_capacity(n * da);
+        let mut following = Vec::with_capacity(n);
+        for &(i, choice) in &rows {
+            imagined.extend_from_slice(&states[i * d..(i + 1) * d]);
+            let direction = &self.follow[i]
+                .as_ref()
+                .expect("a decision follows")
+                .direction;
+            let sign = if choice == Choice::Turn { -1.0 } else { 1.0 };
+            committed.extend(direction.iter().map(|x| sign * x));
+            following.push(choice != Choice::Leave);
+        }
+        let mut gained = vec![0.0f32; n];
+        let (mut gt, mut gs) = (vec![0.0; n * da], vec![0.0; n * da]);
+        let mut scratch = Scratch::new(da);
+        for _ in 0..escape.lookahead {
+            fields.evaluate(&imagined, n, &mut gt, Some(&mut gs))?;
+            self.evaluations += n;
+            for (r, &(i, _)) in rows.iter().enumerate() {
+                let (gt_r, gs_r) = (&gt[r * da..(r + 1) * da], &gs[r * da..(r + 1) * da]);
+                if gained[r] == f32::NEG_INFINITY {
+                    continue;
+                }
+                if !gt_r.iter().chain(gs_r).all(|g| g.is_finite()) {
+                    // A bad imagined value rules the option out; the real step's checks
+                    // stand for the states actually reached.
+                    gained[r] = f32::NEG_INFINITY;
+                    continue;
+                }
+                let clearance = boundary_estimate(gs_r, config.noise_std, &mut scratch.normal);
+                if following[r]
+                    && gained[r] > escape.exit_margin
+                    && dot(gt_r, &scratch.normal) > 0.0
+                {
+                    following[r] = false;
+                }
+                let direction = following[r].then_some(&committed[r * da..(r + 1) * da]);
+                let lambda = self.dual.lambda[i];
+                step_direction(
+                    config,
+                    gt_r,
+                    gs_r,
+                    lambda,
+                    direction,
+                    clearance,
+                    &mut scratch,
+                );
+                if following[r] {
+                    committed[r * da..(r + 1) * da].copy_from_slice(&scratch.dir);
+                }
+                // Δ = ε·dir; the gain ⟨g_tar, Δ⟩ (a left Riemann sum, alike for every option).
+                let row = &mut imagined[r * d..(r + 1) * d];
+                for (k, &column) in agent_columns.iter().enumerate() {
+                    let delta = config.step_length * scratch.dir[k];
+                    row[column] += delta;
+                    gained[r] += gt_r[k] * delta;
+                }
+            }
+        }
+        let mut r = 0;
+        for &(i, options) in &decisions {
+            let scores = &gained[r..r + options.len()];
+            r += options.len();
+            let best = (0..options.len())
+                .fold(0, |best, k| if scores[k] > scores[best] { k } else { best });
+            self.follow[i].as_mut().expect("a decision follows").fresh = false;
+            let choice = options[best];
+            if choice == Choice::Keep {
+                continue;
+            }
+            let following = match choice {
+                Choice::Turn => {
+                    let follow = self.follow[i].as_mut().expect("a decision follows");
+                    follow.direction.iter_mut().for_each(|x| *x = -*x);
+                    follow.steps = 0;
+                    true
+                }
+                _ => {
+                    self.follow[i] = None;
+                    // No new stall until the window has refilled with steps of the new course.
+                    self.cooldown[i] = escape.window;
+                    false
+                }
+            };
+            let rr = i * da..(i + 1) * da;
+            let clearance =
+                boundary_estimate(&g_sup[rr.clone()], config.noise_std, &mut scratch.normal);
+            let direction = self.follow[i].as_ref().map(|f| f.direction.as_slice());
+            let flags = step_direction(
+                config,
+                &g_tar[rr.clone()],
+                &g_sup[rr.clone()],
+                self.dual.lambda[i],
+                direction.filter(|_| following),
+                clearance,
+                &mut scratch,
+            );
+            if let Some(follow) = self.follow[i].as_mut() {
+                follow.direction.copy_from_slice(&scratch.dir);
+            }
+            for (a, x) in actions[rr].iter_mut().zip(&scratch.dir) {
+                *a = config.dual.v_max * x;
+            }
+            self.modes[i] = flags;
+        }
+        Ok(())
     }
 
     /// After the environments moved from `before` to `after` (agent parts), updates λ of
@@ -557,6 +781,7 @@ mod tests {
                 follow_gain: 0.5,
                 timeout: 60,
                 exit_margin: 0.0,
+                lookahead: 0,
             }),
         }
     }
@@ -623,6 +848,61 @@ mod tests {
         state.plan(&cfg, &[0.0, 10.0], &g_sup, &[0.0, 0.2], &mut action);
         state.plan(&cfg, &[0.0, 10.0], &g_sup, &[0.0, 0.3], &mut action);
         assert_eq!(state.modes[0] & mode::FOLLOW, 0);
+    }
+
+    /// A target that leans to +x at the wall y = 0.1 but rises steeply to the left of
+    /// x = −0.02 (and always pulls into the wall): the long way round is the lean's side.
+    fn lean_wrong_target(x: f32) -> [f32; 2] {
+        [if x > -0.02 { 0.1 } else { -2.0 }, -10.0]
+    }
+
+    fn lean_wrong_fields() -> impl FieldPair<Error = ()> {
+        crate::FnFields {
+            target: |states: &[f32], _: usize, out: &mut [f32]| {
+                for (row, g) in states.chunks_exact(2).zip(out.chunks_exact_mut(2)) {
+                    g.copy_from_slice(&lean_wrong_target(row[0]));
+                }
+                Ok(())
+            },
+            support: |states: &[f32], _: usize, out: &mut [f32]| {
+                for (row, g) in states.chunks_exact(2).zip(out.chunks_exact_mut(2)) {
+                    g.copy_from_slice(&half_plane_score(row[1], 0.1));
+                }
+                Ok(())
+            },
+        }
+    }
+
+    #[test]
+    fn the_lookahead_takes_the_side_whose_imagined_path_gains_more() {
+        for (lookahead, side) in [(0, 1.0f32), (10, -1.0)] {
+            let mut cfg = config(true, true);
+            cfg.escape.as_mut().unwrap().lookahead = lookahead;
+            let mut state = DualGfPlusState::new(&cfg, 1);
+            let mut fields = lean_wrong_fields();
+            let at = [0.0f32, 0.1];
+            let (g_tar, g_sup) = (lean_wrong_target(at[0]), half_plane_score(at[1], 0.1));
+            let mut action = [0.0; 2];
+            for _ in 0..=cfg.escape.unwrap().window {
+                state.plan(&cfg, &g_tar, &g_sup, &at, &mut action);
+                state
+                    .lookahead(&cfg, &mut fields, &at, &[0, 1], &g_tar, &g_sup, &mut action)
+                    .unwrap();
+            }
+            assert_eq!(state.modes[0] & mode::FOLLOW, mode::FOLLOW);
+            assert!(action[0] * side > 0.2, "lookahead {lookahead}: {action:?}");
+            // Both sides were imagined for K steps at the stall (none without a lookahead).
+            assert_eq!(state.evaluations, 2 * lookahead);
+            // The next step follows the chosen side without imagining again.
+            state.plan(&cfg, &g_tar, &g_sup, &at, &mut action);
+            state
+                .lookahead(&cfg, &mut fields, &at, &[0, 1], &g_tar, &g_sup, &mut action)
+                .unwrap();
+            assert!(
+                action[0] * side > 0.2 && state.evaluations == 0,
+                "{action:?}"
+            );
+        }
     }
 
     #[test]

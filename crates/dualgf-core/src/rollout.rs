@@ -47,6 +47,9 @@ pub struct RolloutRecord {
     pub lambdas: Vec<f32>,
     /// What each step did, `T × B` ([`crate::dualgf_plus::mode`] flags; DualGF+ only).
     pub modes: Vec<u8>,
+    /// Field rows each step evaluated beyond the batch's own, `T` (DualGF+'s lookahead on
+    /// imagined states; empty for the other planners).
+    pub imagined_rows: Vec<u32>,
     /// Time per step.
     pub times: StepTimes,
 }
@@ -69,6 +72,7 @@ impl RolloutRecord {
             collisions: Vec::with_capacity(steps * b),
             lambdas: Vec::new(),
             modes: Vec::new(),
+            imagined_rows: Vec::new(),
             times: StepTimes::default(),
         }
     }
@@ -120,20 +124,36 @@ pub(crate) fn check_output<E>(
 
 /// A planner driven by the two fields alone: DualGF ([`DualGfState`]) and DualGF+
 /// ([`DualGfPlusState`]). The loop ([`run_field_planner`]) evaluates the fields once per
-/// step on the whole batch and hands them over.
+/// step on the whole batch and hands them over; a planner may evaluate them on imagined
+/// states too.
 pub trait FieldPlanner {
     /// Checks the planner's settings.
     fn validate(&self) -> Result<(), String>;
     /// Whether the support field is needed.
     fn uses_support(&self) -> bool;
-    /// Writes the velocity commands (`B × d_a`, SI) for states with agent parts `agent`.
-    fn plan(&mut self, g_tar: &[f32], g_sup: Option<&[f32]>, agent: &[f32], actions: &mut [f32]);
+    /// Writes the velocity commands (`B × d_a`, SI) for `states` (`B × d`), whose agent
+    /// parts are `agent` (at `agent_columns`) and fields `g_tar`, `g_sup`.
+    #[allow(clippy::too_many_arguments)]
+    fn plan<F: FieldPair>(
+        &mut self,
+        fields: &mut F,
+        states: &[f32],
+        agent_columns: &[usize],
+        g_tar: &[f32],
+        g_sup: Option<&[f32]>,
+        agent: &[f32],
+        actions: &mut [f32],
+    ) -> Result<(), F::Error>;
     /// After the environments moved from `before` to `after` (agent parts).
     fn update(&mut self, g_sup: Option<&[f32]>, before: &[f32], after: &[f32]);
     /// λ of each environment at the last step.
     fn lambdas(&self) -> &[f32];
     /// What each environment's last step did, if the planner records it.
     fn modes(&self) -> Option<&[u8]> {
+        None
+    }
+    /// Field rows the last step evaluated beyond the batch's own, if the planner does so.
+    fn imagined_rows(&self) -> Option<usize> {
         None
     }
 }
@@ -161,8 +181,18 @@ impl FieldPlanner for DualGf<'_> {
     fn uses_support(&self) -> bool {
         self.config.uses_support()
     }
-    fn plan(&mut self, g_tar: &[f32], g_sup: Option<&[f32]>, _: &[f32], actions: &mut [f32]) {
+    fn plan<F: FieldPair>(
+        &mut self,
+        _: &mut F,
+        _: &[f32],
+        _: &[usize],
+        g_tar: &[f32],
+        g_sup: Option<&[f32]>,
+        _: &[f32],
+        actions: &mut [f32],
+    ) -> Result<(), F::Error> {
         self.state.plan(self.config, g_tar, g_sup, actions);
+        Ok(())
     }
     fn update(&mut self, g_sup: Option<&[f32]>, before: &[f32], after: &[f32]) {
         self.state.update(self.config, g_sup, before, after);
@@ -196,9 +226,27 @@ impl FieldPlanner for DualGfPlus<'_> {
         // The clearance estimate reads the support field whatever λ's rule.
         true
     }
-    fn plan(&mut self, g_tar: &[f32], g_sup: Option<&[f32]>, agent: &[f32], actions: &mut [f32]) {
+    fn plan<F: FieldPair>(
+        &mut self,
+        fields: &mut F,
+        states: &[f32],
+        agent_columns: &[usize],
+        g_tar: &[f32],
+        g_sup: Option<&[f32]>,
+        agent: &[f32],
+        actions: &mut [f32],
+    ) -> Result<(), F::Error> {
         let g_sup = g_sup.expect("DualGF+ always asks for the support field");
         self.state.plan(self.config, g_tar, g_sup, agent, actions);
+        self.state.lookahead(
+            self.config,
+            fields,
+            states,
+            agent_columns,
+            g_tar,
+            g_sup,
+            actions,
+        )
     }
     fn update(&mut self, g_sup: Option<&[f32]>, before: &[f32], after: &[f32]) {
         let g_sup = g_sup.expect("DualGF+ always asks for the support field");
@@ -209,6 +257,9 @@ impl FieldPlanner for DualGfPlus<'_> {
     }
     fn modes(&self) -> Option<&[u8]> {
         Some(&self.state.modes)
+    }
+    fn imagined_rows(&self) -> Option<usize> {
+        Some(self.state.evaluations)
     }
 }
 
@@ -267,6 +318,7 @@ pub fn run_field_planner<E: Environment, F: FieldPair, P: FieldPlanner>(
     let mut after = vec![0.0; b * da];
     agent_part(record.states_at(0), &mut before);
     let support_needed = planner.uses_support();
+    let agent_columns = layout.agent_columns();
     for t in 0..steps {
         let start = Instant::now();
         let sup = support_needed.then_some(g_sup.as_mut_slice());
@@ -281,10 +333,28 @@ pub fn run_field_planner<E: Environment, F: FieldPair, P: FieldPlanner>(
         if let Some(g) = g_sup_used {
             check_output("support", g, da)?;
         }
-        planner.plan(&g_tar, g_sup_used, &before, &mut actions);
+        planner
+            .plan(
+                fields,
+                record.states_at(t),
+                &agent_columns,
+                &g_tar,
+                g_sup_used,
+                &before,
+                &mut actions,
+            )
+            .map_err(|source| PlanError::Field {
+                which: "fields",
+                source,
+            })?;
         record.lambdas.extend_from_slice(planner.lambdas());
         if let Some(modes) = planner.modes() {
             record.modes.extend_from_slice(modes);
+        }
+        if let Some(rows) = planner.imagined_rows() {
+            record
+                .imagined_rows
+                .push(u32::try_from(rows).unwrap_or(u32::MAX));
         }
         let policy_seconds = start.elapsed().as_secs_f64();
         record.push_step(env, &actions, policy_seconds)?;

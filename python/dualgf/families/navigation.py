@@ -24,6 +24,7 @@ from dualgf.planners import (
     LearnedParams,
     PotentialFieldParams,
     PRMParams,
+    plus_ablation,
 )
 from dualgf.tasks import TaskInfo
 
@@ -130,9 +131,9 @@ _DUALGF: dict[str, DualGFParams] = {
 #: DualGF+ settings per task (ours: chosen on validation episodes by
 #: ``benches/tune_dualgf_plus.py``; the ablations switch one part off).
 _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
-    "navigation-static": DualGFPlusParams(safe_clearance=1.0, follow_clearance=1.1),
-    "navigation-dynamic": DualGFPlusParams(safe_clearance=1.2, follow_clearance=1.3),
-    "tracking": DualGFPlusParams(safe_clearance=1.0, follow_clearance=1.6),
+    "navigation-static": DualGFPlusParams(safe_clearance=1.0, follow_clearance=1.1, lookahead=30),
+    "navigation-dynamic": DualGFPlusParams(safe_clearance=1.2, follow_clearance=1.3, lookahead=50),
+    "tracking": DualGFPlusParams(safe_clearance=1.0, follow_clearance=1.6, lookahead=50),
 }
 
 
@@ -292,9 +293,7 @@ class NavigationFamily(TaskFamily):
         if planner == "dualgf-wo-sup":
             return replace(_DUALGF[task], rule="zero")
         if planner in PLUS_ABLATIONS:
-            off = PLUS_ABLATIONS[planner]
-            params = _DUALGF_PLUS[task]
-            return params if off is None else replace(params, **{off: False})
+            return plus_ablation(_DUALGF_PLUS[task], planner)
         if planner == "prm":
             return PRMParams()
         if planner in LEARNED_PLANNERS:
