@@ -78,6 +78,22 @@ def dualgf_step_ms(
     return float(np.median(policy) * 1e3), float(np.median(total) * 1e3)
 
 
+def mean_planner_ms(
+    fields, planner: str, *, episodes: int = 20, task: str = "tracking", backend: str = "native"
+) -> tuple[float, float]:
+    """Mean ms per planner step over ``episodes`` single-episode rollouts (B = 1), every step
+    counted (DualGF+'s lookahead makes some steps far longer than the median one), and the
+    field rows evaluated per step."""
+    times, rows = [], []
+    for seed in range(episodes):
+        r = plan(
+            task, planner=planner, fields=fields, num_episodes=1, seed=seed, field_backend=backend
+        )
+        times.append(r.policy_seconds[1:])
+        rows.append(r.info.get("field_evaluations_per_step", 1.0))
+    return float(np.concatenate(times).mean() * 1e3), float(np.mean(rows))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=200)
@@ -131,6 +147,14 @@ def main() -> None:
     plus1, plus_step1 = dualgf_step_ms(fields, 1, planner="dualgf-plus", backend="native")
     row("DualGF+ planner step, native, B = 1", plus1, f"{plus1 / npol1:.2f} × DualGF's")
     row("DualGF+ whole step, native, B = 1", plus_step1, f"{plus_step1 / nstep1:.2f} × DualGF's")
+    mean_dualgf, _ = mean_planner_ms(fields, "dualgf")
+    mean_plus, plus_rows = mean_planner_ms(fields, "dualgf-plus")
+    row("DualGF planner step, native, B = 1, mean of 20 episodes", mean_dualgf)
+    row(
+        "DualGF+ planner step, native, B = 1, mean of 20 episodes",
+        mean_plus,
+        f"{mean_plus / mean_dualgf:.2f} × DualGF's; {plus_rows:.2f} field rows per step",
+    )
     _, nav_step1 = dualgf_step_ms(fields, 1, task="navigation-dynamic", backend="native")
     row("DualGF whole step, native, Navigation (dynamic), B = 1", nav_step1)
 

@@ -93,7 +93,7 @@ def run_dualgf_plus_rollout(
     noise_std: float,
     step_length: float,
     barrier: tuple[float, float] | None = None,
-    escape: tuple[int, float, float, float, float, int, float] | None = None,
+    escape: tuple[int, float, float, float, float, int, float, int] | None = None,
     settle: tuple[float, float] | None = None,
     fused: bool = False,
 ) -> dict[str, np.ndarray]: ...
