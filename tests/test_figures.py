@@ -20,3 +20,14 @@ def test_plan_command_writes_the_main_picture(tmp_path) -> None:
     out = tmp_path / "plan.png"
     assert main(["plan", "--task", "navigation-static", "--horizon", "20", "--out", str(out)]) == 0
     assert _is_png(out)
+
+
+def test_heuristic_sac_picture_compares_the_shipped_policies_with_dualgf(tmp_path) -> None:
+    from dualgf.ball_figures import plot_heuristic_comparison
+    from dualgf.planning import runnable_planners
+
+    # The Circling policies ship, so Fig. 18 is drawn without training.
+    assert {"heuristic-sac", "targf-sac"} <= set(runnable_planners("circling"))
+    assert "heuristic-sac" not in runnable_planners("clustering")
+    path = plot_heuristic_comparison(tmp_path / "fig18.png", episodes=2)
+    assert path.exists() and path.stat().st_size > 1000
