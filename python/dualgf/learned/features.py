@@ -39,9 +39,6 @@ __all__ = [
 
 #: Width of the encoders. Ours: the shipped target network's width.
 FEATURE_HIDDEN: int = 64
-#: Node width of :class:`BallFeatures`. Ours: half the ball score network's 64, since the
-#: actor, the critic and its target each run one on every batch of 256 on a CPU; the
-#: reference SAC's EdgeConv uses 128 on a GPU (reference-environments §3).
 #: Node width of :class:`BallFeatures`. Ours, for a CPU: one SAC update runs the extractor
 #: five times on a batch of 256 (actor, critic, critic target), three of them with a
 #: backward pass; on one core a forward and backward takes 15 ms at width 16 and one layer,
