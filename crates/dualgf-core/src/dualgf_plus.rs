@@ -958,6 +958,59 @@ mod tests {
     }
 
     #[test]
+    fn a_review_leaves_the_boundary_when_the_imagined_nominal_path_gains_most() {
+        use std::cell::Cell;
+        let mut cfg = config(true, true);
+        cfg.escape.as_mut().unwrap().lookahead = 10;
+        let window = cfg.escape.unwrap().window;
+        // Into the wall until `away` is set; then back from it and to −x.
+        let away = Cell::new(false);
+        let target = |away: bool| if away { [-1.0f32, 0.2] } else { [0.0, -10.0] };
+        let mut fields = crate::FnFields {
+            target: |_: &[f32], _: usize, out: &mut [f32]| {
+                for g in out.chunks_exact_mut(2) {
+                    g.copy_from_slice(&target(away.get()));
+                }
+                Ok::<(), ()>(())
+            },
+            support: |states: &[f32], _: usize, out: &mut [f32]| {
+                for (row, g) in states.chunks_exact(2).zip(out.chunks_exact_mut(2)) {
+                    g.copy_from_slice(&half_plane_score(row[1], 0.1));
+                }
+                Ok(())
+            },
+        };
+        let mut state = DualGfPlusState::new(&cfg, 1);
+        let at = [0.0f32, 0.1];
+        let g_sup = half_plane_score(at[1], 0.1);
+        let mut action = [0.0; 2];
+        let mut step = |state: &mut DualGfPlusState, fields: &mut _, action: &mut [f32; 2]| {
+            let g_tar = target(away.get());
+            state.plan(&cfg, &g_tar, &g_sup, &at, action);
+            state
+                .lookahead(&cfg, fields, &at, &[0, 1], &g_tar, &g_sup, action)
+                .unwrap();
+        };
+        // The stall starts the follower; it follows until its first review.
+        while state.follow[0]
+            .as_ref()
+            .is_none_or(|f| f.steps + 1 < window)
+        {
+            step(&mut state, &mut fields, &mut action);
+        }
+        assert_eq!(state.modes[0] & mode::FOLLOW, mode::FOLLOW);
+        away.set(true);
+        step(&mut state, &mut fields, &mut action);
+        // The review took the nominal step: off the boundary, towards −x, and no new stall
+        // is detected for a window.
+        assert!(state.follow[0].is_none(), "{:?}", state.follow[0]);
+        assert_eq!(state.modes[0] & mode::FOLLOW, 0);
+        assert!(action[0] < -0.25 && action[1] > 0.0, "{action:?}");
+        assert_eq!(state.evaluations, 3 * 10);
+        assert_eq!(state.cooldown[0], window);
+    }
+
+    #[test]
     fn zero_fields_hold_still() {
         for (barrier, escape) in [(false, false), (true, true)] {
             let cfg = config(barrier, escape);
