@@ -984,7 +984,7 @@ mod tests {
         let at = [0.0f32, 0.1];
         let g_sup = half_plane_score(at[1], 0.1);
         let mut action = [0.0; 2];
-        let mut step = |state: &mut DualGfPlusState, fields: &mut _, action: &mut [f32; 2]| {
+        let step = |state: &mut DualGfPlusState, fields: &mut _, action: &mut [f32; 2]| {
             let g_tar = target(away.get());
             state.plan(&cfg, &g_tar, &g_sup, &at, action);
             state
