@@ -1,7 +1,7 @@
 """The learned baselines' curves: copies each run's ``curve.csv`` to ``docs/learned/``, draws
 them together per family (``docs/learned-curves.png`` for Navigation/Tracking,
 ``docs/learned-curves-balls.png`` for Ball Rearrangement) and prints the last and best
-validation value of each family's first curve metric (TRS; final PL).
+validation value of each family's first curve metric (TRS; final log PL).
 
 Run after ``dualgf train-baseline`` for each method and task (default run directories):
 ``python benches/learned_curves.py``.

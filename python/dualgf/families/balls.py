@@ -115,7 +115,7 @@ class BallFamily(TaskFamily):
     support_group = 1
     references = ("oracle",)
     policy_features = "balls"
-    curve_metrics = (("pl_final", "PL (last step)"), ("cs", "CS"), ("acn", "ACN"))
+    curve_metrics = (("log_pl_final", "log PL (last step)"), ("cs", "CS"), ("acn", "ACN"))
     tables = (
         ("Ball Rearrangement: pseudo-likelihood (Fig. 5)", ("pl_final", "log_pl_final")),
         ("Ball Rearrangement: coverage and collisions (Fig. 5, Fig. 15)", ("cs", "acn", "sr")),
