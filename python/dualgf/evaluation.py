@@ -28,7 +28,7 @@ from dualgf._validation import check_count, check_field_backend, check_seed
 from dualgf.errors import DTypeError, FieldFileError, InvalidInputError
 from dualgf.families import FAMILIES, family_of
 from dualgf.planners import LEARNED_PLANNERS, PLANNERS, DualGFParams, default_params
-from dualgf.planning import load_shipped_fields, plan, shipped_policy_path
+from dualgf.planning import load_shipped_fields, plan, runnable_planners, shipped_policy_path
 from dualgf.tasks import TASKS, get_task
 
 __all__ = ["DEFAULT_SEEDS", "METRICS", "EvalReport", "RunMetrics", "evaluate"]
@@ -223,9 +223,7 @@ def evaluate(
         (t, p)
         for t in tasks
         for p in planners
-        if p in LEARNED_PLANNERS
-        and p in family_of(t).planners
-        and not shipped_policy_path(p, t).exists()
+        if p in family_of(t).planners and p not in runnable_planners(t)
     ]
     if missing and tuple(planners) != PLANNERS:
         raise FieldFileError(

@@ -15,7 +15,8 @@
 //!              τ the committed tangent, c = clip(k (d_f − d̂)/ε, ±0.7);
 //!              leave when L > L_stall + margin and ⟨g_tar, n⟩ > 0; flip τ after a timeout;
 //!              side: τ = ±(g_tar's tangent part), the sign the target leans to, or (with
-//!              a lookahead K) the one whose imagined K-step rollout on the fields gains more L
+//!              a lookahead K) the option whose imagined K-step rollout on the fields gains
+//!              most L: a side at the stall, then every W steps go on / turn / leave
 //! 6. barrier   if ⟨n, Δ⟩ < −α (d̂ − d_safe): set ⟨n, Δ⟩ to that bound and refill the
 //!              tangential part to length ε                              (a control barrier function)
 //! ```
@@ -36,12 +37,14 @@
 //! steps, a new stall rolls the follower out on the fields alone for K steps to each side
 //! (imagined states: the fields are evaluated there, nothing is simulated), leaving the
 //! boundary by the same rule as the real follower and then following the nominal step, and
-//! keeps the side whose imagined path gains more target log-density `Σ ⟨g_tar, Δ⟩`.
+//! keeps the side whose imagined path gains more target log-density `Σ ⟨g_tar, Δ⟩`. Every W
+//! steps of following, going on, turning round and leaving are weighed the same way; after
+//! leaving, no stall is detected for W steps.
 //!
 //! Everything reads the fields alone: no geometry, no collision model, any state
-//! dimension. Each step evaluates each field once, as DualGF does; a new stall with the
-//! lookahead on costs K evaluations of two rows more ([`DualGfPlusState::evaluations`]
-//! counts them).
+//! dimension. Each step evaluates each field once, as DualGF does; with the lookahead on, a
+//! decision costs K evaluations of two (a new stall) or three (a review) rows more
+//! ([`DualGfPlusState::evaluations`] counts them).
 
 use std::collections::VecDeque;
 
@@ -79,8 +82,8 @@ pub struct Escape {
     /// The follower leaves once the target log-density is this far above its value at
     /// the stall.
     pub exit_margin: f32,
-    /// `K`: steps of the imagined rollouts that choose the follower's side (0: the side the
-    /// target leans to).
+    /// `K`: steps of the imagined rollouts that choose the follower's side and course (0:
+    /// the side the target leans to, and no reviews).
     pub lookahead: usize,
 }
 
@@ -294,6 +297,14 @@ fn step_direction(
     flags
 }
 
+/// The velocity command `v_max · dir` (SI) of a unit direction.
+fn write_command(dir: &[f32], v_max: f32, action: &mut [f32]) {
+    let da = dir.len();
+    let mut a = DVectorViewMut::from_slice(action, da);
+    a.copy_from(&DVectorView::from_slice(dir, da));
+    a.scale_mut(v_max);
+}
+
 /// An option the lookahead weighs for a follower.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Choice {
@@ -386,10 +397,7 @@ impl EnvStep<'_> {
         if let Some(follow) = follow {
             follow.direction.copy_from_slice(&scratch.dir);
         }
-        let da = scratch.dir.len();
-        let mut a = DVectorViewMut::from_slice(action, da);
-        a.copy_from(&DVectorView::from_slice(&scratch.dir, da));
-        a.scale_mut(config.dual.v_max);
+        write_command(&scratch.dir, config.dual.v_max, action);
         flags
     }
 
@@ -595,6 +603,10 @@ impl DualGfPlusState {
                     |scratch, (i, ((mode, follow), action))| one(i, mode, follow, action, scratch),
                 );
         }
+        // A cool-down (set by the lookahead after leaving a boundary) lasts W planned steps.
+        self.cooldown
+            .iter_mut()
+            .for_each(|c| *c = c.saturating_sub(1));
         let (g_prev, x_prev) = self.previous.get_or_insert_with(Default::default);
         g_prev.clear();
         g_prev.extend_from_slice(g_tar);
@@ -621,9 +633,6 @@ impl DualGfPlusState {
         actions: &mut [f32],
     ) -> Result<(), F::Error> {
         self.evaluations = 0;
-        self.cooldown
-            .iter_mut()
-            .for_each(|c| *c = c.saturating_sub(1));
         let Some(escape) = config.escape.filter(|e| e.lookahead > 0) else {
             return Ok(());
         };
@@ -724,20 +733,15 @@ impl DualGfPlusState {
             if choice == Choice::Keep {
                 continue;
             }
-            let following = match choice {
-                Choice::Turn => {
-                    let follow = self.follow[i].as_mut().expect("a decision follows");
-                    follow.direction.iter_mut().for_each(|x| *x = -*x);
-                    follow.steps = 0;
-                    true
-                }
-                _ => {
-                    self.follow[i] = None;
-                    // No new stall until the window has refilled with steps of the new course.
-                    self.cooldown[i] = escape.window;
-                    false
-                }
-            };
+            if choice == Choice::Turn {
+                let follow = self.follow[i].as_mut().expect("a decision follows");
+                follow.direction.iter_mut().for_each(|x| *x = -*x);
+                follow.steps = 0;
+            } else {
+                self.follow[i] = None;
+                // No new stall until the window has refilled with steps of the new course.
+                self.cooldown[i] = escape.window;
+            }
             let rr = i * da..(i + 1) * da;
             let clearance =
                 boundary_estimate(&g_sup[rr.clone()], config.noise_std, &mut scratch.normal);
@@ -747,16 +751,14 @@ impl DualGfPlusState {
                 &g_tar[rr.clone()],
                 &g_sup[rr.clone()],
                 self.dual.lambda[i],
-                direction.filter(|_| following),
+                direction,
                 clearance,
                 &mut scratch,
             );
             if let Some(follow) = self.follow[i].as_mut() {
                 follow.direction.copy_from_slice(&scratch.dir);
             }
-            for (a, x) in actions[rr].iter_mut().zip(&scratch.dir) {
-                *a = config.dual.v_max * x;
-            }
+            write_command(&scratch.dir, config.dual.v_max, &mut actions[rr]);
             self.modes[i] = flags;
         }
         Ok(())
