@@ -4,9 +4,10 @@ In 50 random 21-ball scenes, puts ball 0 at the centre of the table and ball 1 a
 ``g`` to its right, moves any other ball within 10 cm of the pair away, and prints the
 median of ``score(ball 1).x − score(ball 0).x`` at t = 0.01: the part of the support score
 that pushes the pair apart (positive) or together (negative); wall effects cancel in it.
-The exact score of a Gaussian-smoothed hard-core density gives a repulsion of several units
-at a gap of 0 that falls off over σ(0.01) ≈ 2.8 cm; a field that has not learned the
-exclusion shows no dependence on the gap.
+The last column is that quantity for the exact smoothed density of an isolated pair of hard
+discs (no walls, no other balls), by Monte Carlo: E[x₀ − x | x] / σ² over Gaussian draws of
+the clean pair that do not overlap. It is several units at a gap of 0 and falls off over
+σ(0.01) ≈ 2.8 cm; a field that has not learned the exclusion shows no dependence on the gap.
 
 Run: ``python benches/probe_ball_support.py [FIELD.pt]`` (default: the shipped field).
 """
@@ -19,10 +20,22 @@ import numpy as np
 import torch
 
 import dualgf
-from dualgf.fields import load_field
+from dualgf.fields import FIELD_T, load_field, marginal_std
 from dualgf.planning import load_shipped_fields
 
 GAPS_M = (0.0, 0.005, 0.01, 0.02, 0.05, 0.1)
+#: Monte Carlo draws of the exact pair repulsion.
+EXACT_DRAWS = 400_000
+
+
+def exact_pair_repulsion(gap: float, radius: float, scale: float, seed: int = 0) -> float:
+    """``score(1).x − score(0).x`` of the smoothed density of two hard discs at ``gap``."""
+    std = float(marginal_std(FIELD_T))
+    half = (2 * radius + gap) / scale / 2
+    z = np.random.default_rng(seed).standard_normal((EXACT_DRAWS, 4)) * std
+    clean = z + np.array([-half, 0.0, half, 0.0])  # x₀ = x + σ z given x, weighted by 1[apart]
+    apart = np.hypot(*(clean[:, 2:] - clean[:, :2]).T) > 2 * radius / scale
+    return float((z[apart, 2].mean() - z[apart, 0].mean()) / std**2)
 
 
 def main() -> None:
@@ -31,8 +44,11 @@ def main() -> None:
     info = dualgf.get_task("clustering")
     scale, radius = info.position_scale, info.config["ball_radius"]
     states = dualgf.sample_initial_states("clustering", 50, seed=5).states
-    print("| gap (m) | repulsion: score(1).x − score(0).x (median) | other balls' |score| |")
-    print("|---|---|---|")
+    print(
+        "| gap (m) | repulsion: score(1).x − score(0).x (median) | other balls' |score| "
+        "| exact pair |"
+    )
+    print("|---|---|---|---|")
     for gap in GAPS_M:
         s = states.copy()
         half = (2 * radius + gap) / scale / 2
@@ -44,7 +60,11 @@ def main() -> None:
         others[near, 1] = np.where(others[near, 1] >= 0, 0.6, -0.6)
         s[:, 6:] = others.reshape(len(s), -1)
         g = support(np.ascontiguousarray(s))
-        print(f"| {gap} | {np.median(g[:, 2] - g[:, 0]):.2f} | {np.median(np.abs(g[:, 6:])):.2f} |")
+        exact = exact_pair_repulsion(gap, radius, scale)
+        print(
+            f"| {gap} | {np.median(g[:, 2] - g[:, 0]):.2f} | {np.median(np.abs(g[:, 6:])):.2f} "
+            f"| {exact:.2f} |"
+        )
 
 
 if __name__ == "__main__":

@@ -20,8 +20,10 @@ case "${1:-}" in
       train "$t-target" "data/$t-target.npz" "${2:-4000}" --t-max 0.2
     done ;;
   support)
+    # The family's support network (ball-pair) on uniform support examples
+    # (`dualgf sample support --task clustering --layouts 100000`, procedure "uniform").
     # t ~ U(ε, 0.05): σ(0.05) = 0.26 (7 cm), so training noise stays at the scale of ball
-    # contacts that the planner reads at t = 0.01; lr 5e-4 for the short CPU budget.
-    train balls-support data/balls-support.npz "${2:-3500}" --t-max 0.05 --lr 5e-4 ;;
+    # contacts that the planner reads at t = 0.01; lr 1e-3 for the short CPU budget.
+    train balls-support data/balls-support.npz "${2:-4000}" --t-max 0.05 --lr 1e-3 ;;
   *) echo "usage: $0 targets|support [STEPS]" >&2; exit 2 ;;
 esac

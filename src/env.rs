@@ -1,7 +1,7 @@
 //! Bindings of the simulation: tasks, layouts, samplers and one vector environment class
 //! over every family.
 
-use dualgf_sim::{AnyVecEnv, ExampleKind, ExampleSet, Role, StateLayout};
+use dualgf_sim::{AnyVecEnv, ExampleKind, ExampleSet, Role, StateLayout, SupportProcedure};
 use numpy::{PyArray1, PyArrayDyn};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -63,10 +63,10 @@ fn rows<'py>(py: Python<'py>, set: ExampleSet) -> PyResult<Bound<'py, PyArrayDyn
 }
 
 /// Examples `(count, d)` of `kind` (`target`, `support`, `initial`) for `task`; support
-/// examples come in groups of `group` sharing their condition (Navigation: one layout).
-/// Returns the states and their layout.
+/// examples come in groups of `group` sharing their condition (Navigation: one layout) and
+/// are drawn by `procedure` (`uniform` or `paper`). Returns the states and their layout.
 #[pyfunction]
-#[pyo3(signature = (task, kind, count, seed, group=1))]
+#[pyo3(signature = (task, kind, count, seed, group=1, procedure="uniform"))]
 fn sample_examples<'py>(
     py: Python<'py>,
     task: &str,
@@ -74,10 +74,14 @@ fn sample_examples<'py>(
     count: usize,
     seed: u64,
     group: usize,
+    procedure: &str,
 ) -> CoreResult<(Bound<'py, PyArrayDyn<f32>>, LayoutTuple)> {
     let kind = match kind {
         "target" => ExampleKind::Target,
-        "support" => ExampleKind::Support { group },
+        "support" => ExampleKind::Support {
+            group,
+            procedure: SupportProcedure::from_name(procedure)?,
+        },
         "initial" => ExampleKind::Initial,
         other => {
             return Err(invalid_input(format!(

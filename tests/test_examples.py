@@ -12,6 +12,7 @@ from dualgf import (
     sample_support_examples,
     sample_target_examples,
 )
+from dualgf.errors import InvalidInputError
 
 
 def test_target_examples_shape_range_and_reproducibility() -> None:
@@ -49,7 +50,13 @@ def test_save_and_load_round_trip(tmp_path) -> None:
         ex.layout,
         ex.agent_dim,
     )
-    assert back.metadata["sampler"] == {"count": 30, "num_layouts": 3, "per_layout": 10, "seed": 1}
+    assert back.metadata["sampler"] == {
+        "count": 30,
+        "num_layouts": 3,
+        "per_layout": 10,
+        "seed": 1,
+        "procedure": "uniform",
+    }
     assert back.metadata["config"]["agent_radius"] == pytest.approx(0.015)
 
 
@@ -75,3 +82,28 @@ def test_demo_writes_a_picture(tmp_path) -> None:
     result = run_demo(tmp_path / "demo.png", task="tracking", seed=1)
     assert result.path.stat().st_size > 10_000
     assert result.trajectory.shape == (101, 2)
+
+
+def test_ball_support_procedures_differ_only_at_contact() -> None:
+    # The paper's A.2 procedure piles pairs up at contact; "uniform" removes the excess.
+    def contact_excess(procedure: str) -> float:
+        ex = sample_support_examples("clustering", 2000, seed=4, procedure=procedure)
+        assert ex.metadata["sampler"]["procedure"] == procedure
+        pos = ex.states.reshape(len(ex), -1, 3)[:, :, :2] * 0.275
+        d = np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1)[:, *np.triu_indices(30, 1)]
+        near = np.count_nonzero((d >= 0.05) & (d < 0.055)) / (0.055**2 - 0.05**2)
+        bulk = np.count_nonzero((d >= 0.07) & (d < 0.09)) / (0.09**2 - 0.07**2)
+        assert d.min() > 0.05 - 1e-3  # collision-free either way
+        return near / bulk
+
+    assert contact_excess("paper") > 3.0
+    assert contact_excess("uniform") < 1.7
+    same = sample_support_examples("clustering", 50, seed=4)
+    assert np.array_equal(same.states, sample_support_examples("clustering", 50, seed=4).states)
+    nav = [
+        sample_support_examples("navigation-static", 2, 5, seed=1, procedure=p).states
+        for p in ("uniform", "paper")
+    ]
+    assert np.array_equal(*nav)  # A.1's rejection sampling is uniform already
+    with pytest.raises(InvalidInputError, match="procedure"):
+        sample_support_examples("clustering", 5, procedure="physics")  # type: ignore[arg-type]

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 
 from dualgf._validation import FIELD_BACKENDS
 from dualgf.errors import DualGFError
+from dualgf.examples import SUPPORT_PROCEDURES
 from dualgf.tasks import TASKS, tasks_of
 
 
@@ -29,7 +30,9 @@ def _sample(args: argparse.Namespace) -> None:
     if args.kind == "target":
         ex = examples.sample_target_examples(args.task, args.count, args.seed)
     elif args.kind == "support":
-        ex = examples.sample_support_examples(args.task, args.layouts, args.per_layout, args.seed)
+        ex = examples.sample_support_examples(
+            args.task, args.layouts, args.per_layout, args.seed, procedure=args.procedure
+        )
     else:
         ex = examples.sample_initial_states(args.task, args.count, args.seed)
     elapsed = time.perf_counter() - start
@@ -208,6 +211,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sample.add_argument(
         "--per-layout", type=int, default=None, help="support: states per layout (family's)"
+    )
+    sample.add_argument(
+        "--procedure",
+        choices=SUPPORT_PROCEDURES,
+        default="uniform",
+        help="support: uniform over the free space, or the paper's appendix procedure",
     )
     sample.add_argument("--seed", type=int, default=0)
     sample.add_argument("--out", required=True)

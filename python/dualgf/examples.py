@@ -28,6 +28,9 @@ __all__ = [
 ]
 
 ExampleKind = Literal["target", "support", "initial"]
+#: How support examples are drawn (see ``sample_support_examples``).
+SupportProcedure = Literal["uniform", "paper"]
+SUPPORT_PROCEDURES: tuple[str, ...] = ("uniform", "paper")
 _FORMAT = "dualgf-examples"
 _FORMAT_VERSION = 1
 
@@ -117,7 +120,9 @@ def load_examples(path: str | os.PathLike[str]) -> Examples:
 
 def _sample(task: str, kind: ExampleKind, count: int, seed: int, **args: Any) -> Examples:
     info = get_task(task)
-    states, core_layout = _core.sample_examples(task, kind, count, seed, args.pop("group", 1))
+    states, core_layout = _core.sample_examples(
+        task, kind, count, seed, args.pop("group", 1), args.get("procedure", "uniform")
+    )
     layout = StateLayout.from_core(core_layout)
     return Examples(
         states=states,
@@ -145,11 +150,19 @@ def sample_support_examples(
     num_layouts: int = DEFAULT_SUPPORT_LAYOUTS,
     per_layout: int | None = None,
     seed: int = 0,
+    procedure: SupportProcedure = "uniform",
 ) -> Examples:
     """Support examples of ``task``'s family: collision-free states. They come in
     ``num_layouts`` groups of ``per_layout`` that share their condition (Navigation, A.1:
     200 layouts × 1000 agents uniform over the free space, rows layout by layout; families
-    without a shared condition draw ``num_layouts`` states, ``per_layout`` = 1)."""
+    without a shared condition draw ``num_layouts`` states, ``per_layout`` = 1).
+
+    ``procedure``: ``"uniform"`` (default) draws them uniformly over the free space, as the
+    paper defines support examples (§3); ``"paper"`` follows the paper's appendix as
+    written. The two differ only for Ball Rearrangement, whose A.2 procedure (uniform
+    positions, then physics that removes overlaps) piles pairs up at contact, 4.9× the bulk
+    pair density, which cancels the ball–ball repulsion in the smoothed score; ``"uniform"``
+    adds hard-disc Monte Carlo sweeps that remove that excess (README, "Support examples")."""
     from dualgf.families import family_of
 
     family = family_of(task)
@@ -158,6 +171,8 @@ def sample_support_examples(
         family.support_group if per_layout is None else check_count(per_layout, "per_layout")
     )
     seed = check_seed(seed)
+    if procedure not in SUPPORT_PROCEDURES:
+        raise InvalidInputError(f"procedure must be one of {SUPPORT_PROCEDURES}, got {procedure!r}")
     return _sample(
         task,
         "support",
@@ -166,6 +181,7 @@ def sample_support_examples(
         group=per_layout,
         num_layouts=num_layouts,
         per_layout=per_layout,
+        procedure=procedure,
     )
 
 

@@ -7,7 +7,7 @@ use crate::balls::Balls;
 use crate::navigation::Navigation;
 use crate::{
     BatchTransition, ExampleSet, Family, FamilyEnv, SceneArrays, SimError, SimResult, StateLayout,
-    VecEnv,
+    SupportProcedure, VecEnv,
 };
 
 /// Runs `$body` with `$env` bound to the [`VecEnv`] inside an [`AnyVecEnv`] (by reference
@@ -108,6 +108,8 @@ pub enum ExampleKind {
     Support {
         /// Examples per shared condition (obstacle layout); 1 where there is none.
         group: usize,
+        /// How they are drawn.
+        procedure: SupportProcedure,
     },
     /// Initial states of episodes.
     Initial,
@@ -125,7 +127,9 @@ pub fn sample_examples(
         let config = <F as Family>::Config::default();
         match kind {
             ExampleKind::Target => F::target_examples(&config, t, count, seed),
-            ExampleKind::Support { group } => F::support_examples(&config, count, group, seed),
+            ExampleKind::Support { group, procedure } => {
+                F::support_examples(&config, count, group, procedure, seed)
+            }
             ExampleKind::Initial => F::initial_states(&config, t, count, seed),
         }
     })

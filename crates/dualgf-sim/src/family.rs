@@ -124,6 +124,35 @@ pub fn task_by_name<T: Copy>(all: &[T], name: fn(T) -> &'static str, wanted: &st
         })
 }
 
+/// How support examples are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SupportProcedure {
+    /// Uniform over the free space, as the paper defines support examples (§3). The
+    /// default.
+    #[default]
+    Uniform,
+    /// The paper's appendix procedure as written. Navigation's (A.1, rejection sampling) is
+    /// uniform already, so it gives the same draws as `Uniform`; Ball Rearrangement's (A.2,
+    /// uniform positions, then physics that removes overlaps) is not uniform: it piles
+    /// pairs up at contact (see [`crate::balls::mixing`]).
+    Paper,
+}
+
+impl SupportProcedure {
+    /// The procedure named `name` (`"uniform"` or `"paper"`).
+    pub fn from_name(name: &str) -> SimResult<Self> {
+        match name {
+            "uniform" => Ok(Self::Uniform),
+            "paper" => Ok(Self::Paper),
+            other => Err(SimError::out_of_range(
+                "procedure",
+                "'uniform' or 'paper'",
+                format!("{other:?}"),
+            )),
+        }
+    }
+}
+
 /// An environment of a family: a [`Environment`] whose episodes start from scenes.
 pub trait FamilyEnv: Environment {
     /// The geometry of one episode, in SI units.
@@ -191,11 +220,12 @@ pub trait Family: 'static {
 
     /// Support examples (collision-free states) of the family: `count` states, drawn in
     /// groups of `group` that share their condition (one obstacle layout per group in
-    /// Navigation; families without such a condition take `group = 1`).
+    /// Navigation; families without such a condition take `group = 1`), by `procedure`.
     fn support_examples(
         config: &Self::Config,
         count: usize,
         group: usize,
+        procedure: SupportProcedure,
         seed: u64,
     ) -> SimResult<ExampleSet>;
 

@@ -42,7 +42,7 @@ pub use contacts::ContactCounter;
 pub use environment::{Environment, Transition};
 pub use error::{SimError, SimResult};
 pub use examples::ExampleSet;
-pub use family::{ArrayValues, Family, FamilyEnv, NamedArray, SceneArrays};
+pub use family::{ArrayValues, Family, FamilyEnv, NamedArray, SceneArrays, SupportProcedure};
 pub use layout::{Role, Segment, StateLayout};
 pub use vec_env::{BatchTransition, VecEnv};
 

@@ -8,7 +8,7 @@ use dualgf_sim::balls::samplers::{self, target_positions};
 use dualgf_sim::balls::scene::closest_pair;
 use dualgf_sim::balls::{BallConfig, BallEnv, BallTask, BallWorld};
 use dualgf_sim::seeding::{salt, stream};
-use dualgf_sim::{Environment, FamilyEnv};
+use dualgf_sim::{Environment, FamilyEnv, SupportProcedure};
 
 fn config() -> BallConfig {
     let mut c = BallConfig::default();
@@ -121,13 +121,15 @@ fn sampler_throughput() {
             t.elapsed().as_secs_f64()
         );
     }
-    let t = Instant::now();
-    let set = samplers::support_examples(&c, count, 0).unwrap();
-    assert_eq!(set.count(), count);
-    println!(
-        "{count} support examples (30 balls): {:.1} s",
-        t.elapsed().as_secs_f64()
-    );
+    for procedure in [SupportProcedure::Paper, SupportProcedure::Uniform] {
+        let t = Instant::now();
+        let set = samplers::support_examples(&c, count, procedure, 0).unwrap();
+        assert_eq!(set.count(), count);
+        println!(
+            "{count} support examples (30 balls, {procedure:?}): {:.1} s",
+            t.elapsed().as_secs_f64()
+        );
+    }
     let t = Instant::now();
     samplers::initial_states(&c, BallTask::Clustering, count, 0).unwrap();
     println!("{count} initial states: {:.1} s", t.elapsed().as_secs_f64());

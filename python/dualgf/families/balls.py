@@ -99,6 +99,8 @@ class BallFamily(TaskFamily):
 
     name = "balls"
     network = "ball-gnn"
+    # Pair terms learn the exclusion that ball-gnn does not (fields/ball_pair_network.py).
+    support_network = "ball-pair"
     planners = (
         "dualgf",
         "dualgf-wo-sup",

@@ -27,6 +27,7 @@ class TaskFamily(ABC):
     Attributes:
         name: the family's name (as the Rust core names it).
         network: the score network's name in :data:`dualgf.fields.NETWORKS`.
+        support_network: the support field's network, if it differs (``network_for``).
         planners: the planners of :data:`dualgf.planners.PLANNERS` that serve it.
         gym_ids: Gymnasium id of each task.
         support_group: support examples drawn per shared condition (Navigation: agents
@@ -37,6 +38,7 @@ class TaskFamily(ABC):
 
     name: str
     network: str
+    support_network: str | None = None
     planners: tuple[str, ...]
     gym_ids: Mapping[str, str]
     support_group: int = 1
@@ -65,6 +67,12 @@ class TaskFamily(ABC):
                 f"planner {planner!r} does not serve the {self.name!r} family; its planners: "
                 f"{', '.join(self.planners)}"
             )
+
+    def network_for(self, kind: str) -> str:
+        """The score network of a field of ``kind`` (``'target'`` or ``'support'``)."""
+        if kind == "support" and self.support_network is not None:
+            return self.support_network
+        return self.network
 
     def shipped_field(self, task: str, kind: str) -> str:
         """File name of the field of ``kind`` that ships for ``task``."""

@@ -12,6 +12,7 @@ Public API::
 """
 
 from .ball_network import BallScoreNet
+from .ball_pair_network import BallPairNet
 from .constants import FIELD_T, SIGMA, T_EPS
 from .export import export_field, load_field, read_field_metadata
 from .field import ScoreField
@@ -26,6 +27,7 @@ __all__ = [
     "NETWORKS",
     "SIGMA",
     "T_EPS",
+    "BallPairNet",
     "BallScoreNet",
     "GaussianFourierProjection",
     "NavigationScoreNet",

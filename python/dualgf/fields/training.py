@@ -251,8 +251,9 @@ def train_field(
             and the reference code use 1; a smaller value (e.g. 0.2) spends the training
             budget near the read-out level FIELD_T = 0.01 at the cost of the fields at
             large t, which the planner does not use.  An option of ours, off by default.
-        network: the network's name in ``dualgf.fields.NETWORKS``; default: the network
-            of the family of ``task`` (a task or family name), else ``navigation-mlp``.
+        network: the network's name in ``dualgf.fields.NETWORKS``; default: the family's
+            network for ``kind`` (``TaskFamily.network_for``; ``task`` a task or family
+            name), else ``navigation-mlp``.
 
     Raises:
         DTypeError, ShapeError, NonFiniteError, InvalidInputError: on invalid arguments.
@@ -292,7 +293,7 @@ def train_field(
     if num_threads is not None:
         num_threads = v.check_int("num_threads", num_threads, minimum=1)
     if network is None:
-        network = _family_network(task)
+        network = _family_network(task, kind)
     if network not in NETWORKS:
         raise InvalidInputError(
             f"unknown score network {network!r}; known: {', '.join(sorted(NETWORKS))}"
@@ -478,15 +479,16 @@ def _train(
 DEFAULT_NETWORK = "navigation-mlp"
 
 
-def _family_network(task: str) -> str:
-    """The score network of the family of ``task`` (a task or family name)."""
+def _family_network(task: str, kind: str) -> str:
+    """The score network of a ``kind`` field of the family of ``task`` (a task or family
+    name)."""
     from dualgf.families import FAMILIES, family_of
     from dualgf.tasks import TASKS
 
     if task in FAMILIES:
-        return FAMILIES[task].network
+        return FAMILIES[task].network_for(kind)
     if task in TASKS:
-        return family_of(task).network
+        return family_of(task).network_for(kind)
     # A task of no known family: the MLP serves any layout `agent[,goal],object*`.
     return DEFAULT_NETWORK
 

@@ -54,6 +54,10 @@ pub struct BallConfig {
     pub balls_per_class: usize,
     /// Balls per class in support examples. A.2: "from 3 × 7 to 3 × 10".
     pub support_balls_per_class: usize,
+    /// Sweeps of hard-disc Monte Carlo after overlap removal that make support examples
+    /// uniform over the collision-free scenes (ours; [`super::mixing`]: the pair density at
+    /// contact reaches the hard-disc value within about 50).
+    pub support_mixing_sweeps: usize,
     /// Largest number of balls a scene may hold (ours: a bound on the O(n²) pair checks
     /// and watched pairs, well above the 30 of support examples).
     pub max_balls: usize,
@@ -158,6 +162,7 @@ impl Default for BallConfig {
             num_classes: NUM_CLASSES,
             balls_per_class: 7,
             support_balls_per_class: 10,
+            support_mixing_sweeps: 50,
             max_balls: 64,
             masses: [10.0, 0.1, 0.1],
             restitutions: [0.1, 0.99, 0.99],

@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use super::{BallConfig, BallEnv, BallScene, BallTask, encoding, samplers};
 use crate::family::{ArrayValues, NamedArray};
-use crate::{ExampleSet, Family, SceneArrays, SimError, SimResult, StateLayout};
+use crate::{ExampleSet, Family, SceneArrays, SimError, SimResult, StateLayout, SupportProcedure};
 
 /// The Ball Rearrangement family (App. A.2): Circling, Clustering, Circling + Clustering.
 pub struct Balls;
@@ -62,6 +62,7 @@ impl Family for Balls {
         config: &BallConfig,
         count: usize,
         group: usize,
+        procedure: SupportProcedure,
         seed: u64,
     ) -> SimResult<ExampleSet> {
         if group != 1 {
@@ -71,7 +72,7 @@ impl Family for Balls {
                 group,
             ));
         }
-        samplers::support_examples(config, count, seed)
+        samplers::support_examples(config, count, procedure, seed)
     }
 
     /// `positions (B, n, 2)` in metres and `classes (B, n)` as integers.
@@ -199,9 +200,26 @@ mod tests {
             let i = sample_examples(task, ExampleKind::Initial, 3, 0).unwrap();
             assert_eq!((t.count(), i.count(), t.layout.dim()), (3, 3, 63));
         }
-        let s = sample_examples("circling", ExampleKind::Support { group: 1 }, 3, 0).unwrap();
+        let s = sample_examples(
+            "circling",
+            ExampleKind::Support {
+                group: 1,
+                procedure: SupportProcedure::Uniform,
+            },
+            3,
+            0,
+        )
+        .unwrap();
         assert_eq!((s.count(), s.layout.dim(), s.layout.objects), (3, 90, 30));
-        let err = sample_examples("circling", ExampleKind::Support { group: 2 }, 4, 0);
+        let err = sample_examples(
+            "circling",
+            ExampleKind::Support {
+                group: 2,
+                procedure: SupportProcedure::Uniform,
+            },
+            4,
+            0,
+        );
         assert!(matches!(err, Err(SimError::OutOfRange { .. })), "{err:?}");
         let decoded = decode_states("clustering", &t_states()).unwrap();
         assert_eq!(decoded.get("positions").unwrap().shape, vec![2, 21, 2]);

@@ -14,12 +14,14 @@
 //! - [`BallWorld`]: the rapier2d world, contact counting and overlap removal;
 //! - [`BallEnv`]: the episode logic;
 //! - [`samplers`]: initial states, target examples, support examples;
+//! - [`mixing`]: hard-disc Monte Carlo that makes support examples uniform;
 //! - [`Balls`]: the family, as a [`crate::Family`].
 
 pub mod config;
 pub mod encoding;
 pub mod env;
 pub mod family;
+pub mod mixing;
 pub mod samplers;
 pub mod scene;
 pub mod task;

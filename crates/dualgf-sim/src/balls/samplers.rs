@@ -13,10 +13,11 @@ use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
 
 use super::env::draw_initial_scene;
+use super::mixing::mix_hard_discs;
 use super::world::settle;
 use super::{BallConfig, BallScene, BallTask, CLUSTER_ASSIGNMENTS, NUM_CLASSES, encoding};
 use crate::seeding::{Rng, salt, stream};
-use crate::{ExampleSet, SimError, SimResult};
+use crate::{ExampleSet, SimError, SimResult, SupportProcedure};
 
 fn check_count(count: usize) -> SimResult<()> {
     if count == 0 {
@@ -85,11 +86,31 @@ pub fn target_examples(
 }
 
 /// `count` support examples: 30 balls (3 × 10, A.2) drawn as initial states are, overlaps
-/// removed. Their layout has 30 ball segments.
-pub fn support_examples(config: &BallConfig, count: usize, seed: u64) -> SimResult<ExampleSet> {
+/// removed (A.2, [`SupportProcedure::Paper`]), then, for [`SupportProcedure::Uniform`],
+/// [`BallConfig::support_mixing_sweeps`] sweeps of hard-disc Monte Carlo
+/// ([`mix_hard_discs`]) that make them uniform over the collision-free scenes. Their
+/// layout has 30 ball segments.
+pub fn support_examples(
+    config: &BallConfig,
+    count: usize,
+    procedure: SupportProcedure,
+    seed: u64,
+) -> SimResult<ExampleSet> {
     let n = config.num_support_balls();
     collect(config, n, count, |i| {
-        draw_initial_scene(config, n, &mut stream(seed, salt::SUPPORT, i as u64))
+        let rng = &mut stream(seed, salt::SUPPORT, i as u64);
+        let mut scene = draw_initial_scene(config, n, rng)?;
+        if procedure == SupportProcedure::Uniform {
+            let sweeps = config.support_mixing_sweeps;
+            mix_hard_discs(
+                config,
+                &mut scene.positions,
+                sweeps,
+                config.ball_radius,
+                rng,
+            );
+        }
+        Ok(scene)
     })
 }
 
@@ -260,9 +281,15 @@ mod tests {
             assert_eq!(a, target_examples(&c, task, 40, 1).unwrap());
             assert_ne!(a, target_examples(&c, task, 40, 2).unwrap());
         }
-        let s = support_examples(&c, 20, 3).unwrap();
-        assert_eq!(s, support_examples(&c, 20, 3).unwrap());
-        assert_ne!(s, support_examples(&c, 20, 4).unwrap());
+        let s = support_examples(&c, 20, SupportProcedure::Uniform, 3).unwrap();
+        assert_eq!(
+            s,
+            support_examples(&c, 20, SupportProcedure::Uniform, 3).unwrap()
+        );
+        assert_ne!(
+            s,
+            support_examples(&c, 20, SupportProcedure::Uniform, 4).unwrap()
+        );
         let task = BallTask::Circling;
         let i = initial_states(&c, task, 20, 5).unwrap();
         assert_eq!(i, initial_states(&c, task, 20, 5).unwrap());
@@ -281,8 +308,12 @@ mod tests {
             serial,
             target_examples(&c, BallTask::Clustering, 30, 8).unwrap()
         );
-        let serial = one.install(|| support_examples(&c, 30, 8).unwrap());
-        assert_eq!(serial, support_examples(&c, 30, 8).unwrap());
+        let serial =
+            one.install(|| support_examples(&c, 30, SupportProcedure::Uniform, 8).unwrap());
+        assert_eq!(
+            serial,
+            support_examples(&c, 30, SupportProcedure::Uniform, 8).unwrap()
+        );
     }
 
     #[test]
@@ -296,7 +327,7 @@ mod tests {
             &initial_states(&c, BallTask::Clustering, 150, 7).unwrap(),
             21,
         );
-        let support = support_examples(&c, 150, 7).unwrap();
+        let support = support_examples(&c, 150, SupportProcedure::Uniform, 7).unwrap();
         assert_eq!(support.layout.objects, 30);
         assert_eq!(support.layout.dim(), 90);
         check_rows(&c, &support, 30);
@@ -447,7 +478,7 @@ mod tests {
             target_examples(&c, BallTask::Circling, 0, 1),
             Err(SimError::OutOfRange { .. })
         ));
-        assert!(support_examples(&c, 0, 1).is_err());
+        assert!(support_examples(&c, 0, SupportProcedure::Uniform, 1).is_err());
         assert!(initial_states(&c, BallTask::Circling, 0, 1).is_err());
     }
 }

@@ -6,7 +6,7 @@ use super::{
     BoxObstacle, NavigationConfig, NavigationEnv, NavigationTask, Scene, encoding, samplers,
 };
 use crate::family::{ArrayValues, NamedArray};
-use crate::{ExampleSet, Family, SceneArrays, SimError, SimResult, StateLayout};
+use crate::{ExampleSet, Family, SceneArrays, SimError, SimResult, StateLayout, SupportProcedure};
 
 /// Values per box row in scene arrays: `[x, y, yaw, side]` (metres, radians).
 pub const BOX_ROW: usize = 4;
@@ -69,10 +69,12 @@ impl Family for Navigation {
         samplers::target_examples(config, count, seed)
     }
 
+    /// Both procedures draw the same examples: A.1's rejection sampling is uniform.
     fn support_examples(
         config: &NavigationConfig,
         count: usize,
         group: usize,
+        _procedure: SupportProcedure,
         seed: u64,
     ) -> SimResult<ExampleSet> {
         if group == 0 || !count.is_multiple_of(group) {
