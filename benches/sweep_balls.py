@@ -5,24 +5,32 @@ the shipped fields and prints, per setting, the final mean log pseudo-likelihood
 PL, the coverage score and ACN (mean over episodes). The paper's claim: adaptive λ keeps
 the PL of a small fixed λ with the ACN of a large one, and DualGF is robust to c′.
 
-Run: ``python benches/sweep_balls.py [--task clustering] [--episodes 50]``.
+With ``--plus D ...`` it also runs DualGF+ (the family's settings, ``BALL_DUALGF_PLUS``)
+at each barrier clearance ``d_safe = D`` (units of σ(t)), read per ball and from the whole
+state, with the barrier off for reference; that sweep chose the ball family's settings.
+
+Run: ``python benches/sweep_balls.py [--task clustering] [--episodes 50] [--plus 0.5 1 2]``.
 """
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
-from dualgf.planners import DualGFParams
+from dualgf.families.balls import BALL_DUALGF_PLUS
+from dualgf.planners import DualGFParams, DualGFPlusParams
 from dualgf.planning import load_shipped_fields, plan
 
 VALIDATION_SEED = 1_000_000
 
 
-def run(task: str, fields: object, params: DualGFParams, episodes: int) -> dict[str, float]:
+def run(
+    task: str, fields: object, params: DualGFParams | DualGFPlusParams, episodes: int
+) -> dict[str, float]:
     planner = {"adaptive": "dualgf", "fixed": "dualgf-fixed", "zero": "dualgf-wo-sup"}
     return plan(
         task,
-        planner=planner[params.rule],
+        planner="dualgf-plus" if isinstance(params, DualGFPlusParams) else planner[params.rule],
         fields=fields,
         params=params,
         num_episodes=episodes,
@@ -44,6 +52,8 @@ def main() -> None:
     parser.add_argument("--lambda0", type=float, nargs="+", default=[0.25, 0.5, 1.0, 2.0, 4.0])
     parser.add_argument("--c-prime", type=float, nargs="+", default=[0.0, 2.0, 4.0, 8.0, 16.0])
     parser.add_argument("--step-norm", choices=["l2", "inf"], default="l2")
+    parser.add_argument("--plus", type=float, nargs="*", default=[], help="DualGF+ d_safe values")
+    parser.add_argument("--no-dualgf", action="store_true", help="skip DualGF's sweeps")
     args = parser.parse_args()
     fields = load_shipped_fields(args.task)
     header = (
@@ -51,6 +61,19 @@ def main() -> None:
         "|---|---|---|---|---|---|"
     )
     print(f"{args.task}, {args.episodes} validation episodes, step norm {args.step_norm}\n")
+    if args.plus:
+        print("DualGF+ barrier clearance d_safe (units of σ(t)):\n")
+        print(header)
+        off = replace(BALL_DUALGF_PLUS, barrier=False)
+        print(row("DualGF+, no barrier", run(args.task, fields, off, args.episodes)))
+        for per_ball in (True, False):
+            for safe in args.plus:
+                params = replace(BALL_DUALGF_PLUS, safe_clearance=safe, object_barrier=per_ball)
+                label = f"DualGF+, {'per-ball' if per_ball else 'whole-state'} d_safe = {safe}"
+                print(row(label, run(args.task, fields, params, args.episodes)))
+        print()
+    if args.no_dualgf:
+        return
     print("λ_0 sweep (c′ = 8, Fig. 6 / Fig. 8):\n")
     print(header)
     base = run(

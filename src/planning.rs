@@ -240,7 +240,8 @@ fn run_dualgf_rollout<'py>(
 type EscapeArgs = (usize, f32, f32, f32, f32, usize, f32, usize);
 
 /// Runs DualGF+ (`dualgf_core::dualgf_plus`) for `steps` steps on `env` (any family), with
-/// the fields as in [`run_dualgf_rollout`]. `barrier` is `(safe_clearance, rate)`,
+/// the fields as in [`run_dualgf_rollout`]. `barrier` is `(safe_clearance, rate,
+/// object_dim)`,
 /// `escape` `(window, min_progress, near_boundary, follow_clearance, follow_gain, timeout,
 /// exit_margin, lookahead)`; either may be `None` (off). The record gains `modes` and
 /// `imagined_rows`.
@@ -263,7 +264,7 @@ fn run_dualgf_plus_rollout<'py>(
     rule_name: &str,
     noise_std: f32,
     step_length: f32,
-    barrier: Option<(f32, f32)>,
+    barrier: Option<(f32, f32, usize)>,
     escape: Option<EscapeArgs>,
     settle: Option<(f32, f32)>,
     fused: bool,
@@ -281,9 +282,10 @@ fn run_dualgf_plus_rollout<'py>(
         )?,
         noise_std,
         step_length,
-        barrier: barrier.map(|(safe_clearance, rate)| Barrier {
+        barrier: barrier.map(|(safe_clearance, rate, object_dim)| Barrier {
             safe_clearance,
             rate,
+            object_dim,
         }),
         escape: escape.map(
             |(

@@ -137,3 +137,42 @@ def test_field_files_check_the_ball_count_and_the_support_field_takes_any(tmp_pa
     nav_support = dualgf.planning.load_shipped_fields("navigation-dynamic")[1]
     with pytest.raises(errors.FieldFileError, match="layout"):
         plan("clustering", fields=(target21, nav_support), horizon=2)
+
+
+def test_the_shipped_ball_support_field_pushes_touching_balls_apart() -> None:
+    # benches/probe_ball_support.py's probe: balls 0 and 1 side by side at the table's
+    # centre, the others moved away; score(1).x − score(0).x pushes them apart. The exact
+    # smoothed score of an isolated pair of hard discs gives 5.7 at contact, 0.1 at 10 cm.
+    support = dualgf.load_shipped_fields("clustering")[1]
+    info = dualgf.get_task("clustering")
+    scale, radius = info.position_scale, info.config["ball_radius"]
+    repulsion = []
+    for gap in (0.0, 0.1):
+        s = dualgf.sample_initial_states("clustering", 20, seed=5).states.copy()
+        half = (2 * radius + gap) / scale / 2
+        s[:, 0:2], s[:, 3:5] = (-half, 0.0), (half, 0.0)
+        others = s[:, 6:].reshape(len(s), -1, 3)
+        near = (np.abs(others[:, :, 0]) < half + 0.1 / scale) & (
+            np.abs(others[:, :, 1]) < 0.1 / scale
+        )
+        others[near, 1] = np.where(others[near, 1] >= 0, 0.6, -0.6)
+        s[:, 6:] = others.reshape(len(s), -1)
+        g = support(np.ascontiguousarray(s))
+        repulsion.append(float(np.median(g[:, 2] - g[:, 0])))
+    assert repulsion[0] > 3.0 and repulsion[1] < 1.5, repulsion
+
+
+def test_dualgf_plus_on_the_balls_reads_its_barrier_per_ball() -> None:
+    # With the shipped support field, the per-ball barrier lowers the ACN of DualGF's step.
+    from dataclasses import replace
+
+    from dualgf.families.balls import BALL_DUALGF_PLUS
+
+    assert BALL_DUALGF_PLUS.object_barrier
+    run = dict(num_episodes=8, seed=1_000_000, horizon=40)
+    dual = plan("clustering", planner="dualgf", **run)
+    plus = plan("clustering", planner="dualgf-plus", **run)
+    wide = replace(BALL_DUALGF_PLUS, safe_clearance=1.5)
+    wider = plan("clustering", planner="dualgf-plus", params=wide, **run)
+    acn = [r.collisions.mean() for r in (dual, plus, wider)]
+    assert acn[0] >= acn[1] > acn[2], acn

@@ -115,6 +115,12 @@ class StateLayout:
         return np.asarray(columns, dtype=np.int64)
 
     @property
+    def agent_segment_width(self) -> int | None:
+        """The width shared by every agent segment (a ball's 2), or ``None`` if they differ."""
+        widths = {s.width for s in self.segments if s.agent}
+        return widths.pop() if len(widths) == 1 else None
+
+    @property
     def agent_leads(self) -> bool:
         """Whether ``s_a`` is exactly the first ``d_a`` entries."""
         return bool(np.array_equal(self.agent_columns, np.arange(self.agent_dim)))

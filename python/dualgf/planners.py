@@ -157,6 +157,9 @@ class DualGFPlusParams:
         safe_clearance: ``d_safe``: the step never enters ``d̂ < d_safe`` faster than the
             rate allows.
         barrier_rate: ``α ∈ (0, 1]``: a step may use this fraction of ``d̂ − d_safe``.
+        object_barrier: read the barrier per agent segment (each ball's position: its own
+            part of the support score, its own clearance and normal) instead of from the
+            whole score, which in a crowd reads a boundary nearer than any one object's.
         escape: stall detection and the boundary follower (off in
             ``dualgf-plus-no-escape``).
         stall_window: ``W`` steps over which the target log-density's progress is read.
@@ -183,6 +186,7 @@ class DualGFPlusParams:
     barrier: bool = True
     safe_clearance: float = 1.0
     barrier_rate: float = 0.5
+    object_barrier: bool = False
     escape: bool = True
     stall_window: int = 10
     stall_progress: float = 0.2
@@ -205,7 +209,9 @@ class DualGFPlusParams:
             "follow_gain",
             "exit_margin",
         )
-        _check_fields(self, numbers=numbers, flags=("barrier", "escape", "settle"))
+        _check_fields(
+            self, numbers=numbers, flags=("barrier", "object_barrier", "escape", "settle")
+        )
         for name, low in (("stall_window", 1), ("follow_timeout", 1), ("lookahead", 0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= 2**31:

@@ -288,7 +288,20 @@ def _run_dualgf_plus(
     from dualgf.fields.sde import FIELD_T, marginal_std
 
     target, support, fused = _prepared_fields(fields, info, env.num_envs, details, backend=backend)
-    barrier = (float(params.safe_clearance), float(params.barrier_rate)) if params.barrier else None
+    object_dim = 0
+    if params.object_barrier:
+        width = info.layout.agent_segment_width
+        if width is None:
+            raise InvalidInputError(
+                f"object_barrier needs agent segments of one width; {info.name!r} has "
+                f"{info.layout.signature!r}"
+            )
+        object_dim = width
+    barrier = (
+        (float(params.safe_clearance), float(params.barrier_rate), object_dim)
+        if params.barrier
+        else None
+    )
     escape = (
         (
             params.stall_window,

@@ -62,6 +62,10 @@ pub struct Barrier {
     pub safe_clearance: f32,
     /// `α ∈ (0, 1]`: the fraction of the remaining clearance a step may use.
     pub rate: f32,
+    /// `k`: 0 reads one boundary from the whole support score; `k > 0` reads the agent part
+    /// as consecutive objects of `k` entries (a ball's position) and bounds each object's
+    /// step by the boundary its own part of the score shows (see [`apply_object_barriers`]).
+    pub object_dim: usize,
 }
 
 /// The escape's settings: stall detection and the boundary follower.
@@ -251,6 +255,48 @@ fn apply_barrier(
     true
 }
 
+/// The barrier read per object (`k = object_dim > 0`): for each object `o`, its part of the
+/// support score gives a clearance `d̂_o` and a normal `n_o` as the whole score does, and its
+/// part of the step is held to `⟨n_o, Δ_o⟩ ≥ −α (d̂_o − d_safe)` by adding the missing
+/// normal component. The whole step is then shortened to at most `ε`. Returns whether it
+/// changed `dir`.
+///
+/// Why per object: many objects near boundaries at once (a crowd of balls) add their parts
+/// of the score, so the whole score's magnitude reads a boundary far nearer than any one
+/// object's (√m nearer for m equal contacts), and the whole-state barrier pushes every
+/// crowd apart. Each object's own part reads its own nearest boundary.
+fn apply_object_barriers(
+    barrier: Barrier,
+    g_sup: &[f32],
+    config: &DualGfPlusConfig,
+    normal: &mut [f32],
+    dir: &mut [f32],
+) -> bool {
+    let k = barrier.object_dim;
+    let s = config.noise_std;
+    let mut changed = false;
+    for ((g, n), d) in g_sup
+        .chunks_exact(k)
+        .zip(normal.chunks_exact_mut(k))
+        .zip(dir.chunks_exact_mut(k))
+    {
+        let clearance = boundary_estimate(g, s, n);
+        let bound = -barrier.rate * (clearance - barrier.safe_clearance * s) / config.step_length;
+        let along = dot(n, d);
+        if along < bound && n.iter().any(|x| *x != 0.0) {
+            d.iter_mut()
+                .zip(n.iter())
+                .for_each(|(x, m)| *x += (bound - along) * m);
+            changed = true;
+        }
+    }
+    let norm = dir.iter().map(|x| x * x).sum::<f32>().sqrt();
+    if norm > 1.0 {
+        dir.iter_mut().for_each(|x| *x /= norm);
+    }
+    changed
+}
+
 /// The unit direction of a step into `scratch.dir` (the normal already in `scratch.normal`,
 /// read from `g_sup` with the clearance `clearance`): the follower's along `following` (its
 /// committed direction) or the nominal dual step, then the barrier. Returns the [`mode`]
@@ -290,9 +336,16 @@ fn step_direction(
     }
     if let Some(barrier) = config.barrier
         && dir.iter().any(|d| *d != 0.0)
-        && apply_barrier(barrier, clearance, normal, config, tangent, dir)
     {
-        flags |= mode::BARRIER;
+        let changed = if barrier.object_dim > 0 {
+            // The whole-state normal is not needed after this step: reuse it as scratch.
+            apply_object_barriers(barrier, g_sup, config, normal, dir)
+        } else {
+            apply_barrier(barrier, clearance, normal, config, tangent, dir)
+        };
+        if changed {
+            flags |= mode::BARRIER;
+        }
     }
     flags
 }
@@ -800,6 +853,7 @@ mod tests {
             barrier: barrier.then_some(Barrier {
                 safe_clearance: 1.0,
                 rate: 0.5,
+                object_dim: 0,
             }),
             escape: escape.then_some(Escape {
                 window: 5,
@@ -882,6 +936,50 @@ mod tests {
         state.plan(&cfg, &[0.0, -10.0], &g_sup, &[0.0, 0.35], &mut action);
         assert_eq!(state.modes[0], 0);
         assert!((action[1] + 0.3).abs() < 1e-6 && action[0] == 0.0);
+    }
+
+    #[test]
+    fn the_object_barrier_holds_each_object_to_its_own_boundary() {
+        // Two objects, each at clearance 0.05 < d_safe = 0.1 from its own wall (object 0:
+        // below it, −y; object 1: left of it, −x), stepping straight into it. Read as one
+        // state, the two parts add up to a score √2 larger, a clearance nearer than
+        // either; read per object, each is held to its own bound.
+        let mut cfg = config(true, false);
+        let barrier = cfg.barrier.as_mut().unwrap();
+        barrier.object_dim = 2;
+        let [_, gy] = half_plane_score(0.05, 0.1);
+        let g_sup = [0.0, gy, gy, 0.0];
+        let mut state = DualGfPlusState::new(&cfg, 1);
+        let mut action = [0.0; 4];
+        state.plan(
+            &cfg,
+            &[0.0, -1.0, -1.0, 0.0],
+            &g_sup,
+            &[0.0; 4],
+            &mut action,
+        );
+        assert_eq!(state.modes[0], mode::BARRIER);
+        // Object 0's normal part, −1/√2 (its share of the unit step), is raised to the
+        // bound −α(d̂ − d_safe)/ε = +0.5: it backs off its wall; likewise object 1 along x.
+        // The step's length, 1/√2, stays under 1.
+        let expected = 0.3 * 0.5;
+        assert!((action[1] - expected).abs() < 1e-3, "{action:?}");
+        assert!((action[2] - expected).abs() < 1e-3, "{action:?}");
+        assert!(
+            action[0].abs() < 1e-6 && action[3].abs() < 1e-6,
+            "{action:?}"
+        );
+        // An object far from every boundary is not touched, the other still is.
+        let [_, far] = half_plane_score(0.35, 0.1);
+        let g_sup = [0.0, gy, far, 0.0];
+        state.plan(
+            &cfg,
+            &[0.0, -1.0, -1.0, 0.0],
+            &g_sup,
+            &[0.0; 4],
+            &mut action,
+        );
+        assert!(action[1] > 0.0 && action[2] < 0.0, "{action:?}");
     }
 
     #[test]
@@ -1032,6 +1130,7 @@ mod tests {
         cfg.barrier = Some(Barrier {
             safe_clearance: 1.0,
             rate: 0.0,
+            object_dim: 0,
         });
         assert!(cfg.validate().is_err());
         let mut cfg = config(true, true);

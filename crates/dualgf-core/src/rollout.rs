@@ -127,8 +127,8 @@ pub(crate) fn check_output<E>(
 /// step on the whole batch and hands them over; a planner may evaluate them on imagined
 /// states too.
 pub trait FieldPlanner {
-    /// Checks the planner's settings.
-    fn validate(&self) -> Result<(), String>;
+    /// Checks the planner's settings for an agent part of `agent_dim` entries.
+    fn validate(&self, agent_dim: usize) -> Result<(), String>;
     /// Whether the support field is needed.
     fn uses_support(&self) -> bool;
     /// Writes the velocity commands (`B × d_a`, SI) for `states` (`B × d`), whose agent
@@ -175,7 +175,7 @@ impl<'a> DualGf<'a> {
 }
 
 impl FieldPlanner for DualGf<'_> {
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self, _agent_dim: usize) -> Result<(), String> {
         self.config.validate()
     }
     fn uses_support(&self) -> bool {
@@ -219,8 +219,15 @@ impl<'a> DualGfPlus<'a> {
 }
 
 impl FieldPlanner for DualGfPlus<'_> {
-    fn validate(&self) -> Result<(), String> {
-        self.config.validate()
+    fn validate(&self, agent_dim: usize) -> Result<(), String> {
+        self.config.validate()?;
+        match self.config.barrier {
+            Some(b) if b.object_dim > 0 && !agent_dim.is_multiple_of(b.object_dim) => Err(format!(
+                "the barrier's object_dim {} does not divide the agent part's {agent_dim} entries",
+                b.object_dim
+            )),
+            _ => Ok(()),
+        }
     }
     fn uses_support(&self) -> bool {
         // The clearance estimate reads the support field whatever λ's rule.
@@ -298,9 +305,9 @@ pub fn run_field_planner<E: Environment, F: FieldPair, P: FieldPlanner>(
     planner: &mut P,
     steps: usize,
 ) -> Result<RolloutRecord, PlanError<F::Error>> {
-    planner.validate().map_err(PlanError::Config)?;
     let layout = env.layout().clone();
     let (b, da) = (env.num_envs(), layout.agent_dim());
+    planner.validate(da).map_err(PlanError::Config)?;
     if env.action_dim() != da {
         return Err(PlanError::Config(format!(
             "DualGF needs velocity actions of the agent part: action_dim {} != agent_dim {da}",

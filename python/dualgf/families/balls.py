@@ -21,7 +21,15 @@ from dualgf import _core
 from dualgf._validation import as_float32
 from dualgf.errors import DTypeError, InvalidInputError
 from dualgf.layout import StateLayout
-from dualgf.planners import LEARNED_PLANNERS, DualGFParams, LearnedParams, TarGFORCAParams
+from dualgf.planners import (
+    LEARNED_PLANNERS,
+    PLUS_ABLATIONS,
+    DualGFParams,
+    DualGFPlusParams,
+    LearnedParams,
+    TarGFORCAParams,
+    plus_ablation,
+)
 from dualgf.tasks import TaskInfo, get_task
 
 from .base import TaskFamily
@@ -94,6 +102,25 @@ class BallScene:
         return cls(pos, labels.astype(np.int64))
 
 
+#: DualGF+ on the balls (ours): DualGF's nominal step (adaptive λ, App. D.1's λ_0 = 1,
+#: c′ = 8) made safe by the barrier read per ball from the support field; no escape (there
+#: are no obstacles to go round: the balls are each other's obstacles). Without the barrier
+#: it is DualGF (its summary on 50 validation episodes of Clustering is DualGF's to the
+#: digit; the states differ in the last bits). On those episodes
+#: (``benches/sweep_balls.py --plus``) the whole-state barrier costs far more log PL than it
+#: saves ACN (d_safe = 0: −185 against DualGF's −170), the per-ball one trades them along
+#: DualGF's own λ_0 frontier; ``d_safe = 0.5`` is the largest clearance whose log PL stays
+#: within 1.5 of DualGF's (README, "DualGF+ on the balls").
+BALL_DUALGF_PLUS = DualGFPlusParams(
+    lambda0=1.0,
+    c_prime=8.0,
+    rule="adaptive",
+    safe_clearance=0.5,
+    object_barrier=True,
+    escape=False,
+)
+
+
 class BallFamily(TaskFamily):
     """Circling, Clustering and Circling+Clustering."""
 
@@ -105,6 +132,7 @@ class BallFamily(TaskFamily):
         "dualgf",
         "dualgf-wo-sup",
         "dualgf-fixed",
+        "dualgf-plus",
         "targf-orca",
         "targf-sac",
         "heuristic-sac",
@@ -213,6 +241,8 @@ class BallFamily(TaskFamily):
             return TarGFORCAParams()
         if planner in LEARNED_PLANNERS:
             return LearnedParams()
+        if planner in PLUS_ABLATIONS:
+            return plus_ablation(BALL_DUALGF_PLUS, planner)
         base = DualGFParams(lambda0=1.0, c_prime=8.0)
         rule = {"dualgf": "adaptive", "dualgf-fixed": "fixed", "dualgf-wo-sup": "zero"}[planner]
         return replace(base, rule=rule)
