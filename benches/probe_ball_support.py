@@ -38,28 +38,35 @@ def exact_pair_repulsion(gap: float, radius: float, scale: float, seed: int = 0)
     return float((z[apart, 2].mean() - z[apart, 0].mean()) / std**2)
 
 
+def probe_states(gap: float, count: int = 50) -> np.ndarray:
+    """``count`` 21-ball scenes with balls 0 and 1 side by side at the table's centre, a
+    ``gap`` (metres) apart, and every other ball within 10 cm of the pair moved away."""
+    info = dualgf.get_task("clustering")
+    scale, radius = info.position_scale, info.config["ball_radius"]
+    s = dualgf.sample_initial_states("clustering", count, seed=5).states.copy()
+    half = (2 * radius + gap) / scale / 2
+    s[:, 0:2] = (-half, 0.0)
+    s[:, 3:5] = (half, 0.0)
+    others = s[:, 6:].reshape(len(s), -1, 3)
+    near = np.abs(others[:, :, 0]) < half + 0.1 / scale
+    near &= np.abs(others[:, :, 1]) < 0.1 / scale
+    others[near, 1] = np.where(others[near, 1] >= 0, 0.6, -0.6)
+    s[:, 6:] = others.reshape(len(s), -1)
+    return s
+
+
 def main() -> None:
     torch.set_num_threads(1)
     support = load_field(sys.argv[1]) if len(sys.argv) > 1 else load_shipped_fields("clustering")[1]
     info = dualgf.get_task("clustering")
     scale, radius = info.position_scale, info.config["ball_radius"]
-    states = dualgf.sample_initial_states("clustering", 50, seed=5).states
     print(
         "| gap (m) | repulsion: score(1).x − score(0).x (median) | other balls' |score| "
         "| exact pair |"
     )
     print("|---|---|---|---|")
     for gap in GAPS_M:
-        s = states.copy()
-        half = (2 * radius + gap) / scale / 2
-        s[:, 0:2] = (-half, 0.0)
-        s[:, 3:5] = (half, 0.0)
-        others = s[:, 6:].reshape(len(s), -1, 3)
-        near = np.abs(others[:, :, 0]) < half + 0.1 / scale
-        near &= np.abs(others[:, :, 1]) < 0.1 / scale
-        others[near, 1] = np.where(others[near, 1] >= 0, 0.6, -0.6)
-        s[:, 6:] = others.reshape(len(s), -1)
-        g = support(np.ascontiguousarray(s))
+        g = support(np.ascontiguousarray(probe_states(gap)))
         exact = exact_pair_repulsion(gap, radius, scale)
         print(
             f"| {gap} | {np.median(g[:, 2] - g[:, 0]):.2f} | {np.median(np.abs(g[:, 6:])):.2f} "

@@ -29,25 +29,7 @@ from dualgf.fields.ball_network import ball_layout
 from dualgf.fields.loss import dsm_loss
 
 sys.path.insert(0, str(Path(__file__).parent))
-from probe_ball_support import GAPS_M, exact_pair_repulsion
-
-PROBE_SCENES = 50
-
-
-def probe_states(gap: float) -> np.ndarray:
-    """``PROBE_SCENES`` 21-ball scenes with balls 0 and 1 side by side at ``gap`` (as
-    ``probe_ball_support.py`` builds them)."""
-    info = dualgf.get_task("clustering")
-    scale, radius = info.position_scale, info.config["ball_radius"]
-    s = dualgf.sample_initial_states("clustering", PROBE_SCENES, seed=5).states.copy()
-    half = (2 * radius + gap) / scale / 2
-    s[:, 0:2] = (-half, 0.0)
-    s[:, 3:5] = (half, 0.0)
-    others = s[:, 6:].reshape(len(s), -1, 3)
-    near = (np.abs(others[:, :, 0]) < half + 0.1 / scale) & (np.abs(others[:, :, 1]) < 0.1 / scale)
-    others[near, 1] = np.where(others[near, 1] >= 0, 0.6, -0.6)
-    s[:, 6:] = others.reshape(len(s), -1)
-    return s
+from probe_ball_support import GAPS_M, exact_pair_repulsion, probe_states
 
 
 def train_and_probe(network: str, procedure: str, steps: int, count: int) -> list[float]:

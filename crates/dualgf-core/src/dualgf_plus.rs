@@ -68,6 +68,14 @@ pub struct Barrier {
     pub object_dim: usize,
 }
 
+impl Barrier {
+    /// The least `⟨n, dir⟩` a unit step `dir` may have at clearance `d̂`:
+    /// `⟨n, Δ⟩ ≥ −α (d̂ − d_safe)` with `Δ = ε·dir` (`d_safe` in units of `s`).
+    fn bound(&self, clearance: f32, config: &DualGfPlusConfig) -> f32 {
+        -self.rate * (clearance - self.safe_clearance * config.noise_std) / config.step_length
+    }
+}
+
 /// The escape's settings: stall detection and the boundary follower.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Escape {
@@ -235,9 +243,7 @@ fn apply_barrier(
     tangent: &mut [f32],
     dir: &mut [f32],
 ) -> bool {
-    let s = config.noise_std;
-    // ⟨n, Δ⟩ ≥ −α (d̂ − d_safe) with Δ = ε·dir: a bound on ⟨n, dir⟩.
-    let bound = -barrier.rate * (clearance - barrier.safe_clearance * s) / config.step_length;
+    let bound = barrier.bound(clearance, config);
     let along = dot(normal, dir);
     if along >= bound || normal.iter().all(|n| *n == 0.0) {
         return false;
@@ -273,15 +279,13 @@ fn apply_object_barriers(
     dir: &mut [f32],
 ) -> bool {
     let k = barrier.object_dim;
-    let s = config.noise_std;
     let mut changed = false;
     for ((g, n), d) in g_sup
         .chunks_exact(k)
         .zip(normal.chunks_exact_mut(k))
         .zip(dir.chunks_exact_mut(k))
     {
-        let clearance = boundary_estimate(g, s, n);
-        let bound = -barrier.rate * (clearance - barrier.safe_clearance * s) / config.step_length;
+        let bound = barrier.bound(boundary_estimate(g, config.noise_std, n), config);
         let along = dot(n, d);
         if along < bound && n.iter().any(|x| *x != 0.0) {
             d.iter_mut()
