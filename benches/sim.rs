@@ -8,7 +8,9 @@ use std::sync::Arc;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use dualgf_sim::VecEnv;
+use dualgf_sim::balls::{BallConfig, BallTask, BallWorld, env::draw_initial_scene};
 use dualgf_sim::navigation::{NavigationConfig, NavigationEnv, NavigationTask, samplers};
+use dualgf_sim::seeding;
 
 fn support_examples(c: &mut Criterion) {
     let cfg = NavigationConfig::default();
@@ -100,5 +102,43 @@ fn fast_path(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, support_examples, env_steps, fast_path);
+/// One Ball Rearrangement env step (21 balls, 4 sub-steps, contacts counted after each) of
+/// a bare [`BallWorld`], under random velocity commands in ±v_max (the commands of
+/// `benches/bench_balls.py`, which times the same step from Python against PyBullet).
+/// Each 100-step episode restarts from the same settled scene (rebuilding the world is
+/// not timed).
+fn ball_step(c: &mut Criterion) {
+    let cfg = BallConfig::default();
+    let mut rng = seeding::stream(0, 0, 0);
+    let scene = draw_initial_scene(&cfg, cfg.num_balls(), &mut rng).unwrap();
+    let commands: Vec<Vec<f32>> = (0..100)
+        .map(|k| {
+            (0..2 * scene.positions.len())
+                .map(|i| ((k * 97 + i * 31) as f32 * 0.377).sin() * cfg.v_max)
+                .collect()
+        })
+        .collect();
+    let mut group = c.benchmark_group("ball_step");
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("21_balls", |bench| {
+        let mut world = BallWorld::new(&cfg, &scene.positions, &scene.classes);
+        let mut elapsed = 0;
+        bench.iter_custom(|iters| {
+            let mut total = std::time::Duration::ZERO;
+            for _ in 0..iters {
+                if elapsed % 100 == 0 {
+                    world = BallWorld::new(&cfg, &scene.positions, &scene.classes);
+                }
+                let start = std::time::Instant::now();
+                black_box(world.step(&commands[elapsed % 100]));
+                total += start.elapsed();
+                elapsed += 1;
+            }
+            total
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, support_examples, env_steps, fast_path, ball_step);
 criterion_main!(benches);

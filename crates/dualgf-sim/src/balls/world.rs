@@ -29,6 +29,10 @@ use crate::{ContactCounter, SimError, SimResult};
 ///   sub-step (the recycling tolerance, `0.05·length_unit` = 1.25 mm, exceeds the contact
 ///   tolerance).
 ///
+/// - The broad phase's incremental BVH optimizer is off: with 25 colliders the tree's
+///   quality does not matter, and the optimizer took 9 % of a step. It only reshapes the
+///   tree, so trajectories are bit-identical (checked on 4000 steps of 40 scenes).
+///
 /// A fresh world per episode keeps rapier's internal state (handles, warm-start impulses)
 /// identical for identical scenes, so episodes are reproducible.
 pub struct BallWorld {
@@ -58,6 +62,8 @@ impl BallWorld {
         assert_eq!(positions.len(), classes.len(), "one class per ball");
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
+        world.broad_phase =
+            BroadPhaseBvh::with_optimization_strategy(BvhOptimizationStrategy::None);
         let params = &mut world.integration_parameters;
         params.length_unit = config.length_unit;
         params.num_solver_iterations = config.solver_iterations;
