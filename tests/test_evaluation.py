@@ -101,7 +101,9 @@ def test_ball_tasks_get_their_own_tables_and_the_oracle_row(tmp_path) -> None:
         progress=False,
     )
     planners = {r.planner for r in report.runs}
-    assert planners == {"dualgf-wo-sup", "targf-orca", "oracle"}, "prm does not serve balls"
+    assert planners == {"dualgf-wo-sup", "targf-orca", "oracle", "dualgf-pair-exact"}, (
+        "prm does not serve balls"
+    )
     md = report.markdown_path.read_text()
     assert "clustering CS" in md and "| oracle |" in md and "Table 1" not in md
     oracle = [r for r in report.runs if r.planner == "oracle"]

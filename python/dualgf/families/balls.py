@@ -143,7 +143,11 @@ class BallFamily(TaskFamily):
         "circling-clustering": "dualgf/CirclingClustering-v0",
     }
     support_group = 1
-    references = ("oracle",)
+    #: The Oracle (§5.3), and DualGF with the support field of hard balls smoothed exactly
+    #: for isolated pairs (:mod:`dualgf.exact_balls`; the shipped target fields, same
+    #: settings and episodes): what DualGF achieves when the support field has no learning
+    #: error.
+    references = ("oracle", "dualgf-pair-exact")
     policy_features = "balls"
     curve_metrics = (("log_pl_final", "log PL (last step)"), ("cs", "CS"), ("acn", "ACN"))
     tables = (
@@ -279,9 +283,12 @@ class BallFamily(TaskFamily):
         self, name: str, task: str, episodes: int, seed: int, horizon: int | None = None
     ) -> dict[str, float | None]:
         """The Oracle (§5.3): ``episodes`` target examples (drawn with ``seed``) with
-        Gaussian noise of ``ORACLE_NOISE`` on every position, scored as final states."""
+        Gaussian noise of ``ORACLE_NOISE`` on every position, scored as final states; and
+        DualGF with the pair-exact support field on the evaluation's episodes."""
         from dualgf.examples import sample_target_examples
 
+        if name == "dualgf-pair-exact":
+            return self._pair_exact_metrics(task, episodes, seed, horizon)
         if name != "oracle":
             return super().reference_metrics(name, task, episodes, seed, horizon)
         info = get_task(task)
@@ -296,6 +303,31 @@ class BallFamily(TaskFamily):
             "log_pl_final": float(np.log(pl + 1e-300).mean()),
             "cs": float(_core.ball_coverage(task, states, coverage_reference(task))),
         }
+
+    def _pair_exact_metrics(
+        self, task: str, episodes: int, seed: int, horizon: int | None
+    ) -> dict[str, float | None]:
+        from dualgf.exact_balls import PairSupportField
+        from dualgf.planning import load_shipped_fields, plan
+
+        target, _ = load_shipped_fields(task)
+        result = plan(
+            task,
+            planner="dualgf",
+            fields=(target, PairSupportField(task)),
+            params=self.default_params("dualgf", task),
+            num_episodes=episodes,
+            seed=seed,
+            horizon=horizon,
+        )
+        summary = result.summary()
+        summary.pop("episodes", None)
+        return summary
+
+    def reference_settings(self, name: str, task: str) -> dict[str, Any]:
+        if name == "dualgf-pair-exact":
+            return {"params": repr(self.default_params("dualgf", task)), "support": "pair-exact"}
+        return {}
 
     def positions(self, result: PlanResult) -> np.ndarray:
         """``(T + 1, B, N, 2)`` ball positions in metres."""
