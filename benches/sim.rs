@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use dualgf_sim::VecEnv;
-use dualgf_sim::balls::{BallConfig, BallTask, BallWorld, env::draw_initial_scene};
+use dualgf_sim::balls::{BallConfig, BallWorld, env::draw_initial_scene};
 use dualgf_sim::navigation::{NavigationConfig, NavigationEnv, NavigationTask, samplers};
 use dualgf_sim::seeding;
 

@@ -8,16 +8,16 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 
 from dualgf.families import get_family
-from dualgf.planners import DualGFParams
 from dualgf.planning import PlanResult, plan, runnable_planners
-from dualgf.plotting import save_figure
-from dualgf.tasks import get_task, tasks_of
+from dualgf.plotting import draw_figures, save_figure, save_with_legends
+from dualgf.tasks import get_task
 
 __all__ = [
     "make_ball_figures",
@@ -95,10 +95,7 @@ def plot_pl_curves(
         ax_col.plot(np.cumsum(r.collisions.mean(axis=1)), label=planner)
     ax_pl.set_title(f"{task}: mean log PL over {episodes} episodes")
     ax_col.set_title("cumulative collisions per episode")
-    for ax in (ax_pl, ax_col):
-        ax.set_xlabel("step")
-        ax.legend()
-    return save_figure(fig, path)
+    return save_with_legends(fig, (ax_pl, ax_col), path, "step")
 
 
 def plot_lambda_sweep(
@@ -114,14 +111,7 @@ def plot_lambda_sweep(
     rows = {"adaptive": [], "fixed": []}
     for lam in lambdas:
         for rule in rows:
-            params = DualGFParams(
-                lambda0=lam,
-                c_prime=base.c_prime,
-                mu_lambda=base.mu_lambda,
-                lambda_grad_clip=base.lambda_grad_clip,
-                rule=rule,
-                step_norm=base.step_norm,
-            )
+            params = replace(base, lambda0=lam, rule=rule)
             planner = "dualgf" if rule == "adaptive" else "dualgf-fixed"
             s = plan(
                 task, planner=planner, params=params, num_episodes=episodes, seed=seed
@@ -136,9 +126,7 @@ def plot_lambda_sweep(
     ax_acn.set_title("ACN")
     for ax in (ax_pl, ax_acn):
         ax.set_xscale("log", base=2)
-        ax.set_xlabel("λ_0")
-        ax.legend()
-    return save_figure(fig, path)
+    return save_with_legends(fig, (ax_pl, ax_acn), path, "λ_0")
 
 
 def plot_heuristic_comparison(
@@ -173,12 +161,8 @@ def plot_heuristic_comparison(
 
 def make_ball_figures(out: str | os.PathLike[str] = "out/figures", *, seed: int = 0) -> list[Path]:
     """Every ball picture into ``out``."""
-    out = Path(out)
-    paths = []
-    for task in tasks_of("balls"):
-        paths.append(plot_snapshots(task, out / f"snapshots-{task}.png", seed=seed))
-        paths.append(plot_pl_curves(task, out / f"pl-{task}.png", seed=seed))
-    paths.append(plot_lambda_sweep(out / "lambda-sweep-clustering.png", seed=seed))
+    once = [("lambda-sweep-clustering", plot_lambda_sweep)]
     if "heuristic-sac" in runnable_planners("circling"):
-        paths.append(plot_heuristic_comparison(out / "heuristic-sac-circling.png", seed=seed))
-    return paths
+        once.append(("heuristic-sac-circling", plot_heuristic_comparison))
+    per_task = [("snapshots", plot_snapshots), ("pl", plot_pl_curves)]
+    return draw_figures(out, "balls", seed, per_task, once)

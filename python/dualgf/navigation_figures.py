@@ -11,7 +11,14 @@ import numpy as np
 
 from dualgf.families import family_of
 from dualgf.planning import PlanResult
-from dualgf.plotting import draw_field, draw_scene, field_grid, save_figure
+from dualgf.plotting import (
+    draw_field,
+    draw_figures,
+    draw_scene,
+    field_grid,
+    save_figure,
+    save_with_legends,
+)
 from dualgf.tasks import get_task
 
 __all__ = [
@@ -192,9 +199,7 @@ def plot_lambda(path: str | os.PathLike[str], *, seed: int = 0, episodes: int = 
             ax.plot(r.lambdas[:, i], color="tab:purple", alpha=0.3, lw=1)
         ax.plot(r.lambdas.mean(axis=1), color="tab:purple", lw=2.5, label=f"mean of {episodes}")
         ax.set_title(f"λ_t of DualGF, {task}")
-        ax.set_xlabel("step")
-        ax.legend()
-    return save_figure(fig, path)
+    return save_with_legends(fig, axes[0], path, "step")
 
 
 def plot_stall_escape(
@@ -240,14 +245,8 @@ def plot_stall_escape(
 def make_navigation_figures(
     out: str | os.PathLike[str] = "out/figures", *, seed: int = 0
 ) -> list[Path]:
-    """Fields and trajectories for every Navigation task, and the λ traces."""
-    from dualgf.tasks import tasks_of
-
-    out = Path(out)
-    paths = []
-    for task in tasks_of("navigation"):
-        paths.append(plot_fields(task, out / f"fields-{task}.png", seed=seed))
-        paths.append(plot_trajectories(task, out / f"trajectories-{task}.png", seed=seed))
-    paths.append(plot_lambda(out / "lambda.png", seed=seed))
-    paths.append(plot_stall_escape(out / "stall-escape.png", seed=seed))
-    return paths
+    """Fields and trajectories for every Navigation task, the λ traces, and a stalled
+    episode under DualGF+."""
+    per_task = [("fields", plot_fields), ("trajectories", plot_trajectories)]
+    once = [("lambda", plot_lambda), ("stall-escape", plot_stall_escape)]
+    return draw_figures(out, "navigation", seed, per_task, once)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -81,6 +81,37 @@ def save_figure(fig: plt.Figure, path: str | os.PathLike[str]) -> Path:
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return path
+
+
+def save_with_legends(
+    fig: plt.Figure, axes: Iterable[plt.Axes], path: str | os.PathLike[str], xlabel: str
+) -> Path:
+    """Labels the x axis of each of ``axes``, draws their legends, then :func:`save_figure`."""
+    for ax in axes:
+        ax.set_xlabel(xlabel)
+        ax.legend()
+    return save_figure(fig, path)
+
+
+def draw_figures(
+    out: str | os.PathLike[str],
+    family: str,
+    seed: int,
+    per_task: Sequence[tuple[str, Callable[..., Path]]],
+    once: Sequence[tuple[str, Callable[..., Path]]] = (),
+) -> list[Path]:
+    """A family's pictures into folder ``out``: ``NAME-TASK.png`` from ``draw(task, path,
+    seed=seed)`` for each ``(NAME, draw)`` of ``per_task`` and each task of ``family``, then
+    ``NAME.png`` from ``draw(path, seed=seed)`` for each of ``once``."""
+    from dualgf.tasks import tasks_of
+
+    out = Path(out)
+    paths = [
+        draw(task, out / f"{name}-{task}.png", seed=seed)
+        for task in tasks_of(family)
+        for name, draw in per_task
+    ]
+    return paths + [draw(out / f"{name}.png", seed=seed) for name, draw in once]
 
 
 def field_grid(

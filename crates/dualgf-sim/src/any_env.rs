@@ -6,8 +6,8 @@ use std::sync::Arc;
 use crate::balls::Balls;
 use crate::navigation::Navigation;
 use crate::{
-    BatchTransition, ExampleSet, Family, FamilyEnv, SceneArrays, SimError, SimResult, StateLayout,
-    SupportProcedure, VecEnv,
+    BatchTransition, ExampleKind, ExampleSet, Family, FamilyEnv, SceneArrays, SimError, SimResult,
+    StateLayout, VecEnv,
 };
 
 /// Runs `$body` with `$env` bound to the [`VecEnv`] inside an [`AnyVecEnv`] (by reference
@@ -99,22 +99,6 @@ pub fn task_layout(task: &str) -> SimResult<StateLayout> {
     })
 }
 
-/// Which example set to draw.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ExampleKind {
-    /// States that look done.
-    Target,
-    /// Collision-free states, in groups of `group` sharing their condition.
-    Support {
-        /// Examples per shared condition (obstacle layout); 1 where there is none.
-        group: usize,
-        /// How they are drawn.
-        procedure: SupportProcedure,
-    },
-    /// Initial states of episodes.
-    Initial,
-}
-
 /// `count` examples of `kind` for `task`, with its family's default configuration.
 pub fn sample_examples(
     task: &str,
@@ -125,13 +109,7 @@ pub fn sample_examples(
     with_family_named!(family_of(task)?, F => {
         let t = F::task_from_name(task)?;
         let config = <F as Family>::Config::default();
-        match kind {
-            ExampleKind::Target => F::target_examples(&config, t, count, seed),
-            ExampleKind::Support { group, procedure } => {
-                F::support_examples(&config, count, group, procedure, seed)
-            }
-            ExampleKind::Initial => F::initial_states(&config, t, count, seed),
-        }
+        F::examples(&config, t, kind, count, seed)
     })
 }
 

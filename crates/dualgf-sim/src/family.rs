@@ -124,6 +124,22 @@ pub fn task_by_name<T: Copy>(all: &[T], name: fn(T) -> &'static str, wanted: &st
         })
 }
 
+/// Which example set to draw.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExampleKind {
+    /// States that look done.
+    Target,
+    /// Collision-free states, in groups of `group` sharing their condition.
+    Support {
+        /// Examples per shared condition (obstacle layout); 1 where there is none.
+        group: usize,
+        /// How they are drawn.
+        procedure: SupportProcedure,
+    },
+    /// Initial states of episodes.
+    Initial,
+}
+
 /// How support examples are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SupportProcedure {
@@ -201,31 +217,16 @@ pub trait Family: 'static {
     /// A new environment of `task`, reset with `seed`.
     fn new_env(config: Arc<Self::Config>, task: Self::Task, seed: u64) -> SimResult<Self::Env>;
 
-    /// `count` initial states of `task`; state `i` is where an environment reset with
-    /// `seed + i` starts.
-    fn initial_states(
+    /// `count` examples of `kind` for `task`: initial states (state `i` is where an
+    /// environment reset with `seed + i` starts), target examples (states that look done),
+    /// or support examples of the family (collision-free states drawn in groups of `group`
+    /// that share their condition: one obstacle layout per group in Navigation; families
+    /// without such a condition take `group = 1`).
+    fn examples(
         config: &Self::Config,
         task: Self::Task,
+        kind: ExampleKind,
         count: usize,
-        seed: u64,
-    ) -> SimResult<ExampleSet>;
-
-    /// Target examples of `task` (states that look done).
-    fn target_examples(
-        config: &Self::Config,
-        task: Self::Task,
-        count: usize,
-        seed: u64,
-    ) -> SimResult<ExampleSet>;
-
-    /// Support examples (collision-free states) of the family: `count` states, drawn in
-    /// groups of `group` that share their condition (one obstacle layout per group in
-    /// Navigation; families without such a condition take `group = 1`), by `procedure`.
-    fn support_examples(
-        config: &Self::Config,
-        count: usize,
-        group: usize,
-        procedure: SupportProcedure,
         seed: u64,
     ) -> SimResult<ExampleSet>;
 

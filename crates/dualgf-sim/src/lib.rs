@@ -35,14 +35,16 @@ pub mod seeding;
 pub mod vec_env;
 
 pub use any_env::{
-    AnyVecEnv, ExampleKind, FAMILIES, all_tasks, decode_states, family_of, sample_examples,
-    task_config, task_layout,
+    AnyVecEnv, FAMILIES, all_tasks, decode_states, family_of, sample_examples, task_config,
+    task_layout,
 };
 pub use contacts::ContactCounter;
 pub use environment::{Environment, Transition};
 pub use error::{SimError, SimResult};
 pub use examples::ExampleSet;
-pub use family::{ArrayValues, Family, FamilyEnv, NamedArray, SceneArrays, SupportProcedure};
+pub use family::{
+    ArrayValues, ExampleKind, Family, FamilyEnv, NamedArray, SceneArrays, SupportProcedure,
+};
 pub use layout::{Role, Segment, StateLayout};
 pub use vec_env::{BatchTransition, VecEnv};
 

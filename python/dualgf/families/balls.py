@@ -288,7 +288,11 @@ class BallFamily(TaskFamily):
         from dualgf.examples import sample_target_examples
 
         if name == "dualgf-pair-exact":
-            return self._pair_exact_metrics(task, episodes, seed, horizon)
+            from dualgf.exact_balls import PairSupportField
+            from dualgf.planning import load_shipped_fields
+
+            fields = (load_shipped_fields(task)[0], PairSupportField(task))
+            return self.planned_metrics(task, "dualgf", fields, episodes, seed, horizon)
         if name != "oracle":
             return super().reference_metrics(name, task, episodes, seed, horizon)
         info = get_task(task)
@@ -303,26 +307,6 @@ class BallFamily(TaskFamily):
             "log_pl_final": float(np.log(pl + 1e-300).mean()),
             "cs": float(_core.ball_coverage(task, states, coverage_reference(task))),
         }
-
-    def _pair_exact_metrics(
-        self, task: str, episodes: int, seed: int, horizon: int | None
-    ) -> dict[str, float | None]:
-        from dualgf.exact_balls import PairSupportField
-        from dualgf.planning import load_shipped_fields, plan
-
-        target, _ = load_shipped_fields(task)
-        result = plan(
-            task,
-            planner="dualgf",
-            fields=(target, PairSupportField(task)),
-            params=self.default_params("dualgf", task),
-            num_episodes=episodes,
-            seed=seed,
-            horizon=horizon,
-        )
-        summary = result.summary()
-        summary.pop("episodes", None)
-        return summary
 
     def reference_settings(self, name: str, task: str) -> dict[str, Any]:
         if name == "dualgf-pair-exact":

@@ -107,6 +107,32 @@ class TaskFamily(ABC):
         """The metrics of reference row ``name`` (one of :attr:`references`)."""
         raise UnsupportedError(f"the {self.name!r} family has no reference {name!r}")
 
+    def planned_metrics(
+        self,
+        task: str,
+        planner: str,
+        fields: Any,
+        episodes: int,
+        seed: int,
+        horizon: int | None = None,
+    ) -> dict[str, float | None]:
+        """The summary of ``planner`` with ``fields`` and its default settings on the
+        evaluation's episodes: what a reference row that plans reports."""
+        from dualgf.planning import plan
+
+        result = plan(
+            task,
+            planner=planner,
+            fields=fields,
+            params=self.default_params(planner, task),
+            num_episodes=episodes,
+            seed=seed,
+            horizon=horizon,
+        )
+        summary = result.summary()
+        summary.pop("episodes", None)
+        return summary
+
     def reference_settings(self, name: str, task: str) -> dict[str, Any]:
         """What reference row ``name``'s result depends on besides its seed (a finished
         run is reused only while these stay the same)."""

@@ -251,23 +251,10 @@ class NavigationFamily(TaskFamily):
     def reference_metrics(
         self, name: str, task: str, episodes: int, seed: int, horizon: int | None = None
     ) -> dict[str, float | None]:
-        from dualgf.planning import plan
-
         if name not in self.references:
             return super().reference_metrics(name, task, episodes, seed, horizon)
         planner = name.removesuffix("-exact")
-        result = plan(
-            task,
-            planner=planner,
-            fields="exact",
-            params=self.default_params(planner, task),
-            num_episodes=episodes,
-            seed=seed,
-            horizon=horizon,
-        )
-        summary = result.summary()
-        summary.pop("episodes", None)
-        return summary
+        return self.planned_metrics(task, planner, "exact", episodes, seed, horizon)
 
     def reference_settings(self, name: str, task: str) -> dict[str, Any]:
         from dualgf.exact import DEFAULT_CELL_M

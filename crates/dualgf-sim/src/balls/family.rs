@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use super::{BallConfig, BallEnv, BallScene, BallTask, encoding, samplers};
 use crate::family::{ArrayValues, NamedArray};
-use crate::{ExampleSet, Family, SceneArrays, SimError, SimResult, StateLayout, SupportProcedure};
+use crate::{ExampleKind, ExampleSet, Family, SceneArrays, SimError, SimResult, StateLayout};
 
 /// The Ball Rearrangement family (App. A.2): Circling, Clustering, Circling + Clustering.
 pub struct Balls;
@@ -39,40 +39,26 @@ impl Family for Balls {
         BallEnv::new(config, task, seed)
     }
 
-    fn initial_states(
+    /// Support examples hold 30 balls and share no condition, so `group` must be 1.
+    fn examples(
         config: &BallConfig,
         task: BallTask,
+        kind: ExampleKind,
         count: usize,
         seed: u64,
     ) -> SimResult<ExampleSet> {
-        samplers::initial_states(config, task, count, seed)
-    }
-
-    fn target_examples(
-        config: &BallConfig,
-        task: BallTask,
-        count: usize,
-        seed: u64,
-    ) -> SimResult<ExampleSet> {
-        samplers::target_examples(config, task, count, seed)
-    }
-
-    /// 30-ball states; balls have no shared condition, so `group` must be 1.
-    fn support_examples(
-        config: &BallConfig,
-        count: usize,
-        group: usize,
-        procedure: SupportProcedure,
-        seed: u64,
-    ) -> SimResult<ExampleSet> {
-        if group != 1 {
-            return Err(SimError::out_of_range(
+        match kind {
+            ExampleKind::Initial => samplers::initial_states(config, task, count, seed),
+            ExampleKind::Target => samplers::target_examples(config, task, count, seed),
+            ExampleKind::Support { group, .. } if group != 1 => Err(SimError::out_of_range(
                 "group",
                 "1 (ball support examples share no condition)",
                 group,
-            ));
+            )),
+            ExampleKind::Support { procedure, .. } => {
+                samplers::support_examples(config, count, procedure, seed)
+            }
         }
-        samplers::support_examples(config, count, procedure, seed)
     }
 
     /// `positions (B, n, 2)` in metres and `classes (B, n)` as integers.
@@ -140,8 +126,8 @@ impl Family for Balls {
 mod tests {
     use super::*;
     use crate::{
-        AnyVecEnv, ExampleKind, FamilyEnv, all_tasks, decode_states, family_of, sample_examples,
-        task_config, task_layout,
+        AnyVecEnv, FamilyEnv, SupportProcedure, all_tasks, decode_states, family_of,
+        sample_examples, task_config, task_layout,
     };
 
     #[test]

@@ -6,7 +6,7 @@ use super::{
     BoxObstacle, NavigationConfig, NavigationEnv, NavigationTask, Scene, encoding, samplers,
 };
 use crate::family::{ArrayValues, NamedArray};
-use crate::{ExampleSet, Family, SceneArrays, SimError, SimResult, StateLayout, SupportProcedure};
+use crate::{ExampleKind, ExampleSet, Family, SceneArrays, SimError, SimResult, StateLayout};
 
 /// Values per box row in scene arrays: `[x, y, yaw, side]` (metres, radians).
 pub const BOX_ROW: usize = 4;
@@ -50,41 +50,29 @@ impl Family for Navigation {
         NavigationEnv::new(config, task, seed)
     }
 
-    fn initial_states(
+    /// Layouts are random for every task, so one target field serves all three; both
+    /// support procedures draw the same examples (A.1's rejection sampling is uniform).
+    fn examples(
         config: &NavigationConfig,
         task: NavigationTask,
+        kind: ExampleKind,
         count: usize,
         seed: u64,
     ) -> SimResult<ExampleSet> {
-        samplers::initial_states(config, task, count, seed)
-    }
-
-    /// Layouts are random for every task, so one target field serves all three.
-    fn target_examples(
-        config: &NavigationConfig,
-        _task: NavigationTask,
-        count: usize,
-        seed: u64,
-    ) -> SimResult<ExampleSet> {
-        samplers::target_examples(config, count, seed)
-    }
-
-    /// Both procedures draw the same examples: A.1's rejection sampling is uniform.
-    fn support_examples(
-        config: &NavigationConfig,
-        count: usize,
-        group: usize,
-        _procedure: SupportProcedure,
-        seed: u64,
-    ) -> SimResult<ExampleSet> {
-        if group == 0 || !count.is_multiple_of(group) {
-            return Err(SimError::out_of_range(
-                "count",
-                &format!("a positive multiple of the examples per layout ({group})"),
-                count,
-            ));
+        match kind {
+            ExampleKind::Initial => samplers::initial_states(config, task, count, seed),
+            ExampleKind::Target => samplers::target_examples(config, count, seed),
+            ExampleKind::Support { group, .. } if group == 0 || !count.is_multiple_of(group) => {
+                Err(SimError::out_of_range(
+                    "count",
+                    &format!("a positive multiple of the examples per layout ({group})"),
+                    count,
+                ))
+            }
+            ExampleKind::Support { group, .. } => {
+                samplers::support_examples(config, count / group, group, seed)
+            }
         }
-        samplers::support_examples(config, count / group, group, seed)
     }
 
     /// `agents (B, 2)`, `goals (B, 2)` and `obstacles (B, n, 4)` rows `[x, y, yaw, side]`.
