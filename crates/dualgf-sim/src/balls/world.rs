@@ -31,7 +31,11 @@ use crate::{ContactCounter, SimError, SimResult};
 ///
 /// - The broad phase's incremental BVH optimizer is off: with 25 colliders the tree's
 ///   quality does not matter, and the optimizer took 9 % of a step. It only reshapes the
-///   tree, so trajectories are bit-identical (checked on 4000 steps of 40 scenes).
+///   tree, but that changes the order in which new contact pairs are found, hence the
+///   solver's order of contacts in crowded scenes and the last bits of their impulses:
+///   4000 steps of 40 scenes under random commands were bit-identical, and of the ball
+///   evaluation's rows only those with many contacts per step moved (DualGF wo Sup,
+///   TarGF(ORCA), TarGF(SAC); by less than the spread over seeds).
 ///
 /// A fresh world per episode keeps rapier's internal state (handles, warm-start impulses)
 /// identical for identical scenes, so episodes are reproducible.
