@@ -404,6 +404,7 @@ def test_train_field_from_examples_duck_typed():
         ({"task": ""}, InvalidInputError, "task"),
         ({"held_out_fraction": 0.9}, InvalidInputError, "held_out_fraction"),
         ({"t_max": 0.0}, InvalidInputError, "t_max"),
+        ({"score_target": "mean"}, InvalidInputError, "score_target"),
     ],
 )
 def test_train_field_rejects_bad_arguments(overrides, error, match):

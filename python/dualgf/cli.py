@@ -71,6 +71,7 @@ def _train(args: argparse.Namespace) -> None:
         lr=args.lr,
         hidden_dim=args.hidden,
         t_max=args.t_max,
+        score_target=args.score_target,
         checkpoint_path=args.checkpoint,
         resume=args.resume,
         num_threads=args.threads,
@@ -299,6 +300,13 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--hidden", type=int, default=HIDDEN_DIM, help="hidden width")
     train.add_argument(
         "--t-max", type=float, default=1.0, help="train on t ~ U(1e-5, t_max) (paper: 1)"
+    )
+    train.add_argument(
+        "--score-target",
+        choices=("sample", "posterior"),
+        default="sample",
+        help="regress on the drawn noise (Eq. 16) or on its posterior mean over the examples "
+        "that share the condition (ours)",
     )
     train.add_argument("--checkpoint", default=None, help="checkpoint file (enables resume)")
     train.add_argument("--resume", action="store_true", help="continue from --checkpoint")

@@ -7,6 +7,16 @@ With one t ~ U(ε, 1) and z ~ N(0, I) per sample, ``s̃_a = s_a + σ(t) z`` and 
 ``−z / σ(t)``.  Weighting by λ(t) = σ(t)² (as in the reference code) gives
 
     loss = mean_b ‖σ(t_b) · Φ(s̃_b, t_b) + z_b‖²   (sum over the agent dimensions).
+
+**The posterior target** (ours, an option; ``posterior_noise``). Where examples come in
+groups that share their condition (Navigation's support examples: 1000 agents per obstacle
+layout, App. A.1), the loss's minimiser is, for each group, the score of the group's
+empirical distribution smoothed by the noise: ``E[−z/σ | s̃]`` over which of the group's
+examples ``s̃`` was drawn from. That expectation is computable: with the group's agent parts
+``x_j``, ``E[z | s̃] = Σ_j w_j (s̃_a − x_j)/σ`` with ``w_j ∝ exp(−‖s̃_a − x_j‖²/(2σ²))``. Using it
+in place of the drawn ``z`` (Rao–Blackwellisation, as the "stable target field" of Xu et
+al., 2023) leaves the minimiser unchanged and removes the sampling noise of the target,
+which near a boundary is many times the score being learned.
 """
 
 from __future__ import annotations
@@ -19,7 +29,14 @@ from torch import Tensor
 from .constants import SIGMA, T_EPS
 from .sde import marginal_std_tensor
 
-__all__ = ["ScoreFn", "dsm_loss", "dsm_loss_with_noise", "perturb", "sample_noise"]
+__all__ = [
+    "ScoreFn",
+    "dsm_loss",
+    "dsm_loss_with_noise",
+    "perturb",
+    "posterior_noise",
+    "sample_noise",
+]
 
 #: A score network: ``(states [B, d], t [B]) -> scores [B, d_a]``.
 ScoreFn = Callable[[Tensor, Tensor], Tensor]
@@ -53,6 +70,22 @@ def perturb(states: Tensor, noise: Tensor, agent_columns: Tensor | None = None) 
     return out
 
 
+def posterior_noise(
+    agent: Tensor, std: Tensor, references: Tensor, valid: Tensor | None = None
+) -> Tensor:
+    """``E[z | s̃]`` [B, d_a] for noisy agent parts ``agent`` [B, d_a] at noise ``std`` [B, 1],
+    each drawn from one of its group's clean agent parts ``references`` [B, M, d_a] (rows
+    where ``valid`` [B, M] is false are padding)."""
+    # −‖s̃ − x_j‖²/(2σ²) up to a per-row constant, as products (no [B, M, d_a] temporaries).
+    cross = torch.bmm(references, agent[:, :, None])[:, :, 0]  # [B, M]
+    logits = (cross - 0.5 * (references**2).sum(dim=2)) / std**2
+    if valid is not None:
+        logits = logits.masked_fill(~valid, float("-inf"))
+    weights = torch.softmax(logits, dim=1)
+    mean = torch.bmm(weights[:, None, :], references)[:, 0]  # E[x_0 | s̃]
+    return (agent - mean) / std
+
+
 def dsm_loss_with_noise(
     score_fn: ScoreFn,
     states: Tensor,
@@ -61,16 +94,22 @@ def dsm_loss_with_noise(
     *,
     sigma: float = SIGMA,
     agent_columns: Tensor | None = None,
+    references: tuple[Tensor, Tensor] | None = None,
 ) -> Tensor:
     """The σ²-weighted DSM loss for given times ``t`` [B] and agent noise ``z`` [B, d_a].
 
     ``states`` [B, d] are clean examples; ``agent_columns`` (int64 [d_a]) are the columns of
-    the agent part (default: the leading ``z.shape[1]``).  Returns a scalar: the batch mean
-    of the per-sample squared error.
+    the agent part (default: the leading ``z.shape[1]``).  With ``references`` (the clean
+    agent parts of each row's group [B, M, d_a] and their validity [B, M]) the target is
+    the posterior one (:func:`posterior_noise`) instead of ``z``. Returns a scalar: the
+    batch mean of the per-sample squared error.
     """
     std = marginal_std_tensor(t, sigma)[:, None]
     perturbed = perturb(states, std * z, agent_columns)
     score = score_fn(perturbed, t)
+    if references is not None:
+        columns = torch.arange(z.shape[1]) if agent_columns is None else agent_columns
+        z = posterior_noise(perturbed[:, columns], std, *references)
     return torch.sum((score * std + z) ** 2, dim=1).mean()
 
 
@@ -84,10 +123,19 @@ def dsm_loss(
     t_eps: float = T_EPS,
     t_max: float = 1.0,
     agent_columns: Tensor | None = None,
+    references: tuple[Tensor, Tensor] | None = None,
 ) -> Tensor:
     """The DSM loss of Eq. 16 on a batch, with ``t ~ U(t_eps, t_max)`` and ``z`` drawn
-    from ``generator``."""
+    from ``generator`` (``references``: see :func:`dsm_loss_with_noise`)."""
     t, z = sample_noise(
         states.shape[0], agent_dim, generator, t_eps=t_eps, t_max=t_max, dtype=states.dtype
     )
-    return dsm_loss_with_noise(score_fn, states, t, z, sigma=sigma, agent_columns=agent_columns)
+    return dsm_loss_with_noise(
+        score_fn,
+        states,
+        t,
+        z,
+        sigma=sigma,
+        agent_columns=agent_columns,
+        references=references,
+    )

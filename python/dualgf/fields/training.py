@@ -51,6 +51,9 @@ from .registry import NETWORKS, build_network
 
 __all__ = ["TrainResult", "train_field", "train_field_from_examples"]
 
+#: What the loss regresses the score on (``train_field``'s ``score_target``).
+SCORE_TARGETS = ("sample", "posterior")
+
 # Indices of the random streams drawn from SeedSequence(seed).spawn(...).
 _STREAMS = ("init", "split", "data", "noise", "held_out")
 
@@ -146,6 +149,30 @@ class _Batches:
         return idx
 
 
+class _GroupReferences:
+    """The clean agent parts of every training example's group (the examples with the same
+    condition columns), padded to the largest group, for the posterior target."""
+
+    def __init__(self, states: torch.Tensor, layout: StateLayout) -> None:
+        agent = torch.from_numpy(layout.agent_columns)
+        condition = torch.from_numpy(np.setdiff1d(np.arange(states.shape[1]), layout.agent_columns))
+        _, group = torch.unique(states[:, condition], dim=0, return_inverse=True)
+        order = torch.argsort(group, stable=True)
+        sizes = torch.bincount(group)
+        starts = torch.cumsum(sizes, 0) - sizes
+        slot = torch.empty_like(group)
+        slot[order] = torch.arange(group.numel()) - starts[group[order]]
+        self.agents = torch.zeros(sizes.numel(), int(sizes.max()), agent.numel())
+        self.agents[group, slot] = states[:, agent]
+        self.valid = torch.zeros(sizes.numel(), int(sizes.max()), dtype=torch.bool)
+        self.valid[group, slot] = True
+        self.group = group
+
+    def of(self, rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        g = self.group[rows]
+        return self.agents[g], self.valid[g]
+
+
 def _held_out_loss(
     model: torch.nn.Module,
     states: torch.Tensor,
@@ -223,6 +250,7 @@ def train_field(
     hidden_dim: int = HIDDEN_DIM,
     t_max: float = 1.0,
     network: str | None = None,
+    score_target: str = "sample",
 ) -> TrainResult:
     """Train a score network on examples ``states`` with the DSM loss of Eq. 16.
 
@@ -254,6 +282,11 @@ def train_field(
         network: the network's name in ``dualgf.fields.NETWORKS``; default: the family's
             network for ``kind`` (``TaskFamily.network_for``; ``task`` a task or family
             name), else ``navigation-mlp``.
+        score_target: ``"sample"`` (Eq. 16: the drawn noise) or ``"posterior"``: its
+            expectation given the noisy state over the examples that share the state's
+            condition (:func:`dualgf.fields.loss.posterior_noise`; the same minimiser, far
+            less variance where examples come in groups, as Navigation's support examples
+            do). An option of ours; the held-out loss stays Eq. 16's.
 
     Raises:
         DTypeError, ShapeError, NonFiniteError, InvalidInputError: on invalid arguments.
@@ -300,6 +333,10 @@ def train_field(
         )
     if resume and checkpoint_path is None:
         raise InvalidInputError("resume=True needs a checkpoint_path")
+    if score_target not in SCORE_TARGETS:
+        raise InvalidInputError(
+            f"score_target must be one of {', '.join(SCORE_TARGETS)}, got {score_target!r}"
+        )
 
     n_held = 0 if held_out_fraction == 0.0 else max(1, round(n * held_out_fraction))
     if n - n_held < 1:
@@ -327,6 +364,9 @@ def train_field(
         "n_held_out": n_held,
         "data_sha256": hashlib.sha256(arr.data).hexdigest(),
     }
+    if score_target != "sample":
+        # Only when set, so that checkpoints written before the option still resume.
+        config["score_target"] = score_target
 
     prev_threads = torch.get_num_threads()
     if num_threads is not None:
@@ -380,6 +420,11 @@ def _train(
         n_held, agent_dim, _generator(seeds["held_out"]), t_max=config["t_max"]
     )
 
+    references = (
+        _GroupReferences(train_states, layout)
+        if config.get("score_target", "sample") == "posterior"
+        else None
+    )
     batches = _Batches(train_states.shape[0], config["batch_size"], _generator(seeds["data"]))
     noise_gen = _generator(seeds["noise"])
     train_losses: list[float] = []
@@ -437,9 +482,15 @@ def _train(
     try:
         model.train()
         while step < steps:
-            batch = train_states[batches.next()]
+            rows = batches.next()
             loss = dsm_loss(
-                model, batch, agent_dim, noise_gen, t_max=config["t_max"], agent_columns=columns
+                model,
+                train_states[rows],
+                agent_dim,
+                noise_gen,
+                t_max=config["t_max"],
+                agent_columns=columns,
+                references=None if references is None else references.of(rows),
             )
             optimiser.zero_grad(set_to_none=True)
             loss.backward()
