@@ -65,8 +65,9 @@ def _random_states(n: int, dim: int, seed: int = 0) -> np.ndarray:
     return np.random.default_rng(seed).uniform(-1.0, 1.0, (n, dim)).astype(np.float32)
 
 
-def _tiny_run(**overrides):
-    states, _ = _gaussian_examples(1000, np.random.default_rng(3), 0.1)
+def _tiny_run(states: np.ndarray | None = None, **overrides):
+    if states is None:
+        states, _ = _gaussian_examples(1000, np.random.default_rng(3), 0.1)
     kwargs = dict(
         agent_dim=2,
         task="navigation",
@@ -371,6 +372,32 @@ def test_resume_equals_uninterrupted_training(tmp_path):
         _tiny_run(steps=60, seed=8, checkpoint_path=ckpt, resume=True)
     with pytest.raises(InvalidInputError, match="checkpoint_path"):
         _tiny_run(resume=True)
+
+
+def test_the_posterior_target_groups_by_layout_and_is_recorded():
+    from dualgf.examples import sample_support_examples
+
+    ex = sample_support_examples("navigation-static", 20, per_layout=100, seed=0)
+    runs = {
+        target: _tiny_run(
+            ex.states,
+            kind="support",
+            layout=ex.layout,
+            steps=30,
+            batch_size=256,
+            t_max=0.02,
+            score_target=target,
+        )
+        for target in ("sample", "posterior")
+    }
+    assert "score_target" not in runs["sample"].config, "older checkpoints still resume"
+    assert runs["posterior"].config["score_target"] == "posterior"
+    # The posterior target has far less variance: its training loss is far lower (the
+    # held-out loss is Eq. 16's, with drawn noise, for both).
+    sample_loss = np.mean(runs["sample"].train_losses[-10:])
+    posterior_loss = np.mean(runs["posterior"].train_losses[-10:])
+    assert posterior_loss < 0.5 * sample_loss, (posterior_loss, sample_loss)
+    assert all(np.isfinite(runs["posterior"].train_losses))
 
 
 def test_train_field_from_examples_duck_typed():

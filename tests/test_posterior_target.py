@@ -1,12 +1,11 @@
-"""The posterior DSM target (dualgf.fields.loss.posterior_noise) and training with it."""
+"""The posterior DSM target (dualgf.fields.loss.posterior_noise); training with it is in
+test_fields.py."""
 
 from __future__ import annotations
 
 import numpy as np
 import torch
 
-from dualgf.examples import sample_support_examples
-from dualgf.fields import train_field
 from dualgf.fields.loss import posterior_noise
 
 
@@ -45,32 +44,3 @@ def test_padding_is_ignored() -> None:
     references = torch.tensor([[[0.0, 0.0], [0.5, 0.1], [9.0, 9.0]]])
     masked = posterior_noise(agent, std, references, torch.tensor([[True, True, False]]))
     assert torch.allclose(masked, posterior_noise(agent, std, references[:, :2]))
-
-
-def test_training_with_it_groups_by_layout_and_records_the_choice() -> None:
-    ex = sample_support_examples("navigation-static", 20, per_layout=100, seed=0)
-    runs = {
-        target: train_field(
-            ex.states,
-            agent_dim=ex.agent_dim,
-            task="navigation",
-            kind="support",
-            layout=ex.layout,
-            seed=0,
-            steps=30,
-            batch_size=256,
-            hidden_dim=16,
-            t_max=0.02,
-            progress=False,
-            score_target=target,
-        )
-        for target in ("sample", "posterior")
-    }
-    assert "score_target" not in runs["sample"].config, "older checkpoints still resume"
-    assert runs["posterior"].config["score_target"] == "posterior"
-    # The posterior target has far less variance: its training loss is far lower (the
-    # held-out loss, Eq. 16's with drawn noise, is not).
-    sample_loss = np.mean(runs["sample"].train_losses[-10:])
-    posterior_loss = np.mean(runs["posterior"].train_losses[-10:])
-    assert posterior_loss < 0.5 * sample_loss, (posterior_loss, sample_loss)
-    assert all(np.isfinite(runs["posterior"].train_losses))
