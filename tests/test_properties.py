@@ -88,3 +88,38 @@ def test_the_sb3_environment_stays_finite_and_in_range(actions, steps, seed) -> 
         assert np.isfinite(obs).all() and np.isfinite(rewards).all()
         assert (np.abs(obs) <= 1.0 + 1e-6).all()
         assert len(infos) == 4
+
+
+ball_positions = arrays(
+    np.float32,
+    st.tuples(st.integers(1, 4), st.integers(2, 12), st.just(2)),
+    elements=st.floats(-1.25, 1.25, width=32),
+)
+
+
+@pytest.fixture(scope="module")
+def pair_exact():
+    from dualgf.exact_balls import PairSupportField
+
+    return PairSupportField()
+
+
+@QUICK
+@given(positions=ball_positions, order=st.randoms(use_true_random=False))
+def test_the_pair_exact_support_field_is_permutation_equivariant_and_finite(
+    pair_exact, positions: np.ndarray, order
+) -> None:
+    b, n, _ = positions.shape
+    states = np.concatenate([positions, np.zeros((b, n, 1), np.float32)], axis=2).reshape(b, -1)
+    score = pair_exact(states)
+    assert score.shape == (b, 2 * n) and np.isfinite(score).all()
+    perm = list(range(n))
+    order.shuffle(perm)
+    permuted = np.ascontiguousarray(states.reshape(b, n, 3)[:, perm].reshape(b, -1))
+    np.testing.assert_allclose(
+        pair_exact(permuted).reshape(b, n, 2), score.reshape(b, n, 2)[:, perm], atol=1e-4
+    )
+    # Pair forces are equal and opposite: the pair terms sum to zero over the balls, so the
+    # total is the sum of the wall terms alone.
+    walls = pair_exact.wall_slope(positions.astype(np.float64)).sum(axis=1)
+    np.testing.assert_allclose(score.reshape(b, n, 2).sum(axis=1), walls, atol=1e-3, rtol=1e-4)
