@@ -20,22 +20,11 @@ import numpy as np
 import torch
 
 import dualgf
-from dualgf.fields import FIELD_T, load_field, marginal_std
+from dualgf.exact_balls import monte_carlo_pair_repulsion
+from dualgf.fields import load_field
 from dualgf.planning import load_shipped_fields
 
 GAPS_M = (0.0, 0.005, 0.01, 0.02, 0.05, 0.1)
-#: Monte Carlo draws of the exact pair repulsion.
-EXACT_DRAWS = 400_000
-
-
-def exact_pair_repulsion(gap: float, radius: float, scale: float, seed: int = 0) -> float:
-    """``score(1).x − score(0).x`` of the smoothed density of two hard discs at ``gap``."""
-    std = float(marginal_std(FIELD_T))
-    half = (2 * radius + gap) / scale / 2
-    z = np.random.default_rng(seed).standard_normal((EXACT_DRAWS, 4)) * std
-    clean = z + np.array([-half, 0.0, half, 0.0])  # x₀ = x + σ z given x, weighted by 1[apart]
-    apart = np.hypot(*(clean[:, 2:] - clean[:, :2]).T) > 2 * radius / scale
-    return float((z[apart, 2].mean() - z[apart, 0].mean()) / std**2)
 
 
 def probe_states(gap: float, count: int = 50) -> np.ndarray:
@@ -58,8 +47,6 @@ def probe_states(gap: float, count: int = 50) -> np.ndarray:
 def main() -> None:
     torch.set_num_threads(1)
     support = load_field(sys.argv[1]) if len(sys.argv) > 1 else load_shipped_fields("clustering")[1]
-    info = dualgf.get_task("clustering")
-    scale, radius = info.position_scale, info.config["ball_radius"]
     print(
         "| gap (m) | repulsion: score(1).x − score(0).x (median) | other balls' |score| "
         "| exact pair |"
@@ -67,7 +54,7 @@ def main() -> None:
     print("|---|---|---|---|")
     for gap in GAPS_M:
         g = support(np.ascontiguousarray(probe_states(gap)))
-        exact = exact_pair_repulsion(gap, radius, scale)
+        exact = monte_carlo_pair_repulsion(gap)
         print(
             f"| {gap} | {np.median(g[:, 2] - g[:, 0]):.2f} | {np.median(np.abs(g[:, 6:])):.2f} "
             f"| {exact:.2f} |"

@@ -24,12 +24,13 @@ import numpy as np
 import torch
 
 import dualgf
+from dualgf.exact_balls import monte_carlo_pair_repulsion
 from dualgf.fields import FIELD_T, build_network
 from dualgf.fields.ball_network import ball_layout
 from dualgf.fields.loss import dsm_loss
 
 sys.path.insert(0, str(Path(__file__).parent))
-from probe_ball_support import GAPS_M, exact_pair_repulsion, probe_states
+from probe_ball_support import GAPS_M, probe_states
 
 
 def train_and_probe(network: str, procedure: str, steps: int, count: int) -> list[float]:
@@ -61,10 +62,7 @@ def main() -> None:
     parser.add_argument("--examples", type=int, default=20_000)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    info = dualgf.get_task("clustering")
-    exact = [
-        exact_pair_repulsion(g, info.config["ball_radius"], info.position_scale) for g in GAPS_M
-    ]
+    exact = [monte_carlo_pair_repulsion(g) for g in GAPS_M]
     gaps = " | ".join(f"{100 * g:g} cm" for g in GAPS_M)
     print(f"repulsion at gaps {', '.join(f'{100 * g:g}' for g in GAPS_M)} cm, {args.steps} steps")
     print(f"| network | examples | {gaps} | time |")

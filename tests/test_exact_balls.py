@@ -9,7 +9,7 @@ import pytest
 
 import dualgf
 from dualgf import errors
-from dualgf.exact_balls import PairSupportField
+from dualgf.exact_balls import PairSupportField, monte_carlo_pair_repulsion
 
 INFO = dualgf.get_task("clustering")
 SCALE = INFO.position_scale
@@ -26,21 +26,11 @@ def pair(gap_m: float) -> np.ndarray:
     return np.array([[-half, 0.0, 0.0, half, 0.0, 1.0]], dtype=np.float32)
 
 
-def monte_carlo_repulsion(gap_m: float, draws: int = 400_000) -> float:
-    """``score(1).x − score(0).x`` of two smoothed hard discs, as E[x₀ − x | x] / σ²."""
-    field_std = PairSupportField().noise_std
-    half = (2 * RADIUS + gap_m) / SCALE / 2
-    z = np.random.default_rng(0).standard_normal((draws, 4)) * field_std
-    clean = z + np.array([-half, 0.0, half, 0.0])
-    apart = np.hypot(*(clean[:, 2:] - clean[:, :2]).T) > 2 * RADIUS / SCALE
-    return float((z[apart, 2].mean() - z[apart, 0].mean()) / field_std**2)
-
-
 @pytest.mark.parametrize("gap_m", [0.0, 0.01, 0.05])
 def test_an_isolated_pair_matches_monte_carlo(field, gap_m) -> None:
     score = field(pair(gap_m))[0]
     repulsion = score[2] - score[0]
-    assert repulsion == pytest.approx(monte_carlo_repulsion(gap_m), abs=0.1)
+    assert repulsion == pytest.approx(monte_carlo_pair_repulsion(gap_m), abs=0.1)
     assert score[1] == score[3] == 0.0, "the push is along the line of centres"
     assert score[0] == -score[2], "equal and opposite"
 

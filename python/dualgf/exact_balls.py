@@ -17,7 +17,7 @@ with every term smoothed exactly by the noise of level t (each coordinate ``+ σ
   tabulated here by quadrature of the Rice density.
 
 The score ``∂/∂x_i`` is ``w′(x_i) + Σ_j φ′(ρ_ij) (x_i − x_j)/ρ_ij``. It is exact for two balls
-far from the walls (``benches/probe_ball_support.py`` measures that case by Monte Carlo)
+far from the walls (:func:`monte_carlo_pair_repulsion` measures that case)
 and leaves out three-ball correlations, which are small at the tasks' packing fraction
 (0.16). It needs no training and reads any ball count, so ``plan(task,
 fields=(target, PairSupportField()))`` tells a support field's learning error apart from
@@ -36,7 +36,7 @@ import torch
 from dualgf._validation import as_float32
 from dualgf.errors import InvalidInputError
 
-__all__ = ["PairSupportField"]
+__all__ = ["PairSupportField", "monte_carlo_pair_repulsion"]
 
 #: Grid step of the tabulated pair term, in normalised units (1/200 of the noise's
 #: standard deviation at t = 0.01; a 5× finer grid with twice the quadrature points
@@ -46,6 +46,28 @@ _RHO_STEP = 5e-4
 _QUADRATURE_POINTS = 2000
 #: φ′ is tabulated up to 2r + this many s; beyond, it is below 1e-20.
 _RHO_SPAN_STDS = 10.0
+#: Gaussian draws of the Monte Carlo pair repulsion.
+MONTE_CARLO_DRAWS = 400_000
+
+
+def monte_carlo_pair_repulsion(
+    gap_m: float, task: str = "clustering", draws: int = MONTE_CARLO_DRAWS, seed: int = 0
+) -> float:
+    """``score(1).x − score(0).x`` at t = 0.01 of two hard discs alone (no walls, no other
+    balls) side by side ``gap_m`` metres apart, by Monte Carlo: ``E[x₀ − x | x] / σ²`` over
+    Gaussian draws of the clean pair ``x₀ = x + σ z`` that do not overlap. An estimate
+    independent of :class:`PairSupportField`'s quadrature, which it checks."""
+    from dualgf.fields.sde import FIELD_T, marginal_std
+    from dualgf.tasks import get_task
+
+    info = get_task(task)
+    radius, scale = float(info.config["ball_radius"]), info.position_scale
+    std = float(marginal_std(FIELD_T))
+    half = (2 * radius + gap_m) / scale / 2
+    z = np.random.default_rng(seed).standard_normal((draws, 4)) * std
+    clean = z + np.array([-half, 0.0, half, 0.0])
+    apart = np.hypot(*(clean[:, 2:] - clean[:, :2]).T) > 2 * radius / scale
+    return float((z[apart, 2].mean() - z[apart, 0].mean()) / std**2)
 
 
 @cache

@@ -71,14 +71,23 @@ def perturb(states: Tensor, noise: Tensor, agent_columns: Tensor | None = None) 
 
 
 def posterior_noise(
-    agent: Tensor, std: Tensor, references: Tensor, valid: Tensor | None = None
+    agent: Tensor,
+    std: Tensor,
+    references: Tensor,
+    valid: Tensor | None = None,
+    squared_norms: Tensor | None = None,
 ) -> Tensor:
     """``E[z | s̃]`` [B, d_a] for noisy agent parts ``agent`` [B, d_a] at noise ``std`` [B, 1],
     each drawn from one of its group's clean agent parts ``references`` [B, M, d_a] (rows
-    where ``valid`` [B, M] is false are padding)."""
-    # −‖s̃ − x_j‖²/(2σ²) up to a per-row constant, as products (no [B, M, d_a] temporaries).
-    cross = torch.bmm(references, agent[:, :, None])[:, :, 0]  # [B, M]
-    logits = (cross - 0.5 * (references**2).sum(dim=2)) / std**2
+    where ``valid`` [B, M] is false are padding). ``squared_norms`` [B, M]: ``‖x_j‖²`` of the
+    references, ``+inf`` on padding, for callers that reuse references (computed from them
+    otherwise)."""
+    if squared_norms is None:
+        squared_norms = (references**2).sum(dim=2)
+    # −‖s̃ − x_j‖²/(2σ²) up to a per-row constant, as products (no [B, M, d_a] temporaries;
+    # the product with the transposed references is the one bmm runs fast for small d_a).
+    cross = torch.bmm(agent[:, None, :], references.transpose(1, 2))[:, 0]  # [B, M]
+    logits = (cross - 0.5 * squared_norms) / std**2
     if valid is not None:
         logits = logits.masked_fill(~valid, float("-inf"))
     weights = torch.softmax(logits, dim=1)
@@ -100,16 +109,17 @@ def dsm_loss_with_noise(
 
     ``states`` [B, d] are clean examples; ``agent_columns`` (int64 [d_a]) are the columns of
     the agent part (default: the leading ``z.shape[1]``).  With ``references`` (the clean
-    agent parts of each row's group [B, M, d_a] and their validity [B, M]) the target is
-    the posterior one (:func:`posterior_noise`) instead of ``z``. Returns a scalar: the
-    batch mean of the per-sample squared error.
+    agent parts of each row's group [B, M, d_a] and their squared norms [B, M], ``+inf`` on
+    padding) the target is the posterior one (:func:`posterior_noise`) instead of ``z``.
+    Returns a scalar: the batch mean of the per-sample squared error.
     """
     std = marginal_std_tensor(t, sigma)[:, None]
     perturbed = perturb(states, std * z, agent_columns)
     score = score_fn(perturbed, t)
     if references is not None:
         columns = torch.arange(z.shape[1]) if agent_columns is None else agent_columns
-        z = posterior_noise(perturbed[:, columns], std, *references)
+        agents, squared_norms = references
+        z = posterior_noise(perturbed[:, columns], std, agents, squared_norms=squared_norms)
     return torch.sum((score * std + z) ** 2, dim=1).mean()
 
 

@@ -151,7 +151,8 @@ class _Batches:
 
 class _GroupReferences:
     """The clean agent parts of every training example's group (the examples with the same
-    condition columns), padded to the largest group, for the posterior target."""
+    condition columns), padded to the largest group, and their squared norms (``+inf`` on
+    padding, which gives it no weight), for the posterior target."""
 
     def __init__(self, states: torch.Tensor, layout: StateLayout) -> None:
         agent = torch.from_numpy(layout.agent_columns)
@@ -164,13 +165,13 @@ class _GroupReferences:
         slot[order] = torch.arange(group.numel()) - starts[group[order]]
         self.agents = torch.zeros(sizes.numel(), int(sizes.max()), agent.numel())
         self.agents[group, slot] = states[:, agent]
-        self.valid = torch.zeros(sizes.numel(), int(sizes.max()), dtype=torch.bool)
-        self.valid[group, slot] = True
+        self.squared_norms = torch.full((sizes.numel(), int(sizes.max())), float("inf"))
+        self.squared_norms[group, slot] = (states[:, agent] ** 2).sum(dim=1)
         self.group = group
 
     def of(self, rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         g = self.group[rows]
-        return self.agents[g], self.valid[g]
+        return self.agents[g], self.squared_norms[g]
 
 
 def _held_out_loss(

@@ -35,7 +35,8 @@ use crate::{ContactCounter, SimError, SimResult};
 ///   solver's order of contacts in crowded scenes and the last bits of their impulses:
 ///   4000 steps of 40 scenes under random commands were bit-identical, and of the ball
 ///   evaluation's rows only those with many contacts per step moved (DualGF wo Sup,
-///   TarGF(ORCA), TarGF(SAC); by less than the spread over seeds).
+///   TarGF(ORCA), TarGF(SAC), the `--step-norm inf` rows; by less than the spread over
+///   seeds).
 ///
 /// A fresh world per episode keeps rapier's internal state (handles, warm-start impulses)
 /// identical for identical scenes, so episodes are reproducible.
