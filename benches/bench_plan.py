@@ -157,6 +157,17 @@ def main() -> None:
     )
     _, nav_step1 = dualgf_step_ms(fields, 1, task="navigation-dynamic", backend="native")
     row("DualGF whole step, native, Navigation (dynamic), B = 1", nav_step1)
+    # Navigation (dynamic) is where DualGF+ imagines most (its circling escape is on there).
+    dyn = "navigation-dynamic"
+    mean_dualgf_dyn, _ = mean_planner_ms(fields, "dualgf", task=dyn)
+    mean_plus_dyn, plus_rows_dyn = mean_planner_ms(fields, "dualgf-plus", task=dyn)
+    row("DualGF planner step, native, Navigation (dynamic), B = 1, mean of 20", mean_dualgf_dyn)
+    row(
+        "DualGF+ planner step, native, Navigation (dynamic), B = 1, mean of 20",
+        mean_plus_dyn,
+        f"{mean_plus_dyn / mean_dualgf_dyn:.2f} × DualGF's; "
+        f"{plus_rows_dyn:.2f} field rows per step",
+    )
 
     # --- B = 1024 ----------------------------------------------------------------
     bare1024 = bare_forwards_ms(target, support, 1024, 20)

@@ -9,12 +9,15 @@ each task it names the setting that maximises ``SR + SR∧reached``: an episode 
 collision-free and end at its goal (Tracking: reach at least one), and SR alone would reward
 an agent that never moves. The other settings stay at the defaults of
 :class:`dualgf.planners.DualGFPlusParams`; the settings chosen are the defaults in
-``dualgf/families/navigation.py``. The clearances were chosen with no lookahead, and the
-lookahead then at those clearances:
+``dualgf/families/navigation.py``. The clearances were chosen with no lookahead, the
+lookahead then at those clearances, and the circling window (``circling_window``, 0: off)
+last:
 
     python benches/tune_dualgf_plus.py --lookahead 0
     python benches/tune_dualgf_plus.py --safe 1.0 --follow 1.1 --lookahead 0 30 50 \
         --tasks navigation-static      # likewise dynamic (1.2 / 1.3), Tracking (1.0 / 1.6)
+    python benches/tune_dualgf_plus.py --safe 1.2 --follow 1.3 --lookahead 50 \
+        --circling 0 10 12 15 20 --tasks navigation-dynamic    # likewise the others
 
 Run: ``python benches/tune_dualgf_plus.py [--episodes 200]``.
 """
@@ -37,20 +40,31 @@ def main() -> None:
     parser.add_argument("--safe", type=float, nargs="+", default=[0.6, 0.8, 1.0, 1.2, 1.4])
     parser.add_argument("--follow", type=float, nargs="+", default=[1.1, 1.3, 1.6])
     parser.add_argument("--lookahead", type=int, nargs="+", default=[0, 30, 50])
+    parser.add_argument("--circling", type=int, nargs="+", default=[0])
     parser.add_argument("--tasks", nargs="+", default=list(TASKS))
     args = parser.parse_args()
     fields = load_shipped_fields()
     print(
-        "| d_safe | d_f | K | "
+        "| d_safe | d_f | K | W_o | "
         + " | ".join(f"{t} SR / SR∧reached / TRS" for t in args.tasks)
         + " |"
     )
-    print("|---|---|---|" + "---|" * len(args.tasks))
-    scores: dict[str, list[tuple[float, float, float, float, int]]] = {t: [] for t in args.tasks}
-    for safe, follow, lookahead in itertools.product(args.safe, args.follow, args.lookahead):
+    print("|---|---|---|---|" + "---|" * len(args.tasks))
+    scores: dict[str, list[tuple[float, float, float, float, int, int]]] = {
+        t: [] for t in args.tasks
+    }
+    grid = itertools.product(args.safe, args.follow, args.lookahead, args.circling)
+    for safe, follow, lookahead, circling in grid:
         if follow <= safe:
             continue  # the follower must keep outside the barrier's layer
-        params = DualGFPlusParams(safe_clearance=safe, follow_clearance=follow, lookahead=lookahead)
+        if circling > 0 and lookahead == 0:
+            continue  # circling is answered by the lookahead
+        params = DualGFPlusParams(
+            safe_clearance=safe,
+            follow_clearance=follow,
+            lookahead=lookahead,
+            circling_window=circling,
+        )
         cells = []
         for task in args.tasks:
             s = plan(
@@ -62,13 +76,16 @@ def main() -> None:
                 seed=VALIDATION_SEED,
             ).summary()
             cells.append(f"{s['sr']:.3f} / {s['sr_reached']:.3f} / {s['trs']:.1f}")
-            scores[task].append((s["sr"], s["sr_reached"], safe, follow, lookahead))
-        print(f"| {safe} | {follow} | {lookahead} | " + " | ".join(cells) + " |", flush=True)
+            scores[task].append((s["sr"], s["sr_reached"], safe, follow, lookahead, circling))
+        print(
+            f"| {safe} | {follow} | {lookahead} | {circling} | " + " | ".join(cells) + " |",
+            flush=True,
+        )
     print()
     for task, rows in scores.items():
-        sr, sr_reached, safe, follow, lookahead = max(rows, key=lambda r: r[0] + r[1])
+        sr, sr_reached, safe, follow, lookahead, circling = max(rows, key=lambda r: r[0] + r[1])
         print(
-            f"{task}: d_safe = {safe}, d_f = {follow}, K = {lookahead} "
+            f"{task}: d_safe = {safe}, d_f = {follow}, K = {lookahead}, W_o = {circling} "
             f"(SR {sr:.3f}, SR∧reached {sr_reached:.3f})"
         )
 

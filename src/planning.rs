@@ -236,14 +236,15 @@ fn run_dualgf_rollout<'py>(
 }
 
 /// DualGF+'s escape settings as Python passes them: `(window, min_progress, near_boundary,
-/// follow_clearance, follow_gain, timeout, exit_margin, lookahead)`.
-type EscapeArgs = (usize, f32, f32, f32, f32, usize, f32, usize);
+/// follow_clearance, follow_gain, timeout, exit_margin, lookahead, circling_window,
+/// circling_ratio)`.
+type EscapeArgs = (usize, f32, f32, f32, f32, usize, f32, usize, usize, f32);
 
 /// Runs DualGF+ (`dualgf_core::dualgf_plus`) for `steps` steps on `env` (any family), with
 /// the fields as in [`run_dualgf_rollout`]. `barrier` is `(safe_clearance, rate,
 /// object_dim)`,
 /// `escape` `(window, min_progress, near_boundary, follow_clearance, follow_gain, timeout,
-/// exit_margin, lookahead)`; either may be `None` (off). The record gains `modes` and
+/// exit_margin, lookahead, circling_window, circling_ratio)`; either may be `None` (off). The record gains `modes` and
 /// `imagined_rows`.
 #[pyfunction]
 #[pyo3(signature = (env, target, support, *, steps, v_max, lambda0, mu_lambda, c_prime,
@@ -297,6 +298,8 @@ fn run_dualgf_plus_rollout<'py>(
                 timeout,
                 exit_margin,
                 lookahead,
+                circling_window,
+                circling_ratio,
             )| {
                 Escape {
                     window,
@@ -307,6 +310,8 @@ fn run_dualgf_plus_rollout<'py>(
                     timeout,
                     exit_margin,
                     lookahead,
+                    circling_window,
+                    circling_ratio,
                 }
             },
         ),

@@ -118,3 +118,41 @@ def test_a_nan_support_field_is_a_field_output_error() -> None:
             fields=(analytic.navigation_goal_score, nan_support),
             horizon=5,
         )
+
+
+def test_a_circling_follower_escapes_by_a_heading_and_reaches_the_goal() -> None:
+    # A validation episode of the dynamic task where the follower comes round in a closed
+    # loop: without the circling escape it ends far from the goal, with it a heading
+    # chosen by the lookahead takes the agent out, and it reaches the goal safely.
+    task, seed = "navigation-dynamic", 1_000_033
+    plus = plan(task, planner="dualgf-plus", seed=seed)
+    ablated = plan(task, planner="dualgf-plus-no-circling", seed=seed)
+    assert plus.info["params"].circling_window > 0
+    assert ablated.info["params"].circling_window == 0
+    modes = plus.info["modes"][:, 0]
+    assert (modes & 8).any() and (modes & 16).any(), "found circling, then held a heading"
+    assert not (ablated.info["modes"] & 24).any()
+    assert plus.success[0] and final_distance(plus)[0] < 0.0125
+    assert ablated.success[0] and final_distance(ablated)[0] > 0.05
+
+
+def test_circling_settings_are_checked() -> None:
+    with pytest.raises(errors.InvalidInputError, match="circling_window needs a lookahead"):
+        plan(
+            "navigation-dynamic", planner="dualgf-plus", params=DualGFPlusParams(circling_window=12)
+        )
+    for bad in (0.0, 1.5, float("nan")):
+        with pytest.raises(errors.InvalidInputError, match="circling_ratio"):
+            plan(
+                "navigation-dynamic",
+                planner="dualgf-plus",
+                params=DualGFPlusParams(circling_window=12, lookahead=5, circling_ratio=bad),
+            )
+    with pytest.raises(errors.InvalidInputError, match="circling_window"):
+        DualGFPlusParams(circling_window=-1)
+    with pytest.raises(errors.InvalidInputError, match="circling_window=0"):
+        plan(
+            "navigation-dynamic",
+            planner="dualgf-plus-no-circling",
+            params=DualGFPlusParams(circling_window=12, lookahead=5),
+        )

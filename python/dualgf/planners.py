@@ -36,6 +36,7 @@ PLANNERS: tuple[str, ...] = (
     "dualgf-plus-no-barrier",
     "dualgf-plus-no-escape",
     "dualgf-plus-no-lookahead",
+    "dualgf-plus-no-circling",
     "dualgf-plus-no-settle",
     "prm",
     "potential-field",
@@ -114,28 +115,34 @@ PLUS_ABLATIONS: dict[str, str | None] = {
     "dualgf-plus-no-barrier": "barrier",
     "dualgf-plus-no-escape": "escape",
     "dualgf-plus-no-lookahead": "lookahead",
+    "dualgf-plus-no-circling": "circling",
     "dualgf-plus-no-settle": "settle",
 }
-#: The setting of :class:`DualGFPlusParams` that switches each part off.
-_PART_OFF: dict[str, bool | int] = {
-    "barrier": False,
-    "escape": False,
-    "lookahead": 0,
-    "settle": False,
+#: The settings of :class:`DualGFPlusParams` that switch each part off (the circling
+#: escape is weighed by the lookahead, so it goes with it).
+_PART_OFF: dict[str, dict[str, bool | int]] = {
+    "barrier": {"barrier": False},
+    "escape": {"escape": False},
+    "lookahead": {"lookahead": 0, "circling_window": 0},
+    "circling": {"circling_window": 0},
+    "settle": {"settle": False},
 }
 
 
 def plus_ablation(params: DualGFPlusParams, planner: str) -> DualGFPlusParams:
     """``params`` with the part that DualGF+ planner ``planner`` ablates switched off."""
     part = PLUS_ABLATIONS[planner]
-    return params if part is None else replace(params, **{part: _PART_OFF[part]})
+    return params if part is None else replace(params, **_PART_OFF[part])
 
 
 def check_plus_ablation(params: DualGFPlusParams, planner: str) -> None:
     """Refuses settings that keep on the part ``planner`` ablates."""
     part = PLUS_ABLATIONS[planner]
-    if part is not None and getattr(params, part) != _PART_OFF[part]:
-        raise InvalidInputError(f"planner {planner!r} needs params with {part}={_PART_OFF[part]!r}")
+    if part is None:
+        return
+    for name, off in _PART_OFF[part].items():
+        if getattr(params, name) != off:
+            raise InvalidInputError(f"planner {planner!r} needs params with {name}={off!r}")
 
 
 @dataclass(frozen=True)
@@ -174,6 +181,14 @@ class DualGFPlusParams:
             to each side (imagined states, ``2K`` field rows more) and keeps the side that
             gains more target log-density; 0 (``dualgf-plus-no-lookahead``): the side the
             target leans to.
+        circling_window: ``W_o`` (0: off; needs a lookahead): a follower whose last
+            ``W_o`` steps moved it less than ``circling_ratio`` of their path length is
+            circling a closed level set of the support field (a pocket, the mouth of a
+            narrow passage); the lookahead then weighs going on against holding one of 8
+            headings for ``lookahead`` steps (``8 + 1`` imagined rollouts), the barrier
+            still applying (off in ``dualgf-plus-no-circling``).
+        circling_ratio: ``ρ_o ∈ (0, 1]``: the net displacement below which the last
+            ``W_o`` steps count as circling, as a fraction of their path length.
         settle: the settling step of :class:`DualGFParams` (off in
             ``dualgf-plus-no-settle``).
     """
@@ -196,6 +211,8 @@ class DualGFPlusParams:
     follow_timeout: int = 60
     exit_margin: float = 0.0
     lookahead: int = 0
+    circling_window: int = 0
+    circling_ratio: float = 0.3
     settle: bool = True
 
     def __post_init__(self) -> None:
@@ -208,11 +225,17 @@ class DualGFPlusParams:
             "follow_clearance",
             "follow_gain",
             "exit_margin",
+            "circling_ratio",
         )
         _check_fields(
             self, numbers=numbers, flags=("barrier", "object_barrier", "escape", "settle")
         )
-        for name, low in (("stall_window", 1), ("follow_timeout", 1), ("lookahead", 0)):
+        for name, low in (
+            ("stall_window", 1),
+            ("follow_timeout", 1),
+            ("lookahead", 0),
+            ("circling_window", 0),
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= 2**31:
                 raise InvalidInputError(f"{name} must be an int in [{low}, 2**31], got {value!r}")

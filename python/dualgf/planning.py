@@ -312,6 +312,8 @@ def _run_dualgf_plus(
             params.follow_timeout,
             float(params.exit_margin),
             params.lookahead,
+            params.circling_window,
+            float(params.circling_ratio),
         )
         if params.escape
         else None

@@ -16,7 +16,10 @@
 //!              leave when L > L_stall + margin and ⟨g_tar, n⟩ > 0; flip τ after a timeout;
 //!              side: τ = ±(g_tar's tangent part), the sign the target leans to, or (with
 //!              a lookahead K) the option whose imagined K-step rollout on the fields gains
-//!              most L: a side at the stall, then every W steps go on / turn / leave
+//!              most L: a side at the stall, then every W steps go on / turn / leave;
+//!              circling  ‖x_t − x_{t−W_o}‖ < ρ_o Σ‖x_{k+1} − x_k‖ while following: go on, or
+//!              hold one of 8 headings cos θ u + sin θ w for K steps (u = ĝ_tar, w ⊥ u in
+//!              span(u, n)), whichever imagined rollout gains most L
 //! 6. barrier   if ⟨n, Δ⟩ < −α (d̂ − d_safe): set ⟨n, Δ⟩ to that bound and refill the
 //!              tangential part to length ε                              (a control barrier function)
 //! ```
@@ -41,9 +44,21 @@
 //! steps of following, going on, turning round and leaving are weighed the same way; after
 //! leaving, no stall is detected for W steps.
 //!
+//! **Circling.** Where two boundaries are close (a narrow pocket between a box and a wall,
+//! the mouth of a narrow passage), the smoothed support density has a local maximum and the
+//! level set the follower keeps is a small closed curve round it: the follower circles in
+//! place until the episode ends, and turning round only circles the other way. It is seen
+//! from the agent's own trail: over the last `W_o` steps of following, a net displacement
+//! below `ρ_o` of the path length. The lookahead then weighs going on against holding a
+//! fixed heading for K steps, with the barrier still applying (so a heading slides along a
+//! boundary instead of circling it), for 8 headings in the plane of the target direction
+//! and the boundary normal (in any state dimension), and the one that gains most `L` is
+//! held; then the nominal step takes over, with no new stall for W steps.
+//!
 //! Everything reads the fields alone: no geometry, no collision model, any state
 //! dimension. Each step evaluates each field once, as DualGF does; with the lookahead on, a
-//! decision costs K evaluations of two (a new stall) or three (a review) rows more
+//! decision costs K evaluations of two (a new stall), three (a review) or nine (circling)
+//! rows more
 //! ([`DualGfPlusState::evaluations`] counts them).
 
 use std::collections::VecDeque;
@@ -97,6 +112,29 @@ pub struct Escape {
     /// `K`: steps of the imagined rollouts that choose the follower's side and course (0:
     /// the side the target leans to, and no reviews).
     pub lookahead: usize,
+    /// `W_o` (0: off; needs the lookahead): a follower whose last `W_o` steps moved it
+    /// less than `ρ_o` of their path length is circling a closed level set, and the
+    /// lookahead weighs going on against holding one of [`RAY_HEADINGS`] headings.
+    pub circling_window: usize,
+    /// `ρ_o`: the net displacement over `W_o` steps, as a fraction of their path length,
+    /// below which the follower is circling.
+    pub circling_ratio: f32,
+}
+
+/// Headings a circling follower's lookahead weighs, as angles from the target's direction
+/// towards the boundary's normal: every 45°.
+const RAY_HEADINGS: usize = 8;
+
+/// How a step is chosen before the barrier.
+#[derive(Debug, Clone, Copy)]
+enum Course<'a> {
+    /// The nominal dual step.
+    Nominal,
+    /// Along the support field's level set at the clearance `d_f`, on the side of the
+    /// committed direction.
+    Follow(&'a [f32]),
+    /// The fixed heading `direction`.
+    Heading(&'a [f32]),
 }
 
 /// Settings of DualGF+.
@@ -122,6 +160,10 @@ pub mod mode {
     pub const BARRIER: u8 = 2;
     /// The boundary follower chose the step.
     pub const FOLLOW: u8 = 4;
+    /// The follower was found circling this step.
+    pub const CIRCLING: u8 = 8;
+    /// The escape held a fixed heading (with [`FOLLOW`]).
+    pub const HEADING: u8 = 16;
 }
 
 /// The factor `c` of the follower's normal component is clipped to `±MAX_NORMAL_SHARE`, so
@@ -310,7 +352,7 @@ fn step_direction(
     g_tar: &[f32],
     g_sup: &[f32],
     lambda: f32,
-    following: Option<&[f32]>,
+    course: Course<'_>,
     clearance: f32,
     scratch: &mut Scratch,
 ) -> u8 {
@@ -320,8 +362,12 @@ fn step_direction(
         tangent,
     } = scratch;
     let mut flags = 0;
-    match following {
-        Some(direction) => {
+    match course {
+        Course::Heading(direction) => {
+            dir.copy_from_slice(direction);
+            flags |= mode::FOLLOW | mode::HEADING;
+        }
+        Course::Follow(direction) => {
             let escape = config.escape.expect("following needs the escape settings");
             unit_tangent(direction, normal, tangent);
             let c = (escape.follow_gain * (escape.follow_clearance * config.noise_std - clearance)
@@ -333,7 +379,7 @@ fn step_direction(
             }
             flags |= mode::FOLLOW;
         }
-        None => {
+        Course::Nominal => {
             let sup = config.dual.uses_support().then_some(g_sup);
             dual_step(g_tar, sup, lambda, 1.0, dir);
         }
@@ -371,6 +417,38 @@ enum Choice {
     Turn,
     /// Leave the boundary for the nominal step.
     Leave,
+    /// Hold the `k`-th of the [`RAY_HEADINGS`] headings ([`ray_heading`]).
+    Ray(usize),
+}
+
+/// The options of a circling follower: going on, or one of the headings.
+const RAY_CHOICES: [Choice; RAY_HEADINGS + 1] = {
+    let mut choices = [Choice::Keep; RAY_HEADINGS + 1];
+    let mut k = 0;
+    while k < RAY_HEADINGS {
+        choices[k + 1] = Choice::Ray(k);
+        k += 1;
+    }
+    choices
+};
+
+/// The `k`-th of [`RAY_HEADINGS`] unit headings in the plane of the target's direction `u`
+/// and the boundary normal `n`: `cos θ u + sin θ w`, `θ = 2πk / RAY_HEADINGS`, `w` the unit
+/// part of `n` orthogonal to `u` (or a fixed axis when `n` is parallel to `u` or absent).
+fn ray_heading(k: usize, g_tar: &[f32], normal: &[f32], out: &mut [f32], w: &mut [f32]) {
+    let norm = g_tar.iter().map(|g| g * g).sum::<f32>().sqrt();
+    if norm.is_nan() || norm <= ZERO_GRADIENT {
+        out.fill(0.0);
+        return;
+    }
+    // `out` holds u until it is turned by θ.
+    out.iter_mut().zip(g_tar).for_each(|(u, g)| *u = g / norm);
+    unit_tangent(normal, out, w);
+    let theta = std::f32::consts::TAU * k as f32 / RAY_HEADINGS as f32;
+    let (sin, cos) = theta.sin_cos();
+    out.iter_mut()
+        .zip(w.iter())
+        .for_each(|(u, b)| *u = cos * *u + sin * b);
 }
 
 /// One environment's escape state.
@@ -386,6 +464,59 @@ struct Follow {
     timeout: usize,
     /// Started at this step, its side not yet chosen by the lookahead.
     fresh: bool,
+    /// Agent parts of the last up to `W_o + 1` states while following, oldest first.
+    trail: VecDeque<Vec<f32>>,
+    /// Holding the fixed heading `direction` instead of following a level set.
+    heading: bool,
+    /// Found circling: the lookahead weighs headings at its next call.
+    circled: bool,
+}
+
+impl Follow {
+    /// The course it steers.
+    fn course(&self) -> Course<'_> {
+        if self.heading {
+            Course::Heading(&self.direction)
+        } else {
+            Course::Follow(&self.direction)
+        }
+    }
+}
+
+impl Follow {
+    /// Records the agent part `x` and says whether the follower is circling: over its last
+    /// `W_o` steps it moved less than `ρ_o` of their path length.
+    fn circling(&mut self, x: &[f32], escape: Escape) -> bool {
+        if escape.circling_window == 0 {
+            return false;
+        }
+        let mut oldest = if self.trail.len() > escape.circling_window {
+            self.trail.pop_front().expect("a full trail")
+        } else {
+            Vec::with_capacity(x.len())
+        };
+        oldest.clear();
+        oldest.extend_from_slice(x);
+        self.trail.push_back(oldest);
+        if self.trail.len() <= escape.circling_window {
+            return false;
+        }
+        let gap = |a: &[f32], b: &[f32]| {
+            a.iter()
+                .zip(b)
+                .map(|(p, q)| (p - q) * (p - q))
+                .sum::<f32>()
+                .sqrt()
+        };
+        let path: f32 = self
+            .trail
+            .iter()
+            .zip(self.trail.iter().skip(1))
+            .map(|(a, b)| gap(a, b))
+            .sum();
+        let net = gap(&self.trail[0], &self.trail[self.trail.len() - 1]);
+        path > 0.0 && net < escape.circling_ratio * path
+    }
 }
 
 /// Batches from this size on plan their environments over rayon's pool (each is planned
@@ -412,6 +543,7 @@ impl Scratch {
 /// What one environment's step reads: its fields, `L_t`, `L_{t−W}` once the window is full,
 /// and its λ.
 struct EnvStep<'a> {
+    agent: &'a [f32],
     g_tar: &'a [f32],
     g_sup: &'a [f32],
     log_density: f32,
@@ -425,6 +557,7 @@ impl EnvStep<'_> {
         &self,
         config: &DualGfPlusConfig,
         follow: &mut Option<Follow>,
+        cooldown: &mut usize,
         action: &mut [f32],
         scratch: &mut Scratch,
     ) -> u8 {
@@ -439,19 +572,23 @@ impl EnvStep<'_> {
         let mut flags = 0;
         let target_norm = gt.iter().map(|g| g * g).sum::<f32>().sqrt();
         if let Some(escape) = config.escape {
-            self.leave_or_turn(follow, escape, &scratch.normal);
-            self.detect_stall(
-                follow,
-                escape,
-                clearance,
-                target_norm,
-                &scratch.normal,
-                config,
-            );
+            flags |= self.leave_or_turn(follow, escape, &scratch.normal, cooldown);
+            if *cooldown == 0 {
+                self.detect_stall(
+                    follow,
+                    escape,
+                    clearance,
+                    target_norm,
+                    &scratch.normal,
+                    config,
+                );
+            }
         }
-        let following = follow.as_ref().map(|f| f.direction.as_slice());
-        flags |= step_direction(config, gt, gs, self.lambda, following, clearance, scratch);
-        if let Some(follow) = follow {
+        let course = follow.as_ref().map_or(Course::Nominal, Follow::course);
+        flags |= step_direction(config, gt, gs, self.lambda, course, clearance, scratch);
+        if let Some(follow) = follow
+            && !follow.heading
+        {
             follow.direction.copy_from_slice(&scratch.dir);
         }
         write_command(&scratch.dir, config.dual.v_max, action);
@@ -486,25 +623,52 @@ impl EnvStep<'_> {
                 steps: 0,
                 timeout: escape.timeout,
                 fresh: escape.lookahead > 0,
+                trail: VecDeque::new(),
+                heading: false,
+                circled: false,
             });
         }
     }
 
-    fn leave_or_turn(&self, follow: &mut Option<Follow>, escape: Escape, normal: &[f32]) {
+    /// Ends, turns or keeps the follower; returns [`mode::CIRCLING`] when it was found
+    /// circling (the lookahead then weighs headings), else 0.
+    fn leave_or_turn(
+        &self,
+        follow: &mut Option<Follow>,
+        escape: Escape,
+        normal: &[f32],
+        cooldown: &mut usize,
+    ) -> u8 {
         let Some(current) = follow else {
-            return;
+            return 0;
         };
         let gained = self.log_density > current.start_log_density + escape.exit_margin;
         if gained && dot(self.g_tar, normal) > 0.0 {
             *follow = None;
-            return;
+            return 0;
         }
         current.steps += 1;
+        if current.heading {
+            // A heading is held for the K steps the lookahead weighed it over, then the
+            // nominal step takes over, with no new stall until the window has refilled.
+            if current.steps > escape.lookahead {
+                *follow = None;
+                // This step and the next W (the count falls after each planned step).
+                *cooldown = escape.window + 1;
+            }
+            return 0;
+        }
+        if current.circling(self.agent, escape) {
+            current.trail.clear();
+            current.circled = true;
+            return mode::CIRCLING;
+        }
         if current.steps > current.timeout {
             current.direction.iter_mut().for_each(|d| *d = -*d);
             current.steps = 0;
             current.timeout *= 2;
         }
+        0
     }
 }
 
@@ -555,9 +719,19 @@ impl DualGfPlusConfig {
                 ),
                 ("follow_gain", e.follow_gain, e.follow_gain >= 0.0),
                 ("exit_margin", e.exit_margin, true),
+                (
+                    "circling_ratio",
+                    e.circling_ratio,
+                    e.circling_ratio > 0.0 && e.circling_ratio <= 1.0,
+                ),
             ]);
             if e.window == 0 || e.timeout == 0 {
                 return Err("stall_window and follow_timeout must be at least 1".into());
+            }
+            if e.circling_window > 0 && e.lookahead == 0 {
+                return Err(
+                    "circling_window needs a lookahead (the headings are weighed by it)".into(),
+                );
             }
         }
         for (name, value, ok) in checks {
@@ -621,46 +795,52 @@ impl DualGfPlusState {
         let window_start = (self.history.len() > window).then(|| &self.history[0]);
         let log_density = &self.log_density;
         let lambda = &self.dual.lambda;
-        let cooldown = &self.cooldown;
         let one = |i: usize,
                    mode: &mut u8,
                    follow: &mut Option<Follow>,
+                   cooldown: &mut usize,
                    action: &mut [f32],
                    scratch: &mut Scratch| {
             let r = i * da..(i + 1) * da;
             let env = EnvStep {
+                agent: &agent[r.clone()],
                 g_tar: &g_tar[r.clone()],
                 g_sup: &g_sup[r],
                 log_density: log_density[i],
-                window_start: window_start.map(|h| h[i]).filter(|_| cooldown[i] == 0),
+                window_start: window_start.map(|h| h[i]),
                 lambda: lambda[i],
             };
-            *mode = env.plan(config, follow, action, scratch);
+            *mode = env.plan(config, follow, cooldown, action, scratch);
         };
         let modes = &mut self.modes;
         let follows = &mut self.follow;
+        let cooldowns = &mut self.cooldown;
         if b < PARALLEL_MIN_BATCH {
             let mut scratch = Scratch::new(da);
-            for (i, ((mode, follow), action)) in modes
+            for (i, (((mode, follow), cooldown), action)) in modes
                 .iter_mut()
                 .zip(follows.iter_mut())
+                .zip(cooldowns.iter_mut())
                 .zip(actions.chunks_exact_mut(da))
                 .enumerate()
             {
-                one(i, mode, follow, action, &mut scratch);
+                one(i, mode, follow, cooldown, action, &mut scratch);
             }
         } else {
             modes
                 .par_iter_mut()
                 .zip(follows.par_iter_mut())
+                .zip(cooldowns.par_iter_mut())
                 .zip(actions.par_chunks_exact_mut(da))
                 .enumerate()
                 .for_each_init(
                     || Scratch::new(da),
-                    |scratch, (i, ((mode, follow), action))| one(i, mode, follow, action, scratch),
+                    |scratch, (i, (((mode, follow), cooldown), action))| {
+                        one(i, mode, follow, cooldown, action, scratch)
+                    },
                 );
         }
-        // A cool-down (set by the lookahead after leaving a boundary) lasts W planned steps.
+        // A cool-down (set after leaving a boundary) lasts W planned steps.
         self.cooldown
             .iter_mut()
             .for_each(|c| *c = c.saturating_sub(1));
@@ -700,7 +880,9 @@ impl DualGfPlusState {
             .enumerate()
             .filter_map(|(i, f)| {
                 let f = f.as_ref()?;
-                if f.fresh {
+                if f.circled {
+                    Some((i, &RAY_CHOICES[..]))
+                } else if f.fresh {
                     Some((i, &[Choice::Keep, Choice::Turn][..]))
                 } else if f.steps > 0 && f.steps % escape.window == 0 {
                     Some((i, &[Choice::Keep, Choice::Leave, Choice::Turn][..]))
@@ -722,19 +904,31 @@ impl DualGfPlusState {
         let mut imagined = Vec::with_capacity(n * d);
         let mut committed = Vec::with_capacity(n * da);
         let mut following = Vec::with_capacity(n);
+        let mut heading = Vec::with_capacity(n);
+        let mut scratch = Scratch::new(da);
         for &(i, choice) in &rows {
             imagined.extend_from_slice(&states[i * d..(i + 1) * d]);
-            let direction = &self.follow[i]
-                .as_ref()
-                .expect("a decision follows")
-                .direction;
-            let sign = if choice == Choice::Turn { -1.0 } else { 1.0 };
-            committed.extend(direction.iter().map(|x| sign * x));
+            let follow = self.follow[i].as_ref().expect("a decision follows");
+            if let Choice::Ray(k) = choice {
+                let rr = i * da..(i + 1) * da;
+                boundary_estimate(&g_sup[rr.clone()], config.noise_std, &mut scratch.normal);
+                ray_heading(
+                    k,
+                    &g_tar[rr],
+                    &scratch.normal,
+                    &mut scratch.dir,
+                    &mut scratch.tangent,
+                );
+                committed.extend_from_slice(&scratch.dir);
+            } else {
+                let sign = if choice == Choice::Turn { -1.0 } else { 1.0 };
+                committed.extend(follow.direction.iter().map(|x| sign * x));
+            }
+            heading.push(matches!(choice, Choice::Ray(_)) || follow.heading);
             following.push(choice != Choice::Leave);
         }
         let mut gained = vec![0.0f32; n];
         let (mut gt, mut gs) = (vec![0.0; n * da], vec![0.0; n * da]);
-        let mut scratch = Scratch::new(da);
         for _ in 0..escape.lookahead {
             fields.evaluate(&imagined, n, &mut gt, Some(&mut gs))?;
             self.evaluations += n;
@@ -756,18 +950,15 @@ impl DualGfPlusState {
                 {
                     following[r] = false;
                 }
-                let direction = following[r].then_some(&committed[r * da..(r + 1) * da]);
+                let row = &committed[r * da..(r + 1) * da];
+                let course = match (following[r], heading[r]) {
+                    (false, _) => Course::Nominal,
+                    (true, true) => Course::Heading(row),
+                    (true, false) => Course::Follow(row),
+                };
                 let lambda = self.dual.lambda[i];
-                step_direction(
-                    config,
-                    gt_r,
-                    gs_r,
-                    lambda,
-                    direction,
-                    clearance,
-                    &mut scratch,
-                );
-                if following[r] {
+                step_direction(config, gt_r, gs_r, lambda, course, clearance, &mut scratch);
+                if following[r] && !heading[r] {
                     committed[r * da..(r + 1) * da].copy_from_slice(&scratch.dir);
                 }
                 // Δ = ε·dir; the gain ⟨g_tar, Δ⟩ (a left Riemann sum, alike for every option).
@@ -785,38 +976,52 @@ impl DualGfPlusState {
             r += options.len();
             let best = (0..options.len())
                 .fold(0, |best, k| if scores[k] > scores[best] { k } else { best });
-            self.follow[i].as_mut().expect("a decision follows").fresh = false;
+            let follow = self.follow[i].as_mut().expect("a decision follows");
+            follow.fresh = false;
+            follow.circled = false;
             let choice = options[best];
-            if choice == Choice::Keep {
-                continue;
-            }
-            if choice == Choice::Turn {
-                let follow = self.follow[i].as_mut().expect("a decision follows");
-                follow.direction.iter_mut().for_each(|x| *x = -*x);
-                follow.steps = 0;
-            } else {
-                self.follow[i] = None;
-                // No new stall until the window has refilled with steps of the new course.
-                self.cooldown[i] = escape.window;
+            match choice {
+                Choice::Keep => continue,
+                Choice::Turn => {
+                    follow.direction.iter_mut().for_each(|x| *x = -*x);
+                    follow.steps = 0;
+                }
+                Choice::Ray(_) => {
+                    let k = r - options.len() + best;
+                    follow
+                        .direction
+                        .copy_from_slice(&committed[k * da..(k + 1) * da]);
+                    follow.heading = true;
+                    follow.steps = 0;
+                }
+                Choice::Leave => {
+                    self.follow[i] = None;
+                    // No new stall until the window has refilled with steps of the new course.
+                    self.cooldown[i] = escape.window;
+                }
             }
             let rr = i * da..(i + 1) * da;
             let clearance =
                 boundary_estimate(&g_sup[rr.clone()], config.noise_std, &mut scratch.normal);
-            let direction = self.follow[i].as_ref().map(|f| f.direction.as_slice());
+            let course = self.follow[i]
+                .as_ref()
+                .map_or(Course::Nominal, Follow::course);
             let flags = step_direction(
                 config,
                 &g_tar[rr.clone()],
                 &g_sup[rr.clone()],
                 self.dual.lambda[i],
-                direction,
+                course,
                 clearance,
                 &mut scratch,
             );
-            if let Some(follow) = self.follow[i].as_mut() {
+            if let Some(follow) = self.follow[i].as_mut()
+                && !follow.heading
+            {
                 follow.direction.copy_from_slice(&scratch.dir);
             }
             write_command(&scratch.dir, config.dual.v_max, &mut actions[rr]);
-            self.modes[i] = flags;
+            self.modes[i] = flags | (self.modes[i] & mode::CIRCLING);
         }
         Ok(())
     }
@@ -868,6 +1073,8 @@ mod tests {
                 timeout: 60,
                 exit_margin: 0.0,
                 lookahead: 0,
+                circling_window: 0,
+                circling_ratio: 0.3,
             }),
         }
     }
@@ -1115,6 +1322,125 @@ mod tests {
     }
 
     #[test]
+    fn a_follower_is_circling_when_its_trail_closes_and_not_when_it_runs_straight() {
+        let mut escape = config(true, true).escape.unwrap();
+        escape.circling_window = 12;
+        let follower = || Follow {
+            direction: vec![1.0, 0.0],
+            start_log_density: 0.0,
+            steps: 0,
+            timeout: 60,
+            fresh: false,
+            trail: VecDeque::new(),
+            heading: false,
+            circled: false,
+        };
+        let (mut round, mut straight) = (follower(), follower());
+        let mut found = (false, false);
+        for k in 0..=12 {
+            let angle = std::f32::consts::TAU * k as f32 / 12.0;
+            found.0 |= round.circling(&[0.1 * angle.cos(), 0.1 * angle.sin()], escape);
+            found.1 |= straight.circling(&[0.05 * k as f32, 0.01 * k as f32], escape);
+            // Not before W_o steps have been recorded.
+            assert!(k == 12 || !found.0, "step {k}");
+        }
+        assert_eq!(found, (true, false));
+        escape.circling_window = 0;
+        assert!(!follower().circling(&[0.0, 0.0], escape));
+    }
+
+    #[test]
+    fn a_circling_follower_takes_the_heading_whose_imagined_path_gains_most() {
+        let mut cfg = config(true, true);
+        let k = 10;
+        {
+            let escape = cfg.escape.as_mut().unwrap();
+            escape.lookahead = k;
+            escape.circling_window = 12;
+            // No review of the course within the 13 steps of the loop below.
+            escape.window = 30;
+        }
+        let window = cfg.escape.unwrap().window;
+        // A wall below (y = 0), the target into it and leaning to +x.
+        let target = [1.0f32, -10.0];
+        let mut fields = crate::FnFields {
+            target: |_: &[f32], _: usize, out: &mut [f32]| {
+                out.chunks_exact_mut(2)
+                    .for_each(|g| g.copy_from_slice(&target));
+                Ok::<(), ()>(())
+            },
+            support: |states: &[f32], _: usize, out: &mut [f32]| {
+                for (row, g) in states.chunks_exact(2).zip(out.chunks_exact_mut(2)) {
+                    g.copy_from_slice(&half_plane_score(row[1], 0.1));
+                }
+                Ok(())
+            },
+        };
+        let mut state = DualGfPlusState::new(&cfg, 1);
+        let mut action = [0.0; 2];
+        let at = [0.0f32, 0.1];
+        let g_sup = half_plane_score(at[1], 0.1);
+        for _ in 0..=window {
+            state.plan(&cfg, &target, &g_sup, &at, &mut action);
+            state
+                .lookahead(
+                    &cfg,
+                    &mut fields,
+                    &at,
+                    &[0, 1],
+                    &target,
+                    &g_sup,
+                    &mut action,
+                )
+                .unwrap();
+        }
+        assert!(state.follow[0].is_some());
+        // Say it went the wrong way (−x) and came round in a closed loop of 12 steps.
+        let follow = state.follow[0].as_mut().unwrap();
+        follow.direction = vec![-1.0, 0.0];
+        follow.steps = 0;
+        let mut found = false;
+        for step in 0..=12 {
+            let angle = std::f32::consts::TAU * step as f32 / 12.0;
+            let here = [0.01 * angle.cos(), 0.1 + 0.01 * angle.sin()];
+            state.plan(&cfg, &target, &g_sup, &here, &mut action);
+            found |= state.modes[0] & mode::CIRCLING != 0;
+            state
+                .lookahead(
+                    &cfg,
+                    &mut fields,
+                    &here,
+                    &[0, 1],
+                    &target,
+                    &g_sup,
+                    &mut action,
+                )
+                .unwrap();
+            if found {
+                break;
+            }
+        }
+        assert!(found);
+        // Going on and the eight headings were imagined for K steps each. A heading that
+        // leans to +x won (the barrier slides it along the wall, where going on loses).
+        assert_eq!(state.evaluations, (RAY_HEADINGS + 1) * k);
+        let follow = state.follow[0].as_ref().unwrap();
+        assert!(follow.heading && follow.direction[0] > 0.0, "{follow:?}");
+        assert_eq!(state.modes[0] & mode::HEADING, mode::HEADING);
+        assert!(action[0] > 0.2, "{action:?}");
+        let held = follow.direction.clone();
+        // It holds that heading for K steps, then hands over to the nominal step with a
+        // cool-down of W steps.
+        for _ in 0..k {
+            state.plan(&cfg, &target, &g_sup, &at, &mut action);
+            assert_eq!(state.follow[0].as_ref().unwrap().direction, held);
+        }
+        state.plan(&cfg, &target, &g_sup, &at, &mut action);
+        assert!(state.follow[0].is_none());
+        assert_eq!(state.cooldown[0], window);
+    }
+
+    #[test]
     fn zero_fields_hold_still() {
         for (barrier, escape) in [(false, false), (true, true)] {
             let cfg = config(barrier, escape);
@@ -1139,6 +1465,14 @@ mod tests {
         assert!(cfg.validate().is_err());
         let mut cfg = config(true, true);
         cfg.dual.step_norm = StepNorm::LargestComponent;
+        assert!(cfg.validate().is_err());
+        // Circling is answered by the lookahead, so it needs one.
+        let mut cfg = config(true, true);
+        cfg.escape.as_mut().unwrap().circling_window = 12;
+        assert!(cfg.validate().is_err());
+        cfg.escape.as_mut().unwrap().lookahead = 10;
+        assert!(cfg.validate().is_ok());
+        cfg.escape.as_mut().unwrap().circling_ratio = 0.0;
         assert!(cfg.validate().is_err());
     }
 }

@@ -129,10 +129,18 @@ _DUALGF: dict[str, DualGFParams] = {
 
 
 #: DualGF+ settings per task (ours: chosen on validation episodes by
-#: ``benches/tune_dualgf_plus.py``; the ablations switch one part off).
+#: ``benches/tune_dualgf_plus.py``; the ablations switch one part off). The circling escape
+#: (``circling_window``) was chosen last, at the other settings: on 200 validation episodes
+#: it raised Navigation (dynamic)'s SR ∧ reached from 0.690 to 0.720 (SR 0.925 → 0.920),
+#: changed nothing in the static layout, and in Tracking cost 0.010 SR for 0.005 SR ∧
+#: reached, so it is off there.
 _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
-    "navigation-static": DualGFPlusParams(safe_clearance=1.0, follow_clearance=1.1, lookahead=30),
-    "navigation-dynamic": DualGFPlusParams(safe_clearance=1.2, follow_clearance=1.3, lookahead=50),
+    "navigation-static": DualGFPlusParams(
+        safe_clearance=1.0, follow_clearance=1.1, lookahead=30, circling_window=12
+    ),
+    "navigation-dynamic": DualGFPlusParams(
+        safe_clearance=1.2, follow_clearance=1.3, lookahead=50, circling_window=12
+    ),
     "tracking": DualGFPlusParams(safe_clearance=1.0, follow_clearance=1.6, lookahead=50),
 }
 
