@@ -233,10 +233,21 @@ def plot_stall_escape(
         ax.plot(
             *r.positions()[:, i].T, "-", color=PLANNER_COLORS.get(name, "gray"), lw=1.6, label=name
         )
-    follow = (plus.info["modes"][:, i] & 4) > 0
+    # Mode flags of `dualgf_core::dualgf_plus::mode`: FOLLOW = 4, HEADING = 16 (with FOLLOW).
+    modes = plus.info["modes"][:, i]
+    heading = (modes & 16) > 0
+    follow = ((modes & 4) > 0) & ~heading
     ax.scatter(
         *plus.positions()[1:][follow, i].T, s=9, c="tab:orange", zorder=4, label="DualGF+ following"
     )
+    if heading.any():
+        ax.scatter(
+            *plus.positions()[1:][heading, i].T,
+            s=9,
+            c="tab:green",
+            zorder=4,
+            label="DualGF+ holding a heading (circling escape)",
+        )
     ax.set_title(f"{task}, episode seed {seed + i}: DualGF stalls, DualGF+ goes round")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=3, fontsize=7)
     return save_figure(fig, path)
