@@ -1236,6 +1236,24 @@ mod tests {
         }
     }
 
+    /// A wall below (`y = 0`, the half-plane support score) and a target the same at every
+    /// state, `target()` at each call.
+    fn wall_fields(target: impl Fn() -> [f32; 2]) -> impl FieldPair<Error = ()> {
+        crate::FnFields {
+            target: move |_: &[f32], _: usize, out: &mut [f32]| {
+                out.chunks_exact_mut(2)
+                    .for_each(|g| g.copy_from_slice(&target()));
+                Ok(())
+            },
+            support: |states: &[f32], _: usize, out: &mut [f32]| {
+                for (row, g) in states.chunks_exact(2).zip(out.chunks_exact_mut(2)) {
+                    g.copy_from_slice(&half_plane_score(row[1], 0.1));
+                }
+                Ok(())
+            },
+        }
+    }
+
     #[test]
     fn the_lookahead_takes_the_side_whose_imagined_path_gains_more() {
         for (lookahead, side) in [(0, 1.0f32), (10, -1.0)] {
@@ -1277,20 +1295,7 @@ mod tests {
         // Into the wall until `away` is set; then back from it and to −x.
         let away = Cell::new(false);
         let target = |away: bool| if away { [-1.0f32, 0.2] } else { [0.0, -10.0] };
-        let mut fields = crate::FnFields {
-            target: |_: &[f32], _: usize, out: &mut [f32]| {
-                for g in out.chunks_exact_mut(2) {
-                    g.copy_from_slice(&target(away.get()));
-                }
-                Ok::<(), ()>(())
-            },
-            support: |states: &[f32], _: usize, out: &mut [f32]| {
-                for (row, g) in states.chunks_exact(2).zip(out.chunks_exact_mut(2)) {
-                    g.copy_from_slice(&half_plane_score(row[1], 0.1));
-                }
-                Ok(())
-            },
-        };
+        let mut fields = wall_fields(|| target(away.get()));
         let mut state = DualGfPlusState::new(&cfg, 1);
         let at = [0.0f32, 0.1];
         let g_sup = half_plane_score(at[1], 0.1);
@@ -1363,19 +1368,7 @@ mod tests {
         let window = cfg.escape.unwrap().window;
         // A wall below (y = 0), the target into it and leaning to +x.
         let target = [1.0f32, -10.0];
-        let mut fields = crate::FnFields {
-            target: |_: &[f32], _: usize, out: &mut [f32]| {
-                out.chunks_exact_mut(2)
-                    .for_each(|g| g.copy_from_slice(&target));
-                Ok::<(), ()>(())
-            },
-            support: |states: &[f32], _: usize, out: &mut [f32]| {
-                for (row, g) in states.chunks_exact(2).zip(out.chunks_exact_mut(2)) {
-                    g.copy_from_slice(&half_plane_score(row[1], 0.1));
-                }
-                Ok(())
-            },
-        };
+        let mut fields = wall_fields(|| target);
         let mut state = DualGfPlusState::new(&cfg, 1);
         let mut action = [0.0; 2];
         let at = [0.0f32, 0.1];
