@@ -508,3 +508,35 @@ def test_fused_fields_agree_with_the_separate_ones_and_plan_the_same() -> None:
     assert np.array_equal(a.states, b.states)
     with pytest.raises(DTypeError):
         fused(states.astype(np.float64))
+
+
+def test_the_weight_average_is_exported_resumes_and_is_recorded(tmp_path):
+    plain = _tiny_run(steps=30)
+    averaged = _tiny_run(steps=30, ema_rate=0.9)
+    assert "ema_rate" not in plain.config, "older checkpoints still resume"
+    assert averaged.config["ema_rate"] == 0.9
+    # The same optimiser path (same seed, same batches and noise), another model returned:
+    # the average of the iterates, which lags the last one.
+    assert averaged.train_losses == plain.train_losses
+    changed = [
+        not torch.equal(a, b)
+        for a, b in zip(
+            averaged.model.state_dict().values(), plain.model.state_dict().values(), strict=True
+        )
+    ]
+    assert any(changed)
+    # θ̄ after k steps is a convex combination of θ_0..θ_k: rate 0 would give plain's.
+    assert averaged.held_out_losses != plain.held_out_losses
+    # Interrupted and resumed, the average comes back bit for bit.
+    ckpt = tmp_path / "ema.ckpt"
+    _tiny_run(steps=20, ema_rate=0.9, checkpoint_path=ckpt)
+    resumed = _tiny_run(steps=30, ema_rate=0.9, checkpoint_path=ckpt, resume=True)
+    for key, value in averaged.model.state_dict().items():
+        assert torch.equal(value, resumed.model.state_dict()[key]), key
+    assert resumed.held_out_losses == averaged.held_out_losses
+    # A run with another rate does not resume from it, and the rate is checked.
+    with pytest.raises(InvalidInputError, match="ema_rate"):
+        _tiny_run(steps=30, ema_rate=0.5, checkpoint_path=ckpt, resume=True)
+    for bad in (1.0, -0.1, float("nan")):
+        with pytest.raises(InvalidInputError, match="ema_rate"):
+            _tiny_run(steps=5, ema_rate=bad)

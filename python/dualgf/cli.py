@@ -72,6 +72,7 @@ def _train(args: argparse.Namespace) -> None:
         hidden_dim=args.hidden,
         t_max=args.t_max,
         score_target=args.score_target,
+        ema_rate=args.ema_rate,
         checkpoint_path=args.checkpoint,
         resume=args.resume,
         num_threads=args.threads,
@@ -307,6 +308,13 @@ def build_parser() -> argparse.ArgumentParser:
         default="sample",
         help="regress on the drawn noise (Eq. 16) or on its posterior mean over the examples "
         "that share the condition (ours)",
+    )
+    train.add_argument(
+        "--ema-rate",
+        type=float,
+        default=0.0,
+        help="keep an exponential moving average of the weights at this rate and export it "
+        "(score_sde's evaluation weights; 0: off, the last iterate)",
     )
     train.add_argument("--checkpoint", default=None, help="checkpoint file (enables resume)")
     train.add_argument("--resume", action="store_true", help="continue from --checkpoint")

@@ -14,6 +14,7 @@ uninterrupted run (on the same machine and thread count).
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import math
 import os
@@ -252,6 +253,7 @@ def train_field(
     t_max: float = 1.0,
     network: str | None = None,
     score_target: str = "sample",
+    ema_rate: float = 0.0,
 ) -> TrainResult:
     """Train a score network on examples ``states`` with the DSM loss of Eq. 16.
 
@@ -288,6 +290,10 @@ def train_field(
             condition (:func:`dualgf.fields.loss.posterior_noise`; the same minimiser, far
             less variance where examples come in groups, as Navigation's support examples
             do). An option of ours; the held-out loss stays Eq. 16's.
+        ema_rate: in ``[0, 1)``; above 0, an exponential moving average of the weights,
+            ``θ̄ ← r θ̄ + (1 − r) θ`` after every step, is what the held-out loss is measured
+            on and what is returned (score_sde evaluates its EMA weights; 0: the last
+            iterate).
 
     Raises:
         DTypeError, ShapeError, NonFiniteError, InvalidInputError: on invalid arguments.
@@ -334,6 +340,9 @@ def train_field(
         )
     if resume and checkpoint_path is None:
         raise InvalidInputError("resume=True needs a checkpoint_path")
+    ema_rate = v.check_float(
+        "ema_rate", ema_rate, low=0.0, high=1.0, low_open=False, high_open=True
+    )
     if score_target not in SCORE_TARGETS:
         raise InvalidInputError(
             f"score_target must be one of {', '.join(SCORE_TARGETS)}, got {score_target!r}"
@@ -368,6 +377,8 @@ def train_field(
     if score_target != "sample":
         # Only when set, so that checkpoints written before the option still resume.
         config["score_target"] = score_target
+    if ema_rate > 0.0:
+        config["ema_rate"] = ema_rate
 
     prev_threads = torch.get_num_threads()
     if num_threads is not None:
@@ -412,6 +423,9 @@ def _train(
             config["network"], config["layout"], config["kind"], hidden_dim=config["hidden_dim"]
         )
     optimiser = torch.optim.Adam(model.parameters(), lr=config["lr"], betas=tuple(config["betas"]))
+    ema_rate = float(config.get("ema_rate", 0.0))
+    # The averaged weights start at the initial ones (score_sde's ExponentialMovingAverage).
+    averaged = copy.deepcopy(model) if ema_rate > 0.0 else None
 
     data = torch.from_numpy(arr)
     order = torch.randperm(data.shape[0], generator=_generator(seeds["split"]))
@@ -442,6 +456,8 @@ def _train(
             )
         model.load_state_dict(ckpt["model"])
         optimiser.load_state_dict(ckpt["optimizer"])
+        if averaged is not None:
+            averaged.load_state_dict(ckpt["ema"])
         batches.generator.set_state(ckpt["rng"]["data"])
         noise_gen.set_state(ckpt["rng"]["noise"])
         batches.perm = ckpt["perm"]
@@ -468,6 +484,7 @@ def _train(
                 "train_losses": train_losses,
                 "held_out_losses": [list(p) for p in held_losses],
                 "wall_time_s": past_wall + time.perf_counter() - started,
+                **({} if averaged is None else {"ema": averaged.state_dict()}),
             },
         )
 
@@ -496,13 +513,19 @@ def _train(
             optimiser.zero_grad(set_to_none=True)
             loss.backward()
             optimiser.step()
+            if averaged is not None:
+                with torch.no_grad():
+                    torch._foreach_lerp_(
+                        list(averaged.parameters()), list(model.parameters()), 1.0 - ema_rate
+                    )
             value = loss.item()
             if not math.isfinite(value):
                 raise DualGFError(f"DSM loss became non-finite ({value}) at step {step + 1}")
             train_losses.append(value)
             step += 1
             if n_held and (step % eval_every == 0 or step == steps):
-                held = _held_out_loss(model, held_states, held_t, held_z, columns)
+                scored = model if averaged is None else averaged
+                held = _held_out_loss(scored, held_states, held_t, held_z, columns)
                 held_losses.append((step, held))
                 postfix["held_out"] = f"{held_losses[-1][1]:.4f}"
             if checkpoint_path is not None and (step % checkpoint_every == 0 or step == steps):
@@ -516,8 +539,10 @@ def _train(
         model.eval()
 
     wall = time.perf_counter() - started
+    if averaged is not None:
+        averaged.eval()
     return TrainResult(
-        model=model,
+        model=model if averaged is None else averaged,
         train_losses=train_losses,
         held_out_losses=held_losses,
         steps_done=step,
