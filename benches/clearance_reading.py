@@ -8,7 +8,8 @@ training examples' seed 1), and those within 6 mm of something are kept; each is
 what is nearest: a wall, a box face, or a box corner (the nearest point of the box is a
 vertex). Prints, per label, the median and 90th percentile of ``d̂ − d`` in units of ``s``.
 
-Run: ``python benches/clearance_reading.py [--layouts 50] [--per-layout 2000]``.
+Run: ``python benches/clearance_reading.py [--layouts 50] [--per-layout 2000] [--support F]``
+(``--support``: a support field file to read instead of the shipped one).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numpy as np
 from dualgf import _core
 from dualgf.exact import clearance, exact_fields
 from dualgf.examples import sample_support_examples
+from dualgf.fields import load_field
 from dualgf.planning import load_shipped_fields
 from dualgf.tasks import get_task
 
@@ -55,6 +57,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--layouts", type=int, default=50)
     parser.add_argument("--per-layout", type=int, default=2000)
+    parser.add_argument("--support", default=None, help="support field file (default: shipped)")
     args = parser.parse_args()
     info = get_task(TASK)
     examples = sample_support_examples(TASK, args.layouts, per_layout=args.per_layout, seed=777)
@@ -72,7 +75,7 @@ def main() -> None:
         ]
     )
     _, exact = exact_fields()
-    _, learned = load_shipped_fields(TASK)
+    learned = load_field(args.support) if args.support else load_shipped_fields(TASK)[1]
     s = exact.noise_std
     true = true_m / info.position_scale / s
     readings = {
