@@ -1,5 +1,6 @@
 """Where DualGF+'s clearance reading goes wrong: the estimate ``d̂ = s · r⁻¹(s ‖g_sup‖)``
-(``crates/dualgf-core/src/dualgf_plus.rs``, the one-face model) against the true clearance,
+(``crates/dualgf-core/src/dualgf_plus.rs``, the one-face model, read by the planner's own
+code through ``dualgf._core.support_clearance``) against the true clearance,
 for the exact support field (App. D.8) and the shipped one, on free states close to a box's
 face, a box's corner or the arena wall.
 
@@ -45,14 +46,6 @@ def nearest_feature(agent: np.ndarray, boxes: np.ndarray, radius: float, wall_ga
     return "wall" if wall_gap < best - radius else kind
 
 
-def clearance_estimate(g_sup: np.ndarray, noise_std: float) -> np.ndarray:
-    """``d̂ / s`` of each support score (the inverse Mills ratio by table lookup)."""
-    u = np.linspace(-8.0, 4.0, 4000)
-    cdf = 0.5 * np.array([math.erfc(-v / math.sqrt(2.0)) for v in u])
-    ratio = np.exp(-0.5 * u * u) / math.sqrt(2.0 * math.pi) / cdf
-    return np.interp(-np.linalg.norm(g_sup, axis=1) * noise_std, -ratio, u)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--layouts", type=int, default=50)
@@ -79,8 +72,8 @@ def main() -> None:
     s = exact.noise_std
     true = true_m / info.position_scale / s
     readings = {
-        "exact": clearance_estimate(exact(states), s) - true,
-        "learned": clearance_estimate(learned(states), s) - true,
+        "exact": _core.support_clearance(exact(states), s) / s - true,
+        "learned": _core.support_clearance(learned(states), s) / s - true,
     }
     print(f"{len(states)} free states within {NEAR_M * 1e3:.0f} mm, d̂ − d in units of s = σ(t):")
     print(

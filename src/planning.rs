@@ -32,6 +32,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(summarize_episodes, m)?)?;
     m.add_function(wrap_pyfunction!(ball_likelihoods, m)?)?;
     m.add_function(wrap_pyfunction!(ball_coverage, m)?)?;
+    m.add_function(wrap_pyfunction!(support_clearance, m)?)?;
     Ok(())
 }
 
@@ -598,4 +599,33 @@ fn ball_coverage<'py>(
         ));
     }
     Ok(py.detach(|| dualgf_core::metrics::task_coverage(task_id, finals, refs, d)))
+}
+
+/// DualGF+'s clearance reading `d̂ = s · r⁻¹(s ‖g‖)` of each support score row of `g_sup`
+/// `(B, d_a)` at noise standard deviation `noise_std` (normalised units, the same as the
+/// scores'), as the planner reads it (`dualgf_core::dualgf_plus::boundary_estimate`).
+#[pyfunction]
+fn support_clearance<'py>(
+    py: Python<'py>,
+    g_sup: &Bound<'py, PyAny>,
+    noise_std: f32,
+) -> CoreResult<Bound<'py, numpy::PyArrayDyn<f32>>> {
+    if !(noise_std.is_finite() && noise_std > 0.0) {
+        return Err(invalid_input(format!(
+            "noise_std must be a positive finite number, got {noise_std}"
+        )));
+    }
+    let view = f32_array("g_sup", g_sup, &[None, None])?;
+    let da = view.shape()[1];
+    if da == 0 {
+        return Err(invalid_input("g_sup must have at least one column"));
+    }
+    let rows = view.as_slice()?;
+    let values: Vec<f32> = py.detach(|| {
+        let mut normal = vec![0.0; da];
+        rows.chunks_exact(da)
+            .map(|g| dualgf_core::dualgf_plus::boundary_estimate(g, noise_std, &mut normal))
+            .collect()
+    });
+    Ok(to_numpy(py, &[values.len()], values)?)
 }

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
 
 import dualgf
-from dualgf import analytic, errors
+from dualgf import _core, analytic, errors
 from dualgf.planners import PLUS_ABLATIONS, DualGFParams, DualGFPlusParams
 from dualgf.planning import plan
 from dualgf.scenes import Box, Scene
@@ -156,3 +157,20 @@ def test_circling_settings_are_checked() -> None:
             planner="dualgf-plus-no-circling",
             params=DualGFPlusParams(circling_window=12, lookahead=5),
         )
+
+
+def test_the_clearance_reading_inverts_the_half_plane_score() -> None:
+    # The exact smoothed score of a half-plane at distance d is φ(d/s) / (s Φ(d/s)).
+    s = 0.1
+    d = np.array([-0.05, 0.0, 0.03, 0.1, 0.3], dtype=np.float64)
+    u = d / s
+    cdf = 0.5 * np.array([math.erfc(-x / math.sqrt(2.0)) for x in u])
+    magnitude = np.exp(-0.5 * u * u) / math.sqrt(2.0 * math.pi) / cdf / s
+    g_sup = np.stack([np.zeros_like(magnitude), magnitude], 1).astype(np.float32)
+    np.testing.assert_allclose(_core.support_clearance(g_sup, s), d, atol=1e-4)
+    # A zero score reads as out of reach (4 s); bad input is refused.
+    assert _core.support_clearance(np.zeros((1, 2), np.float32), s)[0] == pytest.approx(0.4)
+    with pytest.raises(errors.InvalidInputError, match="noise_std"):
+        _core.support_clearance(g_sup, 0.0)
+    with pytest.raises(errors.DTypeError, match="g_sup"):
+        _core.support_clearance(g_sup.astype(np.float64), s)

@@ -53,7 +53,8 @@
 //! fixed heading for K steps, with the barrier still applying (so a heading slides along a
 //! boundary instead of circling it), for 8 headings in the plane of the target direction
 //! and the boundary normal (in any state dimension), and the one that gains most `L` is
-//! held; then the nominal step takes over, with no new stall for W steps.
+//! held (its reviews every W steps, as a follower's, may still leave or turn it); then the
+//! nominal step takes over, with no new stall for W steps.
 //!
 //! Everything reads the fields alone: no geometry, no collision model, any state
 //! dimension. Each step evaluates each field once, as DualGF does; with the lookahead on, a
@@ -481,9 +482,7 @@ impl Follow {
             Course::Follow(&self.direction)
         }
     }
-}
 
-impl Follow {
     /// Records the agent part `x` and says whether the follower is circling: over its last
     /// `W_o` steps it moved less than `ρ_o` of their path length.
     fn circling(&mut self, x: &[f32], escape: Escape) -> bool {
