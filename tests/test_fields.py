@@ -25,6 +25,7 @@ from dualgf.fields import (
     SIGMA,
     NavigationScoreNet,
     ScoreField,
+    build_network,
     diffusion,
     dsm_loss_with_noise,
     export_field,
@@ -36,6 +37,7 @@ from dualgf.fields import (
     train_field_from_examples,
 )
 from dualgf.fields._torchscript import quiet_torchscript
+from dualgf.fields.networks import box_offset, navigation_box_half_side
 
 NAV_LAYOUT = "agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
 # A smaller layout for the training tests: same network structure, less compute.
@@ -178,6 +180,45 @@ def test_network_shapes_invariances_and_torchscript():
         assert same == (kind == "support")
     with pytest.raises(InvalidInputError, match="segment"):
         NavigationScoreNet.from_layout("agent:2,wall:4", "target")
+
+
+def test_box_offsets_are_the_offset_from_the_squares_nearest_point():
+    # A square of half side 0.2 turned by 30°; points given in its frame.
+    yaw = math.radians(30.0)
+    sin, cos = torch.tensor([[math.sin(yaw)]]), torch.tensor([[math.cos(yaw)]])
+    half = torch.tensor([[0.2]])
+    cases = {  # box-frame point -> box-frame offset from the nearest point
+        (0.5, 0.1): (0.3, 0.0),  # beside a face
+        (-0.5, -0.6): (-0.3, -0.4),  # off a corner
+        (0.1, -0.05): (0.0, 0.0),  # inside
+    }
+    for (bx, by), (ex, ey) in cases.items():
+        got = box_offset(torch.tensor([[bx]]), torch.tensor([[by]]), half, sin, cos, 1e-12)[0]
+        world = (cos * ex - sin * ey, sin * ex + cos * ey)
+        torch.testing.assert_close(got[:2], torch.tensor([float(world[0]), float(world[1])]))
+        torch.testing.assert_close(got[2], torch.tensor(math.hypot(ex, ey)), atol=1e-6, rtol=0)
+
+
+def test_the_box_network_reads_the_sides_and_refuses_layouts_without_them():
+    torch.manual_seed(0)
+    net = build_network("navigation-box-mlp", NAV_LAYOUT, "support", hidden_dim=16).eval()
+    base, slope = navigation_box_half_side()
+    assert (net.half_side_base, net.half_side_slope) == (base, slope)
+    # The side encoding maps [0.02, 0.06] m onto [-1, 1] (config.rs), in units of 0.11 m.
+    assert base - slope == pytest.approx(0.01 / 0.11) and base + slope == pytest.approx(0.03 / 0.11)
+    states = torch.from_numpy(_random_states(8, 24))
+    t = torch.full((8,), 0.01)
+    with quiet_torchscript():
+        scripted = torch.jit.script(net)
+    torch.testing.assert_close(scripted(states, t), net(states, t))
+    plain = NavigationScoreNet.from_layout(NAV_LAYOUT, "support", hidden_dim=16)
+    assert not plain.box_offsets
+    widths = [m.obstacle_encoder[0].in_features for m in (net, plain)]
+    assert widths[0] == widths[1] + 3  # the offset (2) and its length
+    with pytest.raises(InvalidInputError, match="box_half_side needs"):
+        NavigationScoreNet.from_layout("agent:2,obstacle0:4", "support", box_half_side=(0.1, 0.1))
+    with pytest.raises(InvalidInputError, match="finite"):
+        NavigationScoreNet.from_layout(NAV_LAYOUT, "support", box_half_side=(math.nan, 0.1))
 
 
 def test_fields_work_after_autograd_calls_of_the_same_scripted_type(tmp_path):

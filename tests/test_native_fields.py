@@ -17,6 +17,7 @@ from dualgf.errors import (
     ShapeError,
     UnsupportedError,
 )
+from dualgf.fields import build_network, export_field, load_field
 from dualgf.fields.native import (
     NATIVE_TOLERANCE,
     max_relative_difference,
@@ -24,6 +25,7 @@ from dualgf.fields.native import (
     network_description,
     probe_states,
 )
+from dualgf.fields.networks import navigation_box_half_side
 from dualgf.planning import load_shipped_fields
 
 
@@ -72,6 +74,36 @@ def test_unknown_networks_fall_back_to_torchscript() -> None:
     assert result.info["field_backend"] in ("torchscript", "callbacks")
     with pytest.raises(UnsupportedError, match="no native evaluator"):
         dualgf.plan("clustering", num_episodes=1, horizon=2, field_backend="native")
+
+
+def test_the_box_network_runs_natively_and_agrees_with_torchscript(tmp_path) -> None:
+    layout = "*agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
+    fields = []
+    for kind in ("target", "support"):
+        torch.manual_seed(1)
+        net = build_network("navigation-box-mlp", layout, kind, hidden_dim=32).eval()
+        path = export_field(
+            net,
+            tmp_path / f"{kind}.pt",
+            task="navigation",
+            kind=kind,
+            layout=layout,
+            agent_dim=2,
+            dim=24,
+        )
+        fields.append(load_field(path))
+    description = network_description(fields[1])
+    assert description is not None
+    assert description["spec"]["box_half_side"] == pytest.approx(navigation_box_half_side())
+    native = native_fields(*fields)
+    assert isinstance(native, _core.NativeFields)
+    states = probe_states(24, 4000, seed=9)
+    assert max_relative_difference(native, *fields, states=states) <= NATIVE_TOLERANCE
+    # Without the box features the same parameters do not fit the network.
+    plain = copy.deepcopy(description)
+    plain["spec"]["box_half_side"] = None
+    with pytest.raises(FieldFileError, match=r"obstacle_encoder\.0\.weight"):
+        _core.NativeFields(network_description(fields[0]), plain)
 
 
 def test_a_changed_network_of_the_same_name_is_not_taken_for_the_shipped_one(shipped) -> None:

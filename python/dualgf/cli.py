@@ -73,6 +73,7 @@ def _train(args: argparse.Namespace) -> None:
         t_max=args.t_max,
         score_target=args.score_target,
         ema_rate=args.ema_rate,
+        network=args.network,
         checkpoint_path=args.checkpoint,
         resume=args.resume,
         num_threads=args.threads,
@@ -315,6 +316,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=0.0,
         help="keep an exponential moving average of the weights at this rate and export it "
         "(score_sde's evaluation weights; 0: off, the last iterate)",
+    )
+    train.add_argument(
+        "--network",
+        default=None,
+        help="score network by name (dualgf.fields.NETWORKS; default: the family's)",
     )
     train.add_argument("--checkpoint", default=None, help="checkpoint file (enables resume)")
     train.add_argument("--resume", action="store_true", help="continue from --checkpoint")

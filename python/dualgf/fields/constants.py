@@ -20,6 +20,9 @@ FIELD_T: float = 0.01
 #: Added to σ(t) before dividing the network output by it.  Reference code
 #: (``h / (σ(t) + 1e-7)``).
 STD_EPS: float = 1e-7
+#: Added under the square root of a box distance feature (``navigation-box-mlp``), so that
+#: it stays differentiable inside a box, where the nearest-point offset is zero. Ours.
+BOX_DISTANCE_EPS: float = 1e-12
 
 # --- Network ----------------------------------------------------------------
 #: Gaussian Fourier features of t: output width (sin and cos halves).  Reference code

@@ -63,6 +63,12 @@ def network_description(field: ScoreField) -> dict[str, Any] | None:
         spec = {key: getattr(module, key) for key in _SPEC_KEYS}
     except AttributeError:
         return None
+    # Field files written before the box features have no such constant.
+    spec["box_half_side"] = (
+        (float(module.half_side_base), float(module.half_side_slope))
+        if getattr(module, "box_offsets", False)
+        else None
+    )
     spec["t"] = float(field.t)
     parameters = {
         name: np.ascontiguousarray(value.detach().cpu().numpy(), dtype=np.float32)

@@ -20,7 +20,13 @@ is what the support field must express.  We therefore
   obstacle's signal undiluted;
 * make the fusion a small MLP instead of a single linear layer;
 * feed the goal encoder ``[g, g − s_a]`` (when the goal has the agent's width), the
-  natural coordinates of ``N(g, 0.1² I)``'s score.
+  natural coordinates of ``N(g, 0.1² I)``'s score;
+* optionally (``box_half_side``; the ``navigation-box-mlp`` network) give the obstacle
+  encoder each square box's *nearest-point offset*, the vector from the closest point of
+  the square to the agent in the world frame, and its length: the natural coordinates of
+  a box as ``g − s_a`` is the goal's. Without it the network must build the square's
+  corners out of smooth functions of the centre offset, and it reads the free space's
+  boundary too far off them (``benches/clearance_reading.py``; README, "Fields that ship").
 
 As in the reference code the time feature is Gaussian Fourier features of t with
 fixed frequencies W ~ N(0, 30²), and the output is divided by σ(t).  We use SiLU
@@ -37,11 +43,24 @@ from torch import Tensor, nn
 from dualgf.errors import InvalidInputError
 from dualgf.layout import StateLayout
 
-from .constants import FOURIER_DIM, FOURIER_SCALE, HIDDEN_DIM, KINDS, SIGMA, STD_EPS
+from .constants import (
+    BOX_DISTANCE_EPS,
+    FOURIER_DIM,
+    FOURIER_SCALE,
+    HIDDEN_DIM,
+    KINDS,
+    SIGMA,
+    STD_EPS,
+)
 from .registry import register_network
 from .sde import marginal_std_tensor
 
-__all__ = ["GaussianFourierProjection", "NavigationScoreNet"]
+__all__ = [
+    "GaussianFourierProjection",
+    "NavigationScoreNet",
+    "box_offset",
+    "navigation_box_half_side",
+]
 
 _OBSTACLE = re.compile(r"^obstacle([0-9]+)$")
 
@@ -60,6 +79,21 @@ class GaussianFourierProjection(nn.Module):
         """``t`` [B] -> features [B, embed_dim]."""
         proj = t[:, None] * self.W[None, :] * (2.0 * math.pi)
         return torch.cat([torch.sin(proj), torch.cos(proj)], dim=-1)
+
+
+def box_offset(
+    bx: Tensor, by: Tensor, half: Tensor, sin: Tensor, cos: Tensor, eps: float
+) -> Tensor:
+    """``[e_x, e_y, |e|]`` [..., 3]: the offset of a point from the nearest point of a square of
+    half side ``half`` (zero inside), in the world frame, and its length.
+
+    ``bx, by`` [..., 1] are the point in the square's frame, whose yaw has ``sin, cos``
+    [..., 1]; ``eps`` keeps the square root differentiable inside the square."""
+    ex = torch.sign(bx) * (bx.abs() - half).clamp(min=0.0)
+    ey = torch.sign(by) * (by.abs() - half).clamp(min=0.0)
+    return torch.cat(
+        [cos * ex - sin * ey, sin * ex + cos * ey, torch.sqrt(ex * ex + ey * ey + eps)], dim=-1
+    )
 
 
 def _mlp(in_dim: int, hidden: int, out_dim: int) -> nn.Sequential:
@@ -85,6 +119,10 @@ class NavigationScoreNet(nn.Module):
         fourier_dim: width of the Gaussian Fourier time features.
         fourier_scale: std of their fixed frequencies.
         sigma: σ of the VE-SDE, for the output scaling 1 / σ(t).
+        box_half_side: ``(base, slope)``: read each obstacle as a square whose half side is
+            ``base + slope · o[4]`` (position units; ``o[4]`` the block's fifth value) and
+            add its nearest-point offset and distance to the obstacle features. Needs the
+            obstacle frame and ``w >= 5``. ``None`` (default): no box features.
     """
 
     agent_dim: Final[int]
@@ -95,6 +133,10 @@ class NavigationScoreNet(nn.Module):
     obstacle_dim: Final[int]
     goal_relative: Final[bool]
     obstacle_frame: Final[bool]
+    box_offsets: Final[bool]
+    half_side_base: Final[float]
+    half_side_slope: Final[float]
+    box_distance_eps: Final[float]
     sigma: Final[float]
     std_eps: Final[float]
 
@@ -110,6 +152,7 @@ class NavigationScoreNet(nn.Module):
         fourier_dim: int = FOURIER_DIM,
         fourier_scale: float = FOURIER_SCALE,
         sigma: float = SIGMA,
+        box_half_side: tuple[float, float] | None = None,
     ) -> None:
         super().__init__()
         if kind not in KINDS:
@@ -136,8 +179,21 @@ class NavigationScoreNet(nn.Module):
         self.obstacle_dim = obstacle_dim if num_obstacles > 0 else 0
         self.sigma = float(sigma)
         self.std_eps = STD_EPS
+        self.box_distance_eps = BOX_DISTANCE_EPS
         self.goal_relative = goal_dim == agent_dim
         self.obstacle_frame = num_obstacles > 0 and agent_dim == 2 and obstacle_dim >= 4
+        self.box_offsets = box_half_side is not None
+        self.half_side_base, self.half_side_slope = 0.0, 0.0
+        if box_half_side is not None:
+            if not self.obstacle_frame or obstacle_dim < 5:
+                raise InvalidInputError(
+                    "box_half_side needs obstacle blocks [x, y, sin yaw, cos yaw, side, ...] "
+                    f"and a 2-D agent, got agent_dim={agent_dim}, obstacle_dim={obstacle_dim}"
+                )
+            base, slope = (float(v) for v in box_half_side)
+            if not (math.isfinite(base) and math.isfinite(slope)):
+                raise InvalidInputError(f"box_half_side must be finite, got {box_half_side!r}")
+            self.half_side_base, self.half_side_slope = base, slope
         self.dim = self.obstacle_start + num_obstacles * self.obstacle_dim
         self.hidden_dim = hidden_dim
 
@@ -158,8 +214,16 @@ class NavigationScoreNet(nn.Module):
 
         self.obstacle_encoder = None
         if num_obstacles > 0:
-            # obstacle state, agent − obstacle position, its norm, [obstacle frame], f_t
-            obs_in = obstacle_dim + agent_dim + 1 + (2 if self.obstacle_frame else 0) + fourier_dim
+            # obstacle state, agent − obstacle position, its norm, [obstacle frame],
+            # [nearest-point offset, its length], f_t
+            obs_in = (
+                obstacle_dim
+                + agent_dim
+                + 1
+                + (2 if self.obstacle_frame else 0)
+                + (3 if self.box_offsets else 0)
+                + fourier_dim
+            )
             self.obstacle_encoder = nn.Sequential(
                 nn.Linear(obs_in, hidden_dim),
                 nn.SiLU(),
@@ -241,7 +305,12 @@ class NavigationScoreNet(nn.Module):
                 cos = obs[:, :, 3:4]
                 rx = rel[:, :, 0:1]
                 ry = rel[:, :, 1:2]
-                parts.append(torch.cat([cos * rx + sin * ry, cos * ry - sin * rx], dim=-1))
+                bx = cos * rx + sin * ry
+                by = cos * ry - sin * rx
+                parts.append(torch.cat([bx, by], dim=-1))
+                if self.box_offsets:
+                    half = self.half_side_base + self.half_side_slope * obs[:, :, 4:5]
+                    parts.append(box_offset(bx, by, half, sin, cos, self.box_distance_eps))
             parts.append(f_t[:, None, :].expand(batch, self.num_obstacles, f_t.shape[1]))
             h = obstacle_encoder(torch.cat(parts, dim=-1))
             feats.append(h.sum(dim=1))
@@ -253,4 +322,21 @@ class NavigationScoreNet(nn.Module):
 
 @register_network("navigation-mlp")
 def _navigation_mlp(layout: str | StateLayout, kind: str, **options: object) -> nn.Module:
+    return NavigationScoreNet.from_layout(layout, kind, **options)
+
+
+def navigation_box_half_side() -> tuple[float, float]:
+    """``(base, slope)`` of the half side of Navigation's boxes in normalised position units,
+    from the side encoding ``[side_min, side_max] -> [-1, 1]`` (App. A.1; ``config.rs``)."""
+    from dualgf.tasks import get_task  # the core's config; not needed to load a network
+
+    config = get_task("navigation-dynamic").config
+    low, high = float(config["obstacle_side_min"]), float(config["obstacle_side_max"])
+    scale = float(config["position_scale"])
+    return (low + high) / 4.0 / scale, (high - low) / 4.0 / scale
+
+
+@register_network("navigation-box-mlp")
+def _navigation_box_mlp(layout: str | StateLayout, kind: str, **options: object) -> nn.Module:
+    options.setdefault("box_half_side", navigation_box_half_side())
     return NavigationScoreNet.from_layout(layout, kind, **options)

@@ -109,6 +109,7 @@ mod tests {
             obstacle_dim: 0,
             goal_relative: false,
             obstacle_frame: false,
+            box_half_side: None,
             t: 0.01,
             sigma: 25.0,
             std_eps: 1e-7,

@@ -6,7 +6,8 @@
 //! f_t   = SiLU(Linear(sin, cos(2π t W)))                 constant at the planner's t
 //! f_a   = MLP_a(s_a)
 //! f_g   = MLP_g([g, g − s_a])                             target network only
-//! h_i   = MLP_o([o_i, s_a − p_i, |s_a − p_i|, R_iᵀ(s_a − p_i), f_t])   per obstacle
+//! h_i   = MLP_o([o_i, s_a − p_i, |s_a − p_i|, R_iᵀ(s_a − p_i), [e_i, |e_i|], f_t])
+//!                                                         per obstacle; e_i: box offset
 //! Φ     = MLP_f([f_a, f_t, f_g, Σ_i h_i, max_i h_i]) / (σ(t) + ε)
 //! ```
 //!
@@ -19,6 +20,10 @@ use super::{NetworkError, Parameters};
 /// Rows evaluated together: large enough to reuse each weight load across rows, small
 /// enough for the scratch to stay in L1/L2.
 const ROWS_PER_CHUNK: usize = 16;
+
+/// Under the square root of the box distance feature (`BOX_DISTANCE_EPS` of
+/// python/dualgf/fields/constants.py).
+const BOX_DISTANCE_EPS: f32 = 1e-12;
 
 /// The architecture's settings (the TorchScript module's constants).
 #[derive(Debug, Clone, PartialEq)]
@@ -36,6 +41,10 @@ pub struct NavigationMlpSpec {
     /// The obstacle encoder also reads the agent in the obstacle's frame (`sin, cos` yaw
     /// after its position).
     pub obstacle_frame: bool,
+    /// `Some([base, slope])`: the obstacle is a square of half side `base + slope · o[4]`,
+    /// and the encoder also reads the agent's offset from the square's nearest point
+    /// (world frame) and its length (the `navigation-box-mlp` network).
+    pub box_half_side: Option<[f32; 2]>,
     /// The noise level t the field is read at.
     pub t: f32,
     /// σ of the VE-SDE.
@@ -51,7 +60,11 @@ impl NavigationMlpSpec {
     }
 
     fn obstacle_features(&self) -> usize {
-        self.obstacle_dim + self.agent_dim + 1 + if self.obstacle_frame { 2 } else { 0 }
+        self.obstacle_dim
+            + self.agent_dim
+            + 1
+            + if self.obstacle_frame { 2 } else { 0 }
+            + if self.box_half_side.is_some() { 3 } else { 0 }
     }
 }
 
@@ -151,6 +164,14 @@ impl NavigationMlp {
         }
         if spec.obstacle_frame && (spec.agent_dim != 2 || spec.obstacle_dim < 4) {
             return invalid("the obstacle frame needs agent_dim 2 and obstacle_dim >= 4".into());
+        }
+        if let Some(half) = spec.box_half_side {
+            if !spec.obstacle_frame || spec.obstacle_dim < 5 {
+                return invalid("box offsets need the obstacle frame and obstacle_dim >= 5".into());
+            }
+            if !half.iter().all(|v| v.is_finite()) {
+                return invalid(format!("box_half_side must be finite, got {half:?}"));
+            }
         }
         if !(spec.t.is_finite() && spec.t > 0.0 && spec.sigma.is_finite() && spec.sigma > 1.0) {
             return invalid(format!(
@@ -312,8 +333,17 @@ impl NavigationMlp {
                     obstacle_in.push(norm);
                     if sp.obstacle_frame {
                         let (sin, cos) = (o[2], o[3]);
-                        obstacle_in.push(cos * rx + sin * ry);
-                        obstacle_in.push(cos * ry - sin * rx);
+                        let (bx, by) = (cos * rx + sin * ry, cos * ry - sin * rx);
+                        obstacle_in.push(bx);
+                        obstacle_in.push(by);
+                        if let Some([base, slope]) = sp.box_half_side {
+                            let half = base + slope * o[4];
+                            let ex = sign(bx) * (bx.abs() - half).max(0.0);
+                            let ey = sign(by) * (by.abs() - half).max(0.0);
+                            obstacle_in.push(cos * ex - sin * ey);
+                            obstacle_in.push(sin * ex + cos * ey);
+                            obstacle_in.push((ex * ex + ey * ey + BOX_DISTANCE_EPS).sqrt());
+                        }
                     }
                 }
             }
@@ -337,6 +367,11 @@ impl NavigationMlp {
         self.fusion.forward(fused, rows, out, a, b);
         out[..rows * da].iter_mut().for_each(|v| *v /= self.divisor);
     }
+}
+
+/// torch.sign: 0 at 0 (`f32::signum` gives 1 there).
+fn sign(x: f32) -> f32 {
+    if x == 0.0 { 0.0 } else { x.signum() }
 }
 
 /// `f_t = SiLU(Linear([sin(2π t W), cos(2π t W)]))`, in the f32 operations of the module.
@@ -379,6 +414,7 @@ mod tests {
             obstacle_dim: 5,
             goal_relative: true,
             obstacle_frame: true,
+            box_half_side: None,
             t: 0.01,
             sigma: 25.0,
             std_eps: 1e-7,
@@ -447,6 +483,35 @@ mod tests {
             );
             assert_eq!(one, [all[2 * row], all[2 * row + 1]], "row {row}");
         }
+    }
+
+    #[test]
+    fn box_offsets_widen_the_obstacle_input_and_are_checked() {
+        let boxed = NavigationMlpSpec {
+            box_half_side: Some([0.18, 0.09]),
+            ..spec()
+        };
+        assert_eq!(boxed.obstacle_features(), spec().obstacle_features() + 3);
+        let net = NavigationMlp::new(boxed.clone(), &params(&boxed, 16, 8)).unwrap();
+        let d = net.dim();
+        let states: Vec<f32> = (0..4 * d)
+            .map(|k| ((k * 29) % 97) as f32 / 48.0 - 1.0)
+            .collect();
+        let mut out = vec![0.0; 8];
+        net.evaluate(&states, 4, &mut out, &mut Scratch::default());
+        assert!(out.iter().all(|v| v.is_finite()));
+        // The plain network's parameters do not fit, and the features need the box frame.
+        assert!(NavigationMlp::new(boxed.clone(), &params(&spec(), 16, 8)).is_err());
+        let frameless = NavigationMlpSpec {
+            obstacle_frame: false,
+            ..boxed.clone()
+        };
+        assert!(NavigationMlp::new(frameless, &params(&boxed, 16, 8)).is_err());
+        let nan = NavigationMlpSpec {
+            box_half_side: Some([f32::NAN, 0.1]),
+            ..boxed
+        };
+        assert!(NavigationMlp::new(nan, &params(&spec(), 16, 8)).is_err());
     }
 
     #[test]
