@@ -19,7 +19,8 @@ last:
     python benches/tune_dualgf_plus.py --safe 1.2 --follow 1.3 --lookahead 50 \
         --circling 0 10 12 15 20 --tasks navigation-dynamic    # likewise the others
 
-Run: ``python benches/tune_dualgf_plus.py [--episodes 200]``.
+Run: ``python benches/tune_dualgf_plus.py [--episodes 200] [--support F]`` (``--target``,
+``--support``: candidate field files in place of the shipped ones).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from __future__ import annotations
 import argparse
 import itertools
 
+from dualgf.fields import load_field
 from dualgf.planners import DualGFPlusParams
 from dualgf.planning import load_shipped_fields, plan
 
@@ -42,8 +44,14 @@ def main() -> None:
     parser.add_argument("--lookahead", type=int, nargs="+", default=[0, 30, 50])
     parser.add_argument("--circling", type=int, nargs="+", default=[0])
     parser.add_argument("--tasks", nargs="+", default=list(TASKS))
+    parser.add_argument("--target", default=None, help="target field file (default: shipped)")
+    parser.add_argument("--support", default=None, help="support field file (default: shipped)")
     args = parser.parse_args()
-    fields = load_shipped_fields()
+    shipped = load_shipped_fields()
+    fields = tuple(
+        shipped[i] if path is None else load_field(path, kind=kind)
+        for i, (path, kind) in enumerate(((args.target, "target"), (args.support, "support")))
+    )
     print(
         "| d_safe | d_f | K | W_o | "
         + " | ".join(f"{t} SR / SR∧reached / TRS" for t in args.tasks)

@@ -36,7 +36,15 @@ def final_distance(result: dualgf.planning.PlanResult) -> np.ndarray:
 
 def test_dualgf_plus_gets_out_of_a_cup_that_stalls_dualgf() -> None:
     scene = cup_scene()
-    stalled = plan(scene, planner="dualgf-settle", fields="exact", task="navigation-static")
+    # The pair the cup was built for (λ_0 = 16, c′ = 2): DualGF stalls in it. With the static
+    # task's present default (c′ = −2) it collides in the cup instead.
+    stalled = plan(
+        scene,
+        planner="dualgf-settle",
+        fields="exact",
+        task="navigation-static",
+        params=DualGFParams(lambda0=16.0, c_prime=2.0, settle=True),
+    )
     plus = plan(scene, planner="dualgf-plus", fields="exact", task="navigation-static")
     no_escape = plan(
         scene, planner="dualgf-plus-no-escape", fields="exact", task="navigation-static"
@@ -125,7 +133,7 @@ def test_a_circling_follower_escapes_by_a_heading_and_reaches_the_goal() -> None
     # A validation episode of the dynamic task where the follower comes round in a closed
     # loop: without the circling escape it ends far from the goal, with it a heading
     # chosen by the lookahead takes the agent out, and it reaches the goal safely.
-    task, seed = "navigation-dynamic", 1_000_033
+    task, seed = "navigation-dynamic", 1_000_029
     plus = plan(task, planner="dualgf-plus", seed=seed)
     ablated = plan(task, planner="dualgf-plus-no-circling", seed=seed)
     assert plus.info["params"].circling_window > 0

@@ -122,9 +122,9 @@ def stack_scenes(scenes: Sequence[Scene]) -> dict[str, np.ndarray]:
 #: the paper gives c′ = 8, λ_0 ≥ 1 only for Clustering, App. D.1). μ_λ = 0.01 is the
 #: paper's (§4.1).
 _DUALGF: dict[str, DualGFParams] = {
-    "navigation-static": DualGFParams(lambda0=16.0, c_prime=2.0),
+    "navigation-static": DualGFParams(lambda0=16.0, c_prime=-2.0),
     "navigation-dynamic": DualGFParams(lambda0=16.0, c_prime=0.0),
-    "tracking": DualGFParams(lambda0=32.0, c_prime=-2.0),
+    "tracking": DualGFParams(lambda0=16.0, c_prime=2.0),
 }
 
 
@@ -133,7 +133,8 @@ _DUALGF: dict[str, DualGFParams] = {
 #: (``circling_window``) was chosen last, at the other settings: on 200 validation episodes
 #: it raised Navigation (dynamic)'s SR ∧ reached from 0.690 to 0.720 (SR 0.925 → 0.920),
 #: changed nothing in the static layout, and in Tracking cost 0.010 SR for 0.005 SR ∧
-#: reached, so it is off there.
+#: reached, so it is off there. The clearances were chosen again for the box-offset support
+#: field (the lookahead and the circling window kept): Tracking's went 1.0 / 1.6 → 1.2 / 1.3.
 _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
     "navigation-static": DualGFPlusParams(
         safe_clearance=1.0, follow_clearance=1.1, lookahead=30, circling_window=12
@@ -141,7 +142,7 @@ _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
     "navigation-dynamic": DualGFPlusParams(
         safe_clearance=1.2, follow_clearance=1.3, lookahead=50, circling_window=12
     ),
-    "tracking": DualGFPlusParams(safe_clearance=1.0, follow_clearance=1.6, lookahead=50),
+    "tracking": DualGFPlusParams(safe_clearance=1.2, follow_clearance=1.3, lookahead=50),
 }
 
 
