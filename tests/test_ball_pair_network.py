@@ -92,7 +92,11 @@ def test_the_ball_family_trains_its_support_field_with_it() -> None:
         "ball-pair",
         "ball-gnn",
     )
-    assert FAMILIES["navigation"].network_for("support") == "navigation-mlp"
+    navigation = FAMILIES["navigation"]
+    assert (navigation.network_for("support"), navigation.network_for("target")) == (
+        "navigation-box-mlp",
+        "navigation-mlp",
+    )
     examples = dualgf.sample_support_examples("clustering", 64, seed=0)
     result = train_field_from_examples(
         examples, task="balls", seed=0, steps=2, batch_size=16, hidden_dim=8, progress=False

@@ -194,6 +194,10 @@ class NavigationFamily(TaskFamily):
 
     name = "navigation"
     network = "navigation-mlp"
+    #: The shipped support field's network: the same with each box's nearest-point offset
+    #: (README, "Fields that ship": it reads the free space's boundary off box corners as
+    #: the exact field does, where the plain network read it too far).
+    support_network = "navigation-box-mlp"
     #: Every planner but Ball Rearrangement's TarGF(ORCA) and Heuristic(SAC).
     planners = tuple(p for p in PLANNERS if p not in ("targf-orca", "heuristic-sac"))
     gym_ids: ClassVar[Mapping[str, str]] = {
