@@ -47,11 +47,12 @@ def main() -> None:
     parser.add_argument("--target", default=None, help="target field file (default: shipped)")
     parser.add_argument("--support", default=None, help="support field file (default: shipped)")
     args = parser.parse_args()
-    shipped = load_shipped_fields()
-    fields = tuple(
-        shipped[i] if path is None else load_field(path, kind=kind)
-        for i, (path, kind) in enumerate(((args.target, "target"), (args.support, "support")))
-    )
+    target, support = load_shipped_fields()
+    if args.target is not None:
+        target = load_field(args.target, kind="target")
+    if args.support is not None:
+        support = load_field(args.support, kind="support")
+    fields = (target, support)
     print(
         "| d_safe | d_f | K | W_o | "
         + " | ".join(f"{t} SR / SR∧reached / TRS" for t in args.tasks)
