@@ -116,6 +116,66 @@ def test_bad_settings_are_refused() -> None:
         plan(task, planner="dualgf-plus", params=params, horizon=2)
 
 
+def test_the_support_read_level_is_the_fields_own_by_default_and_checked() -> None:
+    from dualgf.fields.sde import FIELD_T
+
+    task = "navigation-dynamic"
+    base = plan(task, planner="dualgf-plus", num_episodes=8, seed=1_000_000, horizon=60)
+    same = plan(
+        task,
+        planner="dualgf-plus",
+        params=dataclasses.replace(base.info["params"], support_t=FIELD_T),
+        num_episodes=8,
+        seed=1_000_000,
+        horizon=60,
+    )
+    np.testing.assert_array_equal(base.states, same.states)
+    assert same.info["fields"]["support"]["t"] == FIELD_T
+    sharp = plan(
+        task,
+        planner="dualgf-plus",
+        params=dataclasses.replace(base.info["params"], support_t=0.004),
+        num_episodes=8,
+        seed=1_000_000,
+        horizon=60,
+    )
+    # The support network is read at the new level (the target's is unchanged), and the
+    # native evaluator follows it.
+    assert sharp.info["fields"]["support"]["t"] == 0.004
+    assert sharp.info["fields"]["target"]["t"] == FIELD_T
+    assert sharp.info["field_backend"] == "native"
+    assert not np.array_equal(base.states, sharp.states)
+    for bad in (0.0, 1.5, float("nan"), True, "0.01"):
+        with pytest.raises(errors.InvalidInputError, match="support_t"):
+            DualGFPlusParams(support_t=bad)  # type: ignore[arg-type]
+    with pytest.raises(errors.UnsupportedError, match="support_t"):
+        plan(
+            task,
+            planner="dualgf-plus",
+            fields=(analytic.navigation_goal_score, analytic.zero_score),
+            params=DualGFPlusParams(support_t=0.004),
+            horizon=2,
+        )
+
+
+def test_a_field_at_another_noise_level_evaluates_there() -> None:
+    from dualgf.exact import ExactField
+    from dualgf.planning import load_shipped_fields
+
+    _, support = load_shipped_fields("navigation-dynamic")
+    states = plan("navigation-dynamic", num_episodes=16, seed=5, horizon=1).states[0]
+    sharp = support.at_noise_level(0.004)
+    assert sharp.t == 0.004 and support.t != 0.004
+    np.testing.assert_array_equal(sharp(states), support.evaluate(states, t=0.004))
+    exact = ExactField("support").at_noise_level(0.004)
+    np.testing.assert_array_equal(exact(states), ExactField("support", 0.004)(states))
+    for bad in (0.0, "0.004", True):
+        with pytest.raises(errors.InvalidInputError, match="t must be"):
+            support.at_noise_level(bad)  # type: ignore[arg-type]
+        with pytest.raises(errors.InvalidInputError, match="t must be"):
+            ExactField("support").at_noise_level(bad)  # type: ignore[arg-type]
+
+
 def test_a_nan_support_field_is_a_field_output_error() -> None:
     def nan_support(states: np.ndarray) -> np.ndarray:
         return np.full((len(states), 2), np.nan, dtype=np.float32)

@@ -21,11 +21,12 @@ def states_near_boxes(count: int = 64, seed: int = 5) -> np.ndarray:
     return np.ascontiguousarray(states[order[:count]])
 
 
-def test_halving_the_quadrature_cell_changes_the_scores_by_under_one_percent() -> None:
+@pytest.mark.parametrize("t", [None, 0.002])  # the planner's level, and DualGF+'s lowest read
+def test_halving_the_quadrature_cell_changes_the_scores_by_under_one_percent(t) -> None:
     states = states_near_boxes(32)
     for kind in ("target", "support"):
-        coarse = ExactField(kind)(states)
-        fine = ExactField(kind, cell=0.00025)(states)
+        coarse = ExactField(kind, t)(states)
+        fine = ExactField(kind, t, cell=0.00025)(states)
         rel = np.linalg.norm(coarse - fine, axis=1) / np.linalg.norm(fine, axis=1)
         assert rel.max() < 0.01, (kind, rel.max())
 

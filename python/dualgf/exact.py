@@ -13,6 +13,7 @@ fields' or the planner's.
 
 from __future__ import annotations
 
+import numbers
 from typing import Any
 
 import numpy as np
@@ -40,9 +41,15 @@ class ExactField:
     def __init__(self, kind: str, t: float | None = None, cell: float = DEFAULT_CELL_M) -> None:
         from dualgf.fields.sde import FIELD_T, marginal_std
 
-        t = FIELD_T if t is None else float(t)
-        if not (np.isfinite(t) and 0.0 < t <= 1.0):
-            raise InvalidInputError(f"t must be in (0, 1], got {t!r}")
+        if t is None:
+            t = FIELD_T
+        if (
+            isinstance(t, bool)
+            or not isinstance(t, numbers.Real)
+            or not (np.isfinite(t) and 0.0 < t <= 1.0)
+        ):
+            raise InvalidInputError(f"t must be None or a number in (0, 1], got {t!r}")
+        t = float(t)
         if kind not in ("target", "support"):
             raise InvalidInputError(f"kind must be 'target' or 'support', got {kind!r}")
         self.kind = kind
@@ -59,6 +66,10 @@ class ExactField:
 
     def __call__(self, states: np.ndarray) -> np.ndarray:
         return self._score(as_float32(states, "states", (None, None)))
+
+    def at_noise_level(self, t: float) -> ExactField:
+        """The same density's exact score at noise level ``t``."""
+        return ExactField(self.kind, t, self.metadata["cell_m"])
 
     def __repr__(self) -> str:
         return f"ExactField({self.kind!r}, t={self.t})"

@@ -6,7 +6,9 @@ this implementation where the paper is silent, with the reason.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
+from numbers import Real
 from typing import Any, Literal
 
 from dualgf.errors import DTypeError, InvalidInputError
@@ -191,6 +193,10 @@ class DualGFPlusParams:
             ``W_o`` steps count as circling, as a fraction of their path length.
         settle: the settling step of :class:`DualGFParams` (off in
             ``dualgf-plus-no-settle``).
+        support_t: the noise level at which the support field is read (``None``: the
+            field's own, t = 0.01). Clearances are in units of its ``s``. A lower level
+            resolves narrow passages and corners more sharply where the field is accurate
+            there (the exact fields); needs a loaded or the exact support field.
     """
 
     lambda0: float = 0.0
@@ -214,6 +220,7 @@ class DualGFPlusParams:
     circling_window: int = 0
     circling_ratio: float = 0.3
     settle: bool = True
+    support_t: float | None = None
 
     def __post_init__(self) -> None:
         numbers = (
@@ -239,6 +246,13 @@ class DualGFPlusParams:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= 2**31:
                 raise InvalidInputError(f"{name} must be an int in [{low}, 2**31], got {value!r}")
+        t = self.support_t
+        if t is not None and (
+            isinstance(t, bool)
+            or not isinstance(t, Real)
+            or not (math.isfinite(t) and 0.0 < t <= 1.0)
+        ):
+            raise InvalidInputError(f"support_t must be None or a number in (0, 1], got {t!r}")
 
 
 @dataclass(frozen=True)

@@ -252,11 +252,20 @@ def _prepared_fields(
     *,
     fuse: bool = True,
     backend: str = "auto",
+    support_t: float | None = None,
 ) -> tuple[Any, Any, Any]:
-    """``(target, support, fused)``: the fields resolved, fused into one evaluator (native
-    or TorchScript, see :data:`FIELD_BACKENDS`) when ``fuse`` and they can be (else
-    ``fused`` is ``None``), warmed up, and described in ``details``."""
+    """``(target, support, fused)``: the fields resolved (the support at noise level
+    ``support_t`` if given), fused into one evaluator (native or TorchScript, see
+    :data:`FIELD_BACKENDS`) when ``fuse`` and they can be (else ``fused`` is ``None``),
+    warmed up, and described in ``details``."""
     target, support = _fields(fields, info)
+    if support_t is not None:
+        if not hasattr(support, "at_noise_level"):
+            raise UnsupportedError(
+                "support_t needs a loaded support field (a ScoreField or a field file) or "
+                f"the exact fields, got {type(support).__name__}"
+            )
+        support = support.at_noise_level(support_t)
     fused = _fused(target, support, backend) if fuse else None
     for f in (target, support) if fused is None else (fused,):
         if hasattr(f, "warm_up"):
@@ -287,7 +296,11 @@ def _run_dualgf_plus(
     """DualGF+ in the core; ``details["modes"]`` gets what each step did."""
     from dualgf.fields.sde import FIELD_T, marginal_std
 
-    target, support, fused = _prepared_fields(fields, info, env.num_envs, details, backend=backend)
+    target, support, fused = _prepared_fields(
+        fields, info, env.num_envs, details, backend=backend, support_t=params.support_t
+    )
+    # The barrier reads the clearance in units of the support field's own noise.
+    support_noise = float(marginal_std(getattr(support, "t", FIELD_T)))
     object_dim = 0
     if params.object_barrier:
         width = info.layout.agent_segment_width
@@ -326,7 +339,7 @@ def _run_dualgf_plus(
             steps=steps,
             v_max=info.v_max,
             **_lambda_settings(params),
-            noise_std=float(marginal_std(FIELD_T)),
+            noise_std=support_noise,
             step_length=info.v_max * info.dt / info.position_scale,
             barrier=barrier,
             escape=escape,

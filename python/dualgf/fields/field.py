@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import numbers
 from typing import Any
 
 import numpy as np
@@ -107,6 +108,17 @@ class ScoreField:
     def t(self) -> float:
         """Noise level at which ``__call__`` evaluates the network."""
         return self._t
+
+    def at_noise_level(self, t: float) -> ScoreField:
+        """The same network evaluated at noise level ``t`` in (0, 1] (the metadata records
+        it, so the native evaluator follows)."""
+        if (
+            isinstance(t, bool)
+            or not isinstance(t, numbers.Real)
+            or not (np.isfinite(t) and 0.0 < t <= 1.0)
+        ):
+            raise InvalidInputError(f"t must be a number in (0, 1], got {t!r}")
+        return ScoreField(self._module, {**self._metadata, "t": float(t)})
 
     @property
     def sigma(self) -> float:
