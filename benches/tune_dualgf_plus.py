@@ -5,9 +5,9 @@ A grid of ``safe_clearance`` (the barrier's ``d_safe``) × ``follow_clearance`` 
 follower's ``d_f``), both in units of the fields' noise σ(t), × ``lookahead`` (the imagined
 steps that choose the follower's course), on validation episodes whose seeds (from
 1,000,000 on) are disjoint from the evaluation seeds (from 0), with the shipped fields. For
-each task it names the setting that maximises ``SR + SR∧reached``: an episode should be
-collision-free and end at its goal (Tracking: reach at least one), and SR alone would reward
-an agent that never moves. The other settings stay at the defaults of
+each task it names the setting that maximises ``SR + SR∧reached`` (ties: the higher TRS):
+an episode should be collision-free and end at its goal (Tracking: reach at least one), and
+SR alone would reward an agent that never moves. The other settings stay at the defaults of
 :class:`dualgf.planners.DualGFPlusParams`; the settings chosen are the defaults in
 ``dualgf/families/navigation.py``. The clearances were chosen with no lookahead, the
 lookahead then at those clearances, and the circling window (``circling_window``, 0: off)
@@ -20,7 +20,14 @@ last:
         --circling 0 10 12 15 20 --tasks navigation-dynamic    # likewise the others
 
 Run: ``python benches/tune_dualgf_plus.py [--episodes 200] [--support F]`` (``--target``,
-``--support``: candidate field files in place of the shipped ones).
+``--support``: candidate field files in place of the shipped ones; ``--exact``: the exact
+fields of App. D.8; ``--support-t``: the noise levels at which the support field is read,
+``support_t``, ``0`` for the field's own). The settings of the exact-field reference row
+(``dualgf-plus-exact-tuned``) were chosen with
+
+    python benches/tune_dualgf_plus.py --exact --support-t 0.002 0.003 0.004 0.006 \
+        --safe 1.2 1.6 2.0 --follow 1.4 1.8 2.2 --lookahead 50 --circling 12 \
+        --tasks navigation-dynamic       # static: --lookahead 30; Tracking: --circling 0
 """
 
 from __future__ import annotations
@@ -46,24 +53,27 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", default=list(TASKS))
     parser.add_argument("--target", default=None, help="target field file (default: shipped)")
     parser.add_argument("--support", default=None, help="support field file (default: shipped)")
+    parser.add_argument("--exact", action="store_true", help="the exact fields (App. D.8)")
+    parser.add_argument(
+        "--support-t", type=float, nargs="+", default=[0.0], help="support_t (0: the field's)"
+    )
     args = parser.parse_args()
     target, support = load_shipped_fields()
     if args.target is not None:
         target = load_field(args.target, kind="target")
     if args.support is not None:
         support = load_field(args.support, kind="support")
-    fields = (target, support)
+    fields: object = "exact" if args.exact else (target, support)
     print(
-        "| d_safe | d_f | K | W_o | "
+        "| t_sup | d_safe | d_f | K | W_o | "
         + " | ".join(f"{t} SR / SR∧reached / TRS" for t in args.tasks)
         + " |"
     )
-    print("|---|---|---|---|" + "---|" * len(args.tasks))
-    scores: dict[str, list[tuple[float, float, float, float, int, int]]] = {
-        t: [] for t in args.tasks
-    }
-    grid = itertools.product(args.safe, args.follow, args.lookahead, args.circling)
-    for safe, follow, lookahead, circling in grid:
+    print("|---|---|---|---|---|" + "---|" * len(args.tasks))
+    Row = tuple[float, float, float, float, float, float, int, int]
+    scores: dict[str, list[Row]] = {t: [] for t in args.tasks}
+    grid = itertools.product(args.support_t, args.safe, args.follow, args.lookahead, args.circling)
+    for support_t, safe, follow, lookahead, circling in grid:
         if follow <= safe:
             continue  # the follower must keep outside the barrier's layer
         if circling > 0 and lookahead == 0:
@@ -73,6 +83,7 @@ def main() -> None:
             follow_clearance=follow,
             lookahead=lookahead,
             circling_window=circling,
+            support_t=support_t or None,
         )
         cells = []
         for task in args.tasks:
@@ -85,17 +96,25 @@ def main() -> None:
                 seed=VALIDATION_SEED,
             ).summary()
             cells.append(f"{s['sr']:.3f} / {s['sr_reached']:.3f} / {s['trs']:.1f}")
-            scores[task].append((s["sr"], s["sr_reached"], safe, follow, lookahead, circling))
+            scores[task].append(
+                (s["sr"], s["sr_reached"], s["trs"], support_t, safe, follow, lookahead, circling)
+            )
         print(
-            f"| {safe} | {follow} | {lookahead} | {circling} | " + " | ".join(cells) + " |",
+            f"| {support_t or 'own'} | {safe} | {follow} | {lookahead} | {circling} | "
+            + " | ".join(cells)
+            + " |",
             flush=True,
         )
     print()
     for task, rows in scores.items():
-        sr, sr_reached, safe, follow, lookahead, circling = max(rows, key=lambda r: r[0] + r[1])
+        # Ties (common where every setting solves every episode) go to the higher TRS; the
+        # sum is rounded so that equal episode counts tie exactly.
+        sr, sr_reached, _, support_t, safe, follow, lookahead, circling = max(
+            rows, key=lambda r: (round(r[0] + r[1], 9), r[2])
+        )
         print(
-            f"{task}: d_safe = {safe}, d_f = {follow}, K = {lookahead}, W_o = {circling} "
-            f"(SR {sr:.3f}, SR∧reached {sr_reached:.3f})"
+            f"{task}: support_t = {support_t or 'own'}, d_safe = {safe}, d_f = {follow}, "
+            f"K = {lookahead}, W_o = {circling} (SR {sr:.3f}, SR∧reached {sr_reached:.3f})"
         )
 
 

@@ -128,6 +128,7 @@ def test_navigation_evaluation_has_exact_field_reference_rows(tmp_path) -> None:
         "dualgf-exact",
         "dualgf-settle-exact",
         "dualgf-plus-exact",
+        "dualgf-plus-exact-tuned",
     }
     assert all(r.horizon == 6 for r in report.runs)
     assert "| dualgf-settle-exact |" in report.markdown_path.read_text()

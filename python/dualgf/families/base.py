@@ -115,16 +115,17 @@ class TaskFamily(ABC):
         episodes: int,
         seed: int,
         horizon: int | None = None,
+        params: Any = None,
     ) -> dict[str, float | None]:
-        """The summary of ``planner`` with ``fields`` and its default settings on the
-        evaluation's episodes: what a reference row that plans reports."""
+        """The summary of ``planner`` with ``fields`` and ``params`` (default: its default
+        settings) on the evaluation's episodes: what a reference row that plans reports."""
         from dualgf.planning import plan
 
         result = plan(
             task,
             planner=planner,
             fields=fields,
-            params=self.default_params(planner, task),
+            params=self.default_params(planner, task) if params is None else params,
             num_episodes=episodes,
             seed=seed,
             horizon=horizon,

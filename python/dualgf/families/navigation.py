@@ -145,6 +145,34 @@ _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
     "tracking": DualGFPlusParams(safe_clearance=1.2, follow_clearance=1.3, lookahead=50),
 }
 
+#: DualGF+ settings for the exact fields (the ``dualgf-plus-exact-tuned`` reference row;
+#: ours): the same planner with the support read at a lower noise level ``support_t`` and
+#: its clearances, chosen on 200 validation episodes with exact fields by
+#: ``benches/tune_dualgf_plus.py --exact`` from support_t ∈ {0.002, 0.003, 0.004, 0.006} ×
+#: d_safe ∈ {1.2, 1.6, 2.0} × d_f ∈ {1.4, 1.8, 2.2} (README, "DualGF+"). The static layout
+#: solved every episode at every level up to 0.004, so its tie went to the highest TRS.
+#: Lookahead and circling window are the shipped rows'.
+_DUALGF_PLUS_EXACT: dict[str, DualGFPlusParams] = {
+    "navigation-static": replace(
+        _DUALGF_PLUS["navigation-static"],
+        support_t=0.002,
+        safe_clearance=1.2,
+        follow_clearance=1.4,
+    ),
+    "navigation-dynamic": replace(
+        _DUALGF_PLUS["navigation-dynamic"],
+        support_t=0.004,
+        safe_clearance=1.6,
+        follow_clearance=1.8,
+    ),
+    "tracking": replace(
+        _DUALGF_PLUS["tracking"],
+        support_t=0.004,
+        safe_clearance=2.0,
+        follow_clearance=2.2,
+    ),
+}
+
 
 #: An episode *reaches* its goal when the agent centre ends this close to it, in metres
 #: (ours: a little under the agent's radius of 0.015 m, so the disc covers the goal).
@@ -211,8 +239,14 @@ class NavigationFamily(TaskFamily):
     curve_metrics = (("trs", "TRS"), ("sr", "SR"), ("sr_reached", "SR ∧ reached"))
     #: DualGF, DualGF-settle and DualGF+ with the exact fields of App. D.8
     #: (:mod:`dualgf.exact`), same settings and episodes: what each planner achieves when the
-    #: fields are perfect.
-    references = ("dualgf-exact", "dualgf-settle-exact", "dualgf-plus-exact")
+    #: fields are perfect; and DualGF+ with the exact fields at the settings chosen for them
+    #: (``_DUALGF_PLUS_EXACT``: the support read at a lower noise level).
+    references = (
+        "dualgf-exact",
+        "dualgf-settle-exact",
+        "dualgf-plus-exact",
+        "dualgf-plus-exact-tuned",
+    )
     tables = (
         ("Table 1", ("trs", "sr")),
         ("Table 4", ("tr", "sr")),
@@ -266,14 +300,23 @@ class NavigationFamily(TaskFamily):
     ) -> dict[str, float | None]:
         if name not in self.references:
             return super().reference_metrics(name, task, episodes, seed, horizon)
-        planner = name.removesuffix("-exact")
-        return self.planned_metrics(task, planner, "exact", episodes, seed, horizon)
+        planner, params = self._reference_planner(name, task)
+        return self.planned_metrics(task, planner, "exact", episodes, seed, horizon, params)
 
     def reference_settings(self, name: str, task: str) -> dict[str, Any]:
         from dualgf.exact import DEFAULT_CELL_M
 
+        _, params = self._reference_planner(name, task)
+        return {"params": repr(params), "cell_m": DEFAULT_CELL_M}
+
+    def _reference_planner(self, name: str, task: str) -> tuple[str, Any]:
+        """The planner and settings of reference row ``name``."""
+        if name == "dualgf-plus-exact-tuned":
+            if task not in _DUALGF_PLUS_EXACT:
+                raise InvalidInputError(f"no planner settings for task {task!r}")
+            return "dualgf-plus", _DUALGF_PLUS_EXACT[task]
         planner = name.removesuffix("-exact")
-        return {"params": repr(self.default_params(planner, task)), "cell_m": DEFAULT_CELL_M}
+        return planner, self.default_params(planner, task)
 
     def exact_fields(self, task: str) -> tuple[Any, Any]:
         from dualgf.exact import exact_fields
