@@ -50,6 +50,8 @@ def main() -> None:
     parser.add_argument("--follow", type=float, nargs="+", default=[1.1, 1.3, 1.6])
     parser.add_argument("--lookahead", type=int, nargs="+", default=[0, 30, 50])
     parser.add_argument("--circling", type=int, nargs="+", default=[0])
+    parser.add_argument("--follow-gain", type=float, nargs="+", default=[0.5])
+    parser.add_argument("--barrier-rate", type=float, nargs="+", default=[0.5])
     parser.add_argument("--tasks", nargs="+", default=list(TASKS))
     parser.add_argument("--target", default=None, help="target field file (default: shipped)")
     parser.add_argument("--support", default=None, help="support field file (default: shipped)")
@@ -65,15 +67,23 @@ def main() -> None:
         support = load_field(args.support, kind="support")
     fields: object = "exact" if args.exact else (target, support)
     print(
-        "| t_sup | d_safe | d_f | K | W_o | "
+        "| t_sup | d_safe | d_f | K | W_o | k | α | "
         + " | ".join(f"{t} SR / SR∧reached / TRS" for t in args.tasks)
         + " |"
     )
-    print("|---|---|---|---|---|" + "---|" * len(args.tasks))
-    Row = tuple[float, float, float, float, float, float, int, int]
+    print("|---|---|---|---|---|---|---|" + "---|" * len(args.tasks))
+    Row = tuple[float, float, float, float, float, float, int, int, float, float]
     scores: dict[str, list[Row]] = {t: [] for t in args.tasks}
-    grid = itertools.product(args.support_t, args.safe, args.follow, args.lookahead, args.circling)
-    for support_t, safe, follow, lookahead, circling in grid:
+    grid = itertools.product(
+        args.support_t,
+        args.safe,
+        args.follow,
+        args.lookahead,
+        args.circling,
+        args.follow_gain,
+        args.barrier_rate,
+    )
+    for support_t, safe, follow, lookahead, circling, gain, rate in grid:
         if follow <= safe:
             continue  # the follower must keep outside the barrier's layer
         if circling > 0 and lookahead == 0:
@@ -83,6 +93,8 @@ def main() -> None:
             follow_clearance=follow,
             lookahead=lookahead,
             circling_window=circling,
+            follow_gain=gain,
+            barrier_rate=rate,
             support_t=support_t or None,
         )
         cells = []
@@ -97,24 +109,35 @@ def main() -> None:
             ).summary()
             cells.append(f"{s['sr']:.3f} / {s['sr_reached']:.3f} / {s['trs']:.1f}")
             scores[task].append(
-                (s["sr"], s["sr_reached"], s["trs"], support_t, safe, follow, lookahead, circling)
+                (
+                    s["sr"],
+                    s["sr_reached"],
+                    s["trs"],
+                    support_t,
+                    safe,
+                    follow,
+                    lookahead,
+                    circling,
+                    gain,
+                    rate,
+                )
             )
         print(
-            f"| {support_t or 'own'} | {safe} | {follow} | {lookahead} | {circling} | "
-            + " | ".join(cells)
-            + " |",
+            f"| {support_t or 'own'} | {safe} | {follow} | {lookahead} | {circling} | {gain} "
+            f"| {rate} | " + " | ".join(cells) + " |",
             flush=True,
         )
     print()
     for task, rows in scores.items():
         # Ties (common where every setting solves every episode) go to the higher TRS; the
         # sum is rounded so that equal episode counts tie exactly.
-        sr, sr_reached, _, support_t, safe, follow, lookahead, circling = max(
+        sr, sr_reached, _, support_t, safe, follow, lookahead, circling, gain, rate = max(
             rows, key=lambda r: (round(r[0] + r[1], 9), r[2])
         )
         print(
             f"{task}: support_t = {support_t or 'own'}, d_safe = {safe}, d_f = {follow}, "
-            f"K = {lookahead}, W_o = {circling} (SR {sr:.3f}, SR∧reached {sr_reached:.3f})"
+            f"K = {lookahead}, W_o = {circling}, k = {gain}, α = {rate} "
+            f"(SR {sr:.3f}, SR∧reached {sr_reached:.3f})"
         )
 
 

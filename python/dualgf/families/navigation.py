@@ -135,14 +135,28 @@ _DUALGF: dict[str, DualGFParams] = {
 #: changed nothing in the static layout, and in Tracking cost 0.010 SR for 0.005 SR ∧
 #: reached, so it is off there. The clearances were chosen again for the box-offset support
 #: field (the lookahead and the circling window kept): Tracking's went 1.0 / 1.6 → 1.2 / 1.3.
+#: The follower's gain ``k`` and the barrier rate ``α`` were chosen last, from k ∈ {0.5, 0.8,
+#: 1.0, 1.2} × α ∈ {0.5, 0.7, 1.0} at the other settings (``--follow-gain``,
+#: ``--barrier-rate``): the static layout keeps the defaults (0.5 / 0.5).
 _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
     "navigation-static": DualGFPlusParams(
         safe_clearance=1.0, follow_clearance=1.1, lookahead=30, circling_window=12
     ),
     "navigation-dynamic": DualGFPlusParams(
-        safe_clearance=1.2, follow_clearance=1.3, lookahead=50, circling_window=12
+        safe_clearance=1.2,
+        follow_clearance=1.3,
+        lookahead=50,
+        circling_window=12,
+        follow_gain=0.8,
+        barrier_rate=1.0,
     ),
-    "tracking": DualGFPlusParams(safe_clearance=1.2, follow_clearance=1.3, lookahead=50),
+    "tracking": DualGFPlusParams(
+        safe_clearance=1.2,
+        follow_clearance=1.3,
+        lookahead=50,
+        follow_gain=1.2,
+        barrier_rate=1.0,
+    ),
 }
 
 #: DualGF+ settings for the exact fields (the ``dualgf-plus-exact-tuned`` reference row;
@@ -151,23 +165,30 @@ _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
 #: ``benches/tune_dualgf_plus.py --exact`` from support_t ∈ {0.002, 0.003, 0.004, 0.006} ×
 #: d_safe ∈ {1.2, 1.6, 2.0} × d_f ∈ {1.4, 1.8, 2.2} (README, "DualGF+"). The static layout
 #: solved every episode at every level up to 0.004, so its tie went to the highest TRS.
-#: Lookahead and circling window are the shipped rows'.
+#: Lookahead and circling window are the shipped rows'; the follower's gain and the barrier
+#: rate are the class defaults (0.5 / 0.5) at which these were chosen.
 _DUALGF_PLUS_EXACT: dict[str, DualGFPlusParams] = {
     "navigation-static": replace(
         _DUALGF_PLUS["navigation-static"],
         support_t=0.002,
+        follow_gain=0.5,
+        barrier_rate=0.5,
         safe_clearance=1.2,
         follow_clearance=1.4,
     ),
     "navigation-dynamic": replace(
         _DUALGF_PLUS["navigation-dynamic"],
         support_t=0.004,
+        follow_gain=0.5,
+        barrier_rate=0.5,
         safe_clearance=1.6,
         follow_clearance=1.8,
     ),
     "tracking": replace(
         _DUALGF_PLUS["tracking"],
         support_t=0.004,
+        follow_gain=0.5,
+        barrier_rate=0.5,
         safe_clearance=2.0,
         follow_clearance=2.2,
     ),
