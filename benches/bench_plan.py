@@ -98,6 +98,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=200)
     parser.add_argument("--episodes", type=int, default=20, help="scenes for PRM timing")
+    # 20 episodes were too few: DualGF+'s field rows per step on them moved from 4.65 to 6.00
+    # with a settings change that moved the mean over 500 episodes by 2 %.
+    parser.add_argument(
+        "--mean-episodes", type=int, default=100, help="B = 1 episodes for the mean step"
+    )
     args = parser.parse_args()
     fields = load_shipped_fields()
     target, support = fields
@@ -147,11 +152,12 @@ def main() -> None:
     plus1, plus_step1 = dualgf_step_ms(fields, 1, planner="dualgf-plus", backend="native")
     row("DualGF+ planner step, native, B = 1", plus1, f"{plus1 / npol1:.2f} × DualGF's")
     row("DualGF+ whole step, native, B = 1", plus_step1, f"{plus_step1 / nstep1:.2f} × DualGF's")
-    mean_dualgf, _ = mean_planner_ms(fields, "dualgf")
-    mean_plus, plus_rows = mean_planner_ms(fields, "dualgf-plus")
-    row("DualGF planner step, native, B = 1, mean of 20 episodes", mean_dualgf)
+    n = args.mean_episodes
+    mean_dualgf, _ = mean_planner_ms(fields, "dualgf", episodes=n)
+    mean_plus, plus_rows = mean_planner_ms(fields, "dualgf-plus", episodes=n)
+    row(f"DualGF planner step, native, B = 1, mean of {n} episodes", mean_dualgf)
     row(
-        "DualGF+ planner step, native, B = 1, mean of 20 episodes",
+        f"DualGF+ planner step, native, B = 1, mean of {n} episodes",
         mean_plus,
         f"{mean_plus / mean_dualgf:.2f} × DualGF's; {plus_rows:.2f} field rows per step",
     )
@@ -159,11 +165,11 @@ def main() -> None:
     row("DualGF whole step, native, Navigation (dynamic), B = 1", nav_step1)
     # Navigation (dynamic) is where DualGF+ imagines most (its circling escape is on there).
     dyn = "navigation-dynamic"
-    mean_dualgf_dyn, _ = mean_planner_ms(fields, "dualgf", task=dyn)
-    mean_plus_dyn, plus_rows_dyn = mean_planner_ms(fields, "dualgf-plus", task=dyn)
-    row("DualGF planner step, native, Navigation (dynamic), B = 1, mean of 20", mean_dualgf_dyn)
+    mean_dualgf_dyn, _ = mean_planner_ms(fields, "dualgf", task=dyn, episodes=n)
+    mean_plus_dyn, plus_rows_dyn = mean_planner_ms(fields, "dualgf-plus", task=dyn, episodes=n)
+    row(f"DualGF planner step, native, Navigation (dynamic), B = 1, mean of {n}", mean_dualgf_dyn)
     row(
-        "DualGF+ planner step, native, Navigation (dynamic), B = 1, mean of 20",
+        f"DualGF+ planner step, native, Navigation (dynamic), B = 1, mean of {n}",
         mean_plus_dyn,
         f"{mean_plus_dyn / mean_dualgf_dyn:.2f} × DualGF's; "
         f"{plus_rows_dyn:.2f} field rows per step",
