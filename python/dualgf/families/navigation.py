@@ -167,31 +167,22 @@ _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
 #: solved every episode at every level up to 0.004, so its tie went to the highest TRS.
 #: Lookahead and circling window are the shipped rows'; the follower's gain and the barrier
 #: rate are the class defaults (0.5 / 0.5) at which these were chosen.
+#: ``task: (support_t, d_safe, d_f)`` of the ``dualgf-plus-exact-tuned`` row.
+_EXACT_TUNED: dict[str, tuple[float, float, float]] = {
+    "navigation-static": (0.002, 1.2, 1.4),
+    "navigation-dynamic": (0.004, 1.6, 1.8),
+    "tracking": (0.004, 2.0, 2.2),
+}
 _DUALGF_PLUS_EXACT: dict[str, DualGFPlusParams] = {
-    "navigation-static": replace(
-        _DUALGF_PLUS["navigation-static"],
-        support_t=0.002,
+    task: replace(
+        _DUALGF_PLUS[task],
+        support_t=support_t,
+        safe_clearance=safe,
+        follow_clearance=follow,
         follow_gain=0.5,
         barrier_rate=0.5,
-        safe_clearance=1.2,
-        follow_clearance=1.4,
-    ),
-    "navigation-dynamic": replace(
-        _DUALGF_PLUS["navigation-dynamic"],
-        support_t=0.004,
-        follow_gain=0.5,
-        barrier_rate=0.5,
-        safe_clearance=1.6,
-        follow_clearance=1.8,
-    ),
-    "tracking": replace(
-        _DUALGF_PLUS["tracking"],
-        support_t=0.004,
-        follow_gain=0.5,
-        barrier_rate=0.5,
-        safe_clearance=2.0,
-        follow_clearance=2.2,
-    ),
+    )
+    for task, (support_t, safe, follow) in _EXACT_TUNED.items()
 }
 
 
