@@ -137,17 +137,20 @@ _DUALGF: dict[str, DualGFParams] = {
 #: field (the lookahead and the circling window kept): Tracking's went 1.0 / 1.6 → 1.2 / 1.3.
 #: The follower's gain ``k`` and the barrier rate ``α`` were chosen last, from k ∈ {0.5, 0.8,
 #: 1.0, 1.2} × α ∈ {0.5, 0.7, 1.0} at the other settings (``--follow-gain``,
-#: ``--barrier-rate``): the static layout keeps the defaults (0.5 / 0.5).
+#: ``--barrier-rate``): the static layout keeps the defaults (0.5 / 0.5). In the dynamic task
+#: the clearances were then chosen again with them (d_safe ∈ {1.0, 1.1, 1.2, 1.3} × d_f ∈
+#: {1.2, 1.3, 1.5} × k ∈ {0.8, 1.0} × α ∈ {0.7, 1.0}): 1.2 / 1.3 / 0.8 / 1.0 → 1.0 / 1.2 /
+#: 1.0 / 1.0.
 _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
     "navigation-static": DualGFPlusParams(
         safe_clearance=1.0, follow_clearance=1.1, lookahead=30, circling_window=12
     ),
     "navigation-dynamic": DualGFPlusParams(
-        safe_clearance=1.2,
-        follow_clearance=1.3,
+        safe_clearance=1.0,
+        follow_clearance=1.2,
         lookahead=50,
         circling_window=12,
-        follow_gain=0.8,
+        follow_gain=1.0,
         barrier_rate=1.0,
     ),
     "tracking": DualGFPlusParams(
