@@ -19,6 +19,16 @@ last:
     python benches/tune_dualgf_plus.py --safe 1.2 --follow 1.3 --lookahead 50 \
         --circling 0 10 12 15 20 --tasks navigation-dynamic    # likewise the others
 
+then the follower's gain and the barrier rate at those settings, and in the dynamic task the
+clearances again with them:
+
+    python benches/tune_dualgf_plus.py --safe 1.2 --follow 1.3 --lookahead 50 --circling 12 \
+        --follow-gain 0.5 0.8 1.0 1.2 --barrier-rate 0.5 0.7 1.0 \
+        --tasks navigation-dynamic      # likewise static (1.0 / 1.1, K 30), Tracking (W_o 0)
+    python benches/tune_dualgf_plus.py --safe 1.0 1.1 1.2 1.3 --follow 1.2 1.3 1.5 \
+        --lookahead 50 --circling 12 --follow-gain 0.8 1.0 --barrier-rate 0.7 1.0 \
+        --tasks navigation-dynamic
+
 Run: ``python benches/tune_dualgf_plus.py [--episodes 200] [--support F]`` (``--target``,
 ``--support``: candidate field files in place of the shipped ones; ``--exact``: the exact
 fields of App. D.8; ``--support-t``: the noise levels at which the support field is read,
