@@ -82,7 +82,7 @@ def main() -> None:
         + " |"
     )
     print("|---|---|---|---|---|---|---|" + "---|" * len(args.tasks))
-    Row = tuple[float, float, float, float, float, float, int, int, float, float]
+    Row = tuple[float, float, float, DualGFPlusParams]  # SR, SR∧reached, TRS, settings
     scores: dict[str, list[Row]] = {t: [] for t in args.tasks}
     grid = itertools.product(
         args.support_t,
@@ -118,20 +118,7 @@ def main() -> None:
                 seed=VALIDATION_SEED,
             ).summary()
             cells.append(f"{s['sr']:.3f} / {s['sr_reached']:.3f} / {s['trs']:.1f}")
-            scores[task].append(
-                (
-                    s["sr"],
-                    s["sr_reached"],
-                    s["trs"],
-                    support_t,
-                    safe,
-                    follow,
-                    lookahead,
-                    circling,
-                    gain,
-                    rate,
-                )
-            )
+            scores[task].append((s["sr"], s["sr_reached"], s["trs"], params))
         print(
             f"| {support_t or 'own'} | {safe} | {follow} | {lookahead} | {circling} | {gain} "
             f"| {rate} | " + " | ".join(cells) + " |",
@@ -141,12 +128,11 @@ def main() -> None:
     for task, rows in scores.items():
         # Ties (common where every setting solves every episode) go to the higher TRS; the
         # sum is rounded so that equal episode counts tie exactly.
-        sr, sr_reached, _, support_t, safe, follow, lookahead, circling, gain, rate = max(
-            rows, key=lambda r: (round(r[0] + r[1], 9), r[2])
-        )
+        sr, sr_reached, _, p = max(rows, key=lambda r: (round(r[0] + r[1], 9), r[2]))
         print(
-            f"{task}: support_t = {support_t or 'own'}, d_safe = {safe}, d_f = {follow}, "
-            f"K = {lookahead}, W_o = {circling}, k = {gain}, α = {rate} "
+            f"{task}: support_t = {p.support_t or 'own'}, d_safe = {p.safe_clearance}, "
+            f"d_f = {p.follow_clearance}, K = {p.lookahead}, W_o = {p.circling_window}, "
+            f"k = {p.follow_gain}, α = {p.barrier_rate} "
             f"(SR {sr:.3f}, SR∧reached {sr_reached:.3f})"
         )
 

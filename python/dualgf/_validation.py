@@ -100,6 +100,21 @@ def check_float(
     return x
 
 
+def check_noise_level(name: str, value: object, *, allow_none: bool = False) -> float | None:
+    """A VE-SDE noise level: a finite real number (not bool) in (0, 1], or ``None`` where
+    ``allow_none`` (the caller's default level)."""
+    if value is None and allow_none:
+        return None
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, numbers.Real)
+        or not (math.isfinite(value) and 0.0 < value <= 1.0)
+    ):
+        none = "None or " if allow_none else ""
+        raise InvalidInputError(f"{name} must be {none}a number in (0, 1], got {value!r}")
+    return float(value)
+
+
 def check_kind(kind: object) -> str:
     """``'target'`` or ``'support'``."""
     from dualgf.fields.constants import KINDS

@@ -13,13 +13,12 @@ fields' or the planner's.
 
 from __future__ import annotations
 
-import numbers
 from typing import Any
 
 import numpy as np
 
 from dualgf import _core
-from dualgf._validation import as_float32
+from dualgf._validation import as_float32, check_noise_level
 from dualgf.errors import InvalidInputError
 
 __all__ = ["DEFAULT_CELL_M", "ExactField", "exact_fields"]
@@ -41,15 +40,8 @@ class ExactField:
     def __init__(self, kind: str, t: float | None = None, cell: float = DEFAULT_CELL_M) -> None:
         from dualgf.fields.sde import FIELD_T, marginal_std
 
-        if t is None:
-            t = FIELD_T
-        if (
-            isinstance(t, bool)
-            or not isinstance(t, numbers.Real)
-            or not (np.isfinite(t) and 0.0 < t <= 1.0)
-        ):
-            raise InvalidInputError(f"t must be None or a number in (0, 1], got {t!r}")
-        t = float(t)
+        level = check_noise_level("t", t, allow_none=True)
+        t = FIELD_T if level is None else level
         if kind not in ("target", "support"):
             raise InvalidInputError(f"kind must be 'target' or 'support', got {kind!r}")
         self.kind = kind

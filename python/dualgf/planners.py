@@ -6,11 +6,10 @@ this implementation where the paper is silent, with the reason.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
-from numbers import Real
 from typing import Any, Literal
 
+from dualgf._validation import check_noise_level
 from dualgf.errors import DTypeError, InvalidInputError
 
 __all__ = [
@@ -246,13 +245,7 @@ class DualGFPlusParams:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= 2**31:
                 raise InvalidInputError(f"{name} must be an int in [{low}, 2**31], got {value!r}")
-        t = self.support_t
-        if t is not None and (
-            isinstance(t, bool)
-            or not isinstance(t, Real)
-            or not (math.isfinite(t) and 0.0 < t <= 1.0)
-        ):
-            raise InvalidInputError(f"support_t must be None or a number in (0, 1], got {t!r}")
+        check_noise_level("support_t", self.support_t, allow_none=True)
 
 
 @dataclass(frozen=True)

@@ -170,12 +170,13 @@ _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
 #: solved every episode at every level up to 0.004, so its tie went to the highest TRS.
 #: Lookahead and circling window are the shipped rows'; the follower's gain and the barrier
 #: rate are the class defaults (0.5 / 0.5) at which these were chosen.
-#: ``task: (support_t, d_safe, d_f)`` of the ``dualgf-plus-exact-tuned`` row.
+#: Per task: ``(support_t, d_safe, d_f)``.
 _EXACT_TUNED: dict[str, tuple[float, float, float]] = {
     "navigation-static": (0.002, 1.2, 1.4),
     "navigation-dynamic": (0.004, 1.6, 1.8),
     "tracking": (0.004, 2.0, 2.2),
 }
+#: The ``dualgf-plus-exact-tuned`` row's settings: the shipped row's with those above.
 _DUALGF_PLUS_EXACT: dict[str, DualGFPlusParams] = {
     task: replace(
         _DUALGF_PLUS[task],

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import copy
-import numbers
 from typing import Any
 
 import numpy as np
 import torch
 
+from dualgf._validation import check_noise_level
 from dualgf.errors import DTypeError, InvalidInputError, ShapeError
 
 __all__ = ["ScoreField"]
@@ -112,13 +112,7 @@ class ScoreField:
     def at_noise_level(self, t: float) -> ScoreField:
         """The same network evaluated at noise level ``t`` in (0, 1] (the metadata records
         it, so the native evaluator follows)."""
-        if (
-            isinstance(t, bool)
-            or not isinstance(t, numbers.Real)
-            or not (np.isfinite(t) and 0.0 < t <= 1.0)
-        ):
-            raise InvalidInputError(f"t must be a number in (0, 1], got {t!r}")
-        return ScoreField(self._module, {**self._metadata, "t": float(t)})
+        return ScoreField(self._module, {**self._metadata, "t": check_noise_level("t", t)})
 
     @property
     def sigma(self) -> float:
