@@ -179,7 +179,7 @@ class DualGFPlusParams:
         exit_margin: the follower leaves once the target log-density is this far above
             its value at the stall (and the target points away from the boundary).
         lookahead: ``K``: a new stall rolls the follower out on the fields for ``K`` steps
-            to each side (imagined states, ``2K`` field rows more) and keeps the side that
+            to each side (imagined states, ``2(K − 1)`` field rows more) and keeps the side that
             gains more target log-density; 0 (``dualgf-plus-no-lookahead``): the side the
             target leans to.
         circling_window: ``W_o`` (0: off; needs a lookahead): a follower whose last

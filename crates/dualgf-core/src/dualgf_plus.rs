@@ -58,9 +58,9 @@
 //!
 //! Everything reads the fields alone: no geometry, no collision model, any state
 //! dimension. Each step evaluates each field once, as DualGF does; with the lookahead on, a
-//! decision costs K evaluations of two (a new stall), three (a review) or nine (circling)
-//! rows more
-//! ([`DualGfPlusState::evaluations`] counts them).
+//! decision costs K − 1 evaluations of two (a new stall), three (a review) or nine
+//! (circling) rows more: the first imagined step is the real state, whose fields the step
+//! has read ([`DualGfPlusState::evaluations`] counts them).
 
 use std::collections::VecDeque;
 
@@ -928,9 +928,19 @@ impl DualGfPlusState {
         }
         let mut gained = vec![0.0f32; n];
         let (mut gt, mut gs) = (vec![0.0; n * da], vec![0.0; n * da]);
-        for _ in 0..escape.lookahead {
-            fields.evaluate(&imagined, n, &mut gt, Some(&mut gs))?;
-            self.evaluations += n;
+        for step in 0..escape.lookahead {
+            if step == 0 {
+                // Every option starts from its environment's state, where the real step has
+                // just read both fields (finite: the rollout checked them).
+                for (r, &(i, _)) in rows.iter().enumerate() {
+                    let (rr, ri) = (r * da..(r + 1) * da, i * da..(i + 1) * da);
+                    gt[rr.clone()].copy_from_slice(&g_tar[ri.clone()]);
+                    gs[rr].copy_from_slice(&g_sup[ri]);
+                }
+            } else {
+                fields.evaluate(&imagined, n, &mut gt, Some(&mut gs))?;
+                self.evaluations += n;
+            }
             for (r, &(i, _)) in rows.iter().enumerate() {
                 let (gt_r, gs_r) = (&gt[r * da..(r + 1) * da], &gs[r * da..(r + 1) * da]);
                 if gained[r] == f32::NEG_INFINITY {
@@ -1271,8 +1281,9 @@ mod tests {
             }
             assert_eq!(state.modes[0] & mode::FOLLOW, mode::FOLLOW);
             assert!(action[0] * side > 0.2, "lookahead {lookahead}: {action:?}");
-            // Both sides were imagined for K steps at the stall (none without a lookahead).
-            assert_eq!(state.evaluations, 2 * lookahead);
+            // Both sides were imagined for K steps at the stall, the first at the real state
+            // (none without a lookahead).
+            assert_eq!(state.evaluations, 2 * lookahead.saturating_sub(1));
             // The next step follows the chosen side without imagining again.
             state.plan(&cfg, &g_tar, &g_sup, &at, &mut action);
             state
@@ -1321,7 +1332,7 @@ mod tests {
         assert!(state.follow[0].is_none(), "{:?}", state.follow[0]);
         assert_eq!(state.modes[0] & mode::FOLLOW, 0);
         assert!(action[0] < -0.25 && action[1] > 0.0, "{action:?}");
-        assert_eq!(state.evaluations, 3 * 10);
+        assert_eq!(state.evaluations, 3 * (10 - 1));
         assert_eq!(state.cooldown[0], window);
     }
 
@@ -1415,7 +1426,7 @@ mod tests {
         assert!(found);
         // Going on and the eight headings were imagined for K steps each. A heading that
         // leans to +x won (the barrier slides it along the wall, where going on loses).
-        assert_eq!(state.evaluations, (RAY_HEADINGS + 1) * k);
+        assert_eq!(state.evaluations, (RAY_HEADINGS + 1) * (k - 1));
         let follow = state.follow[0].as_ref().unwrap();
         assert!(follow.heading && follow.direction[0] > 0.0, "{follow:?}");
         assert_eq!(state.modes[0] & mode::HEADING, mode::HEADING);
