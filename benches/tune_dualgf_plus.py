@@ -33,11 +33,34 @@ Run: ``python benches/tune_dualgf_plus.py [--episodes 200] [--support F]`` (``--
 ``--support``: candidate field files in place of the shipped ones; ``--exact``: the exact
 fields of App. D.8; ``--support-t``: the noise levels at which the support field is read,
 ``support_t``, ``0`` for the field's own). The settings of the exact-field reference row
-(``dualgf-plus-exact-tuned``) were chosen with
+(``dualgf-plus-exact-tuned``) were first chosen at k = α = 0.5 with
 
     python benches/tune_dualgf_plus.py --exact --support-t 0.002 0.003 0.004 0.006 \
         --safe 1.2 1.6 2.0 --follow 1.4 1.8 2.2 --lookahead 50 --circling 12 \
         --tasks navigation-dynamic       # static: --lookahead 30; Tracking: --circling 0
+
+(static kept that choice: every level up to 0.004 solved all 200 episodes), then in the
+dynamic task and Tracking again together with the follower's gain and the barrier rate:
+
+    python benches/tune_dualgf_plus.py --exact --support-t 0.004 0.005 --safe 1.4 1.6 1.8 \
+        --follow 1.6 1.8 2.0 --lookahead 50 --circling 12 --follow-gain 1.0 1.2 \
+        --barrier-rate 0.7 1.0 --tasks navigation-dynamic    # stopped after 8 settings at
+                                                             # 0.005, each below 0.004's
+    python benches/tune_dualgf_plus.py --exact --support-t 0.003 0.004 --safe 1.0 1.2 \
+        --follow 1.2 1.4 1.6 --lookahead 50 --circling 12 --follow-gain 1.0 1.2 \
+        --barrier-rate 1.0 --tasks navigation-dynamic
+    python benches/tune_dualgf_plus.py --exact --support-t 0.003 --safe 1.4 --follow 1.6 1.8 \
+        --lookahead 50 --circling 12 --follow-gain 1.0 1.2 --barrier-rate 1.0 \
+        --tasks navigation-dynamic
+    python benches/tune_dualgf_plus.py --exact --support-t 0.004 0.005 --safe 1.6 2.0 \
+        --follow 1.8 2.2 --lookahead 50 --circling 0 --follow-gain 1.0 1.2 \
+        --barrier-rate 0.7 1.0 --tasks tracking
+    python benches/tune_dualgf_plus.py --exact --support-t 0.003 0.004 --safe 1.2 1.4 \
+        --follow 1.4 1.6 1.8 --lookahead 50 --circling 0 --follow-gain 1.0 \
+        --barrier-rate 0.7 1.0 --tasks tracking
+
+and the two best of each task on 500 further episodes (seeds from 2,000,000): the better
+over all 700 validation episodes is the row's setting.
 """
 
 from __future__ import annotations

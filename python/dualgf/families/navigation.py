@@ -163,18 +163,18 @@ _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
 }
 
 #: DualGF+ settings for the exact fields (the ``dualgf-plus-exact-tuned`` reference row;
-#: ours): the same planner with the support read at a lower noise level ``support_t`` and
-#: its clearances, chosen on 200 validation episodes with exact fields by
-#: ``benches/tune_dualgf_plus.py --exact`` from support_t ∈ {0.002, 0.003, 0.004, 0.006} ×
-#: d_safe ∈ {1.2, 1.6, 2.0} × d_f ∈ {1.4, 1.8, 2.2} (README, "DualGF+"). The static layout
-#: solved every episode at every level up to 0.004, so its tie went to the highest TRS.
-#: Lookahead and circling window are the shipped rows'; the follower's gain and the barrier
-#: rate are the class defaults (0.5 / 0.5) at which these were chosen.
-#: Per task: ``(support_t, d_safe, d_f)``.
-_EXACT_TUNED: dict[str, tuple[float, float, float]] = {
-    "navigation-static": (0.002, 1.2, 1.4),
-    "navigation-dynamic": (0.004, 1.6, 1.8),
-    "tracking": (0.004, 2.0, 2.2),
+#: ours): the same planner with the support read at a lower noise level ``support_t``, its
+#: clearances, the follower's gain ``k`` and the barrier rate ``α``, chosen on 200
+#: validation episodes with exact fields by ``benches/tune_dualgf_plus.py --exact``, the
+#: two best then on 500 further ones (seeds from 2,000,000) and the better over all 700
+#: taken (README, "DualGF+"; the grids are in the tuner's docstring). The static layout solved
+#: every episode at every level up to 0.004 at k = α = 0.5, so its tie went to the highest
+#: TRS and it was not searched again. Lookahead and circling window are the shipped rows'.
+#: Per task: ``(support_t, d_safe, d_f, k, α)``.
+_EXACT_TUNED: dict[str, tuple[float, float, float, float, float]] = {
+    "navigation-static": (0.002, 1.2, 1.4, 0.5, 0.5),
+    "navigation-dynamic": (0.003, 1.4, 1.6, 1.0, 1.0),
+    "tracking": (0.003, 1.4, 1.8, 1.0, 1.0),
 }
 #: The ``dualgf-plus-exact-tuned`` row's settings: the shipped row's with those above.
 _DUALGF_PLUS_EXACT: dict[str, DualGFPlusParams] = {
@@ -183,10 +183,10 @@ _DUALGF_PLUS_EXACT: dict[str, DualGFPlusParams] = {
         support_t=support_t,
         safe_clearance=safe,
         follow_clearance=follow,
-        follow_gain=0.5,
-        barrier_rate=0.5,
+        follow_gain=gain,
+        barrier_rate=rate,
     )
-    for task, (support_t, safe, follow) in _EXACT_TUNED.items()
+    for task, (support_t, safe, follow, gain, rate) in _EXACT_TUNED.items()
 }
 
 
