@@ -37,7 +37,7 @@ from dualgf.fields import (
     train_field_from_examples,
 )
 from dualgf.fields._torchscript import quiet_torchscript
-from dualgf.fields.networks import box_offset, navigation_box_half_side
+from dualgf.fields.networks import box_offset, navigation_box_half_side, navigation_free_space
 
 NAV_LAYOUT = "agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
 # A smaller layout for the training tests: same network structure, less compute.
@@ -219,6 +219,54 @@ def test_the_box_network_reads_the_sides_and_refuses_layouts_without_them():
         NavigationScoreNet.from_layout("agent:2,obstacle0:4", "support", box_half_side=(0.1, 0.1))
     with pytest.raises(InvalidInputError, match="finite"):
         NavigationScoreNet.from_layout(NAV_LAYOUT, "support", box_half_side=(math.nan, 0.1))
+
+
+def test_the_gated_network_reads_the_clearance_and_vanishes_in_the_open():
+    from dualgf.exact import clearance
+    from dualgf.examples import sample_support_examples
+
+    torch.manual_seed(0)
+    net = build_network("navigation-gated-mlp", "*" + NAV_LAYOUT, "support", hidden_dim=16)
+    radius, extent = navigation_free_space()
+    # The agent centre's free square is the arena less the radius: [-1, 1]² normalised.
+    assert radius == pytest.approx(0.015 / 0.11) and extent == pytest.approx(1.0)
+    states = sample_support_examples(num_layouts=4, per_layout=300, seed=5).states
+    scale = 0.11
+    got = net._clearance(torch.from_numpy(states))[:, 0].detach().numpy() * scale
+    np.testing.assert_allclose(got, clearance(states), atol=1e-6)
+    # Noisy states inside a box or past a wall read 0, where the gate is open.
+    noisy = states + np.random.default_rng(1).normal(0, 0.3, states.shape).astype(np.float32)
+    noisy[:, 2:] = states[:, 2:]
+    inside = net._clearance(torch.from_numpy(noisy))[:, 0].detach().numpy() * scale
+    np.testing.assert_allclose(inside, np.maximum(clearance(noisy), 0.0), atol=1e-6)
+    # The output is the ungated network's times exp(−(u/c)²/2).
+    t = torch.full((len(states),), 0.01)
+    with torch.no_grad():
+        gated = net(torch.from_numpy(states), t)
+        net.boundary_gate = False
+        plain = net(torch.from_numpy(states), t)
+        net.boundary_gate = True
+    u = torch.from_numpy(got / scale)[:, None] / (net.gate_width * marginal_std(0.01))
+    torch.testing.assert_close(gated, plain * torch.exp(-0.5 * u * u), rtol=1e-5, atol=1e-7)
+    with quiet_torchscript():
+        scripted = torch.jit.script(net)
+    torch.testing.assert_close(scripted(torch.from_numpy(states), t), gated)
+
+
+def test_the_gate_is_checked():
+    with pytest.raises(InvalidInputError, match="boundary_gate needs box_half_side"):
+        NavigationScoreNet.from_layout(NAV_LAYOUT, "support", boundary_gate=(0.1, 1.0))
+    box = navigation_box_half_side()
+    for bad in ((math.nan, 1.0), (0.1, 0.0)):
+        with pytest.raises(InvalidInputError, match="boundary_gate must be"):
+            NavigationScoreNet.from_layout(
+                NAV_LAYOUT, "support", box_half_side=box, boundary_gate=bad
+            )
+    for bad in (0.0, -1.0, math.inf, True, "2"):
+        with pytest.raises(InvalidInputError, match="gate_width"):
+            NavigationScoreNet.from_layout(
+                NAV_LAYOUT, "support", box_half_side=box, boundary_gate=(0.1, 1.0), gate_width=bad
+            )
 
 
 def test_fields_work_after_autograd_calls_of_the_same_scripted_type(tmp_path):

@@ -106,6 +106,25 @@ def test_the_box_network_runs_natively_and_agrees_with_torchscript(tmp_path) -> 
         _core.NativeFields(network_description(fields[0]), plain)
 
 
+def test_the_gated_network_is_left_to_torchscript(tmp_path) -> None:
+    layout = "*agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
+    torch.manual_seed(2)
+    net = build_network("navigation-gated-mlp", layout, "support", hidden_dim=16).eval()
+    path = export_field(
+        net,
+        tmp_path / "support.pt",
+        task="navigation",
+        kind="support",
+        layout=layout,
+        agent_dim=2,
+        dim=24,
+    )
+    support = load_field(path)
+    assert network_description(support) is None
+    target, _ = load_shipped_fields()
+    assert native_fields(target, support) is None
+
+
 def test_a_changed_network_of_the_same_name_is_not_taken_for_the_shipped_one(shipped) -> None:
     target, support, _ = shipped
     # Same class name and parameters, other arithmetic: TorchScript of an edited module.

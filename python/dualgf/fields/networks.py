@@ -27,6 +27,12 @@ is what the support field must express.  We therefore
   a box as ``g − s_a`` is the goal's. Without it the network must build the square's
   corners out of smooth functions of the centre offset, and it reads the free space's
   boundary too far off them (``benches/clearance_reading.py``; README, "Fields that ship").
+* optionally (``boundary_gate``; the ``navigation-gated-mlp`` network) multiply the
+  output by ``exp(−u²/2)``, ``u = d/σ(t)``, ``d`` the agent centre's distance to the
+  nearest boundary of its free space (the boxes' nearest points and the arena's walls,
+  less the agent radius): the smoothed uniform density's score falls off as the
+  smoothing kernel does away from its boundary (``φ(u)/(σ Φ(u))`` beside one face), so
+  the network learns the bounded ratio and cannot put a bias into the open.
 
 As in the reference code the time feature is Gaussian Fourier features of t with
 fixed frequencies W ~ N(0, 30²), and the output is divided by σ(t).  We use SiLU
@@ -60,6 +66,7 @@ __all__ = [
     "NavigationScoreNet",
     "box_offset",
     "navigation_box_half_side",
+    "navigation_free_space",
 ]
 
 _OBSTACLE = re.compile(r"^obstacle([0-9]+)$")
@@ -123,6 +130,12 @@ class NavigationScoreNet(nn.Module):
             ``base + slope · o[4]`` (position units; ``o[4]`` the block's fifth value) and
             add its nearest-point offset and distance to the obstacle features. Needs the
             obstacle frame and ``w >= 5``. ``None`` (default): no box features.
+        boundary_gate: ``(agent_radius, free_half_extent)`` (position units): multiply the
+            output by ``exp(−u²/2)``, ``u = max(d, 0)/σ(t)``, where ``d`` is the smaller of
+            the distance to the nearest box less ``agent_radius`` and the distance to the
+            square ``|x|, |y| ≤ free_half_extent``'s edge (the agent centre's free arena).
+            Needs ``box_half_side``. ``None`` (default): no gate.
+        gate_width: ``c``: the gate is ``exp(−(u/c)²/2)`` (default 1, the kernel's own).
     """
 
     agent_dim: Final[int]
@@ -137,6 +150,10 @@ class NavigationScoreNet(nn.Module):
     half_side_base: Final[float]
     half_side_slope: Final[float]
     box_distance_eps: Final[float]
+    boundary_gate: Final[bool]
+    agent_radius: Final[float]
+    free_half_extent: Final[float]
+    gate_width: Final[float]
     sigma: Final[float]
     std_eps: Final[float]
 
@@ -153,6 +170,8 @@ class NavigationScoreNet(nn.Module):
         fourier_scale: float = FOURIER_SCALE,
         sigma: float = SIGMA,
         box_half_side: tuple[float, float] | None = None,
+        boundary_gate: tuple[float, float] | None = None,
+        gate_width: float = 1.0,
     ) -> None:
         super().__init__()
         if kind not in KINDS:
@@ -194,6 +213,21 @@ class NavigationScoreNet(nn.Module):
             if not (math.isfinite(base) and math.isfinite(slope)):
                 raise InvalidInputError(f"box_half_side must be finite, got {box_half_side!r}")
             self.half_side_base, self.half_side_slope = base, slope
+        self.boundary_gate = boundary_gate is not None
+        self.agent_radius, self.free_half_extent = 0.0, 0.0
+        if boundary_gate is not None:
+            if not self.box_offsets:
+                raise InvalidInputError("boundary_gate needs box_half_side (the box distances)")
+            radius, extent = (float(v) for v in boundary_gate)
+            if not (math.isfinite(radius) and math.isfinite(extent) and extent > 0.0):
+                raise InvalidInputError(
+                    f"boundary_gate must be finite with a positive extent, got {boundary_gate!r}"
+                )
+            self.agent_radius, self.free_half_extent = radius, extent
+        finite = isinstance(gate_width, int | float) and math.isfinite(gate_width)
+        if isinstance(gate_width, bool) or not (finite and gate_width > 0):
+            raise InvalidInputError(f"gate_width must be a positive number, got {gate_width!r}")
+        self.gate_width = float(gate_width)
         self.dim = self.obstacle_start + num_obstacles * self.obstacle_dim
         self.hidden_dim = hidden_dim
 
@@ -317,7 +351,30 @@ class NavigationScoreNet(nn.Module):
             feats.append(h.amax(dim=1))
 
         out = self.fusion(torch.cat(feats, dim=1))
-        return out / (marginal_std_tensor(t, self.sigma) + self.std_eps)[:, None]
+        std = marginal_std_tensor(t, self.sigma)
+        if self.boundary_gate:
+            u = self._clearance(states) / (self.gate_width * std[:, None])
+            out = out * torch.exp(-0.5 * u * u)
+        return out / (std + self.std_eps)[:, None]
+
+    def _clearance(self, states: Tensor) -> Tensor:
+        """[B, 1]: the agent centre's distance to its free space's nearest boundary (the
+        boxes less the agent radius, the arena's edge), 0 outside it."""
+        agent = states[:, : self.agent_dim]
+        end = self.obstacle_start + self.num_obstacles * self.obstacle_dim
+        obs = states[:, self.obstacle_start : end].reshape(
+            states.shape[0], self.num_obstacles, self.obstacle_dim
+        )
+        rel = agent[:, None, :] - obs[:, :, :2]
+        sin, cos = obs[:, :, 2:3], obs[:, :, 3:4]
+        bx = cos * rel[:, :, 0:1] + sin * rel[:, :, 1:2]
+        by = cos * rel[:, :, 1:2] - sin * rel[:, :, 0:1]
+        half = self.half_side_base + self.half_side_slope * obs[:, :, 4:5]
+        ex = (bx.abs() - half).clamp(min=0.0)
+        ey = (by.abs() - half).clamp(min=0.0)
+        to_box = torch.sqrt(ex * ex + ey * ey).amin(dim=1) - self.agent_radius
+        to_wall = (self.free_half_extent - agent.abs()).amin(dim=1, keepdim=True)
+        return torch.minimum(to_box, to_wall).clamp(min=0.0)
 
 
 @register_network("navigation-mlp")
@@ -339,4 +396,30 @@ def navigation_box_half_side() -> tuple[float, float]:
 @register_network("navigation-box-mlp")
 def _navigation_box_mlp(layout: str | StateLayout, kind: str, **options: object) -> nn.Module:
     options.setdefault("box_half_side", navigation_box_half_side())
+    return NavigationScoreNet.from_layout(layout, kind, **options)
+
+
+def navigation_free_space() -> tuple[float, float]:
+    """``(agent_radius, free_half_extent)`` of Navigation in normalised position units: the
+    agent's radius and the half extent of the square its centre may occupy (the arena's
+    inner half extent less the radius; ``config.rs``)."""
+    from dualgf.tasks import get_task
+
+    config = get_task("navigation-dynamic").config
+    scale = float(config["position_scale"])
+    radius = float(config["agent_radius"]) / scale
+    return radius, float(config["arena_half_extent"]) / scale - radius
+
+
+#: The gate width ``c`` of ``navigation-gated-mlp`` (ours): of 1, 1.5 and 2 (width 64, 20k
+#: steps; README, "Fields that ship"), 1 shrank the field 1–3 cm from boxes to 0.63× the
+#: exact one and 2 left 1.45 % of the wall magnitude in the open; 1.5 kept both in bounds.
+NAVIGATION_GATE_WIDTH: float = 1.5
+
+
+@register_network("navigation-gated-mlp")
+def _navigation_gated_mlp(layout: str | StateLayout, kind: str, **options: object) -> nn.Module:
+    options.setdefault("box_half_side", navigation_box_half_side())
+    options.setdefault("boundary_gate", navigation_free_space())
+    options.setdefault("gate_width", NAVIGATION_GATE_WIDTH)
     return NavigationScoreNet.from_layout(layout, kind, **options)
