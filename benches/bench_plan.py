@@ -79,19 +79,31 @@ def dualgf_step_ms(
 
 
 def mean_planner_ms(
-    fields, planner: str, *, episodes: int = 20, task: str = "tracking", backend: str = "native"
-) -> tuple[float, float]:
-    """Mean ms per planner step over ``episodes`` single-episode rollouts (B = 1), every step
-    counted (DualGF+'s lookahead makes some steps far longer than the median one), and the
-    field rows evaluated per step."""
-    times, rows = [], []
+    fields, planners: tuple[str, ...], *, episodes: int = 100, task: str = "tracking"
+) -> list[tuple[float, float]]:
+    """Mean ms per planner step over ``episodes`` single-episode rollouts (B = 1, native
+    fields), every step counted (DualGF+'s lookahead makes some steps far longer than the
+    median one), and the field rows evaluated per step, for each of ``planners``. The
+    planners take turns episode by episode, so that a slower stretch of the machine falls
+    on all of them alike: measured one after the other, DualGF's own mean moved 1.4×
+    between runs, and the ratio with it."""
+    times: dict[str, list[np.ndarray]] = {p: [] for p in planners}
+    rows: dict[str, list[float]] = {p: [] for p in planners}
     for seed in range(episodes):
-        r = plan(
-            task, planner=planner, fields=fields, num_episodes=1, seed=seed, field_backend=backend
-        )
-        times.append(r.policy_seconds[1:])
-        rows.append(r.info.get("field_evaluations_per_step", 1.0))
-    return float(np.concatenate(times).mean() * 1e3), float(np.mean(rows))
+        for planner in planners:
+            r = plan(
+                task,
+                planner=planner,
+                fields=fields,
+                num_episodes=1,
+                seed=seed,
+                field_backend="native",
+            )
+            times[planner].append(r.policy_seconds[1:])
+            rows[planner].append(r.info.get("field_evaluations_per_step", 1.0))
+    return [
+        (float(np.concatenate(times[p]).mean() * 1e3), float(np.mean(rows[p]))) for p in planners
+    ]
 
 
 def main() -> None:
@@ -153,8 +165,9 @@ def main() -> None:
     row("DualGF+ planner step, native, B = 1", plus1, f"{plus1 / npol1:.2f} × DualGF's")
     row("DualGF+ whole step, native, B = 1", plus_step1, f"{plus_step1 / nstep1:.2f} × DualGF's")
     n = args.mean_episodes
-    mean_dualgf, _ = mean_planner_ms(fields, "dualgf", episodes=n)
-    mean_plus, plus_rows = mean_planner_ms(fields, "dualgf-plus", episodes=n)
+    (mean_dualgf, _), (mean_plus, plus_rows) = mean_planner_ms(
+        fields, ("dualgf", "dualgf-plus"), episodes=n
+    )
     row(f"DualGF planner step, native, B = 1, mean of {n} episodes", mean_dualgf)
     row(
         f"DualGF+ planner step, native, B = 1, mean of {n} episodes",
@@ -165,8 +178,9 @@ def main() -> None:
     row("DualGF whole step, native, Navigation (dynamic), B = 1", nav_step1)
     # Navigation (dynamic) is where DualGF+ imagines most (its circling escape is on there).
     dyn = "navigation-dynamic"
-    mean_dualgf_dyn, _ = mean_planner_ms(fields, "dualgf", task=dyn, episodes=n)
-    mean_plus_dyn, plus_rows_dyn = mean_planner_ms(fields, "dualgf-plus", task=dyn, episodes=n)
+    (mean_dualgf_dyn, _), (mean_plus_dyn, plus_rows_dyn) = mean_planner_ms(
+        fields, ("dualgf", "dualgf-plus"), task=dyn, episodes=n
+    )
     row(f"DualGF planner step, native, Navigation (dynamic), B = 1, mean of {n}", mean_dualgf_dyn)
     row(
         f"DualGF+ planner step, native, Navigation (dynamic), B = 1, mean of {n}",
