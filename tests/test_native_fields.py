@@ -28,6 +28,8 @@ from dualgf.fields.native import (
 from dualgf.fields.networks import navigation_box_half_side
 from dualgf.planning import load_shipped_fields
 
+NAV_LAYOUT = "*agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
+
 
 @pytest.fixture(scope="module")
 def shipped():
@@ -76,22 +78,22 @@ def test_unknown_networks_fall_back_to_torchscript() -> None:
         dualgf.plan("clustering", num_episodes=1, horizon=2, field_backend="native")
 
 
+def _navigation_field(net: torch.nn.Module, path, kind: str):
+    """``net`` written as a Navigation field file of the shipped layout and loaded back."""
+    return load_field(
+        export_field(
+            net, path, task="navigation", kind=kind, layout=NAV_LAYOUT, agent_dim=2, dim=24
+        )
+    )
+
+
 def test_the_box_network_runs_natively_and_agrees_with_torchscript(tmp_path) -> None:
-    layout = "*agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
+    layout = NAV_LAYOUT
     fields = []
     for kind in ("target", "support"):
         torch.manual_seed(1)
         net = build_network("navigation-box-mlp", layout, kind, hidden_dim=32).eval()
-        path = export_field(
-            net,
-            tmp_path / f"{kind}.pt",
-            task="navigation",
-            kind=kind,
-            layout=layout,
-            agent_dim=2,
-            dim=24,
-        )
-        fields.append(load_field(path))
+        fields.append(_navigation_field(net, tmp_path / f"{kind}.pt", kind))
     description = network_description(fields[1])
     assert description is not None
     assert description["spec"]["box_half_side"] == pytest.approx(navigation_box_half_side())
@@ -107,19 +109,9 @@ def test_the_box_network_runs_natively_and_agrees_with_torchscript(tmp_path) -> 
 
 
 def test_the_gated_network_is_left_to_torchscript(tmp_path) -> None:
-    layout = "*agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
     torch.manual_seed(2)
-    net = build_network("navigation-gated-mlp", layout, "support", hidden_dim=16).eval()
-    path = export_field(
-        net,
-        tmp_path / "support.pt",
-        task="navigation",
-        kind="support",
-        layout=layout,
-        agent_dim=2,
-        dim=24,
-    )
-    support = load_field(path)
+    net = build_network("navigation-gated-mlp", NAV_LAYOUT, "support", hidden_dim=16).eval()
+    support = _navigation_field(net, tmp_path / "support.pt", "support")
     assert network_description(support) is None
     target, _ = load_shipped_fields()
     assert native_fields(target, support) is None
