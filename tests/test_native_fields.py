@@ -17,6 +17,7 @@ from dualgf.errors import (
     ShapeError,
     UnsupportedError,
 )
+from dualgf.examples import sample_support_examples
 from dualgf.fields import build_network, export_field, load_field
 from dualgf.fields.native import (
     NATIVE_TOLERANCE,
@@ -25,7 +26,11 @@ from dualgf.fields.native import (
     network_description,
     probe_states,
 )
-from dualgf.fields.networks import navigation_box_half_side
+from dualgf.fields.networks import (
+    NAVIGATION_GATE_WIDTH,
+    navigation_box_half_side,
+    navigation_free_space,
+)
 from dualgf.planning import load_shipped_fields
 
 NAV_LAYOUT = "*agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
@@ -108,13 +113,33 @@ def test_the_box_network_runs_natively_and_agrees_with_torchscript(tmp_path) -> 
         _core.NativeFields(network_description(fields[0]), plain)
 
 
-def test_the_gated_network_is_left_to_torchscript(tmp_path) -> None:
-    torch.manual_seed(2)
-    net = build_network("navigation-gated-mlp", NAV_LAYOUT, "support", hidden_dim=16).eval()
-    support = _navigation_field(net, tmp_path / "support.pt", "support")
-    assert network_description(support) is None
-    target, _ = load_shipped_fields()
-    assert native_fields(target, support) is None
+def test_the_gated_network_runs_natively_and_agrees_with_torchscript(tmp_path) -> None:
+    fields = []
+    for kind, name in (("target", "navigation-box-mlp"), ("support", "navigation-gated-mlp")):
+        torch.manual_seed(2)
+        net = build_network(name, NAV_LAYOUT, kind, hidden_dim=16).eval()
+        fields.append(_navigation_field(net, tmp_path / f"{kind}.pt", kind))
+    description = network_description(fields[1])
+    assert description is not None
+    radius, extent, width = description["spec"]["boundary_gate"]
+    assert (radius, extent) == pytest.approx(navigation_free_space())
+    assert width == pytest.approx(NAVIGATION_GATE_WIDTH)
+    assert network_description(fields[0])["spec"]["boundary_gate"] is None
+    native = native_fields(*fields)
+    assert isinstance(native, _core.NativeFields)
+    # Free states (where the gate is at work) and probes (mostly outside the free space).
+    free = sample_support_examples(num_layouts=4, per_layout=500, seed=4).states
+    for states in (free, probe_states(24, 4000, seed=9)):
+        assert max_relative_difference(native, *fields, states=states) <= NATIVE_TOLERANCE
+    # The gate is part of the arithmetic: without it the same parameters give other scores.
+    ungated = copy.deepcopy(description)
+    ungated["spec"]["boundary_gate"] = None
+    plain = _core.NativeFields(network_description(fields[0]), ungated)
+    assert np.abs(plain(free) - native(free)).max() > 1e-3
+    bad = copy.deepcopy(description)
+    bad["spec"]["boundary_gate"] = (radius, extent, 0.0)
+    with pytest.raises(FieldFileError, match="boundary_gate"):
+        _core.NativeFields(network_description(fields[0]), bad)
 
 
 def test_a_changed_network_of_the_same_name_is_not_taken_for_the_shipped_one(shipped) -> None:

@@ -63,12 +63,15 @@ def network_description(field: ScoreField) -> dict[str, Any] | None:
         spec = {key: getattr(module, key) for key in _SPEC_KEYS}
     except AttributeError:
         return None
-    if getattr(module, "boundary_gate", False):
-        return None  # the core has no boundary gate (navigation-gated-mlp)
     # Field files written before the box features have no such constant.
     spec["box_half_side"] = (
         (float(module.half_side_base), float(module.half_side_slope))
         if getattr(module, "box_offsets", False)
+        else None
+    )
+    spec["boundary_gate"] = (
+        (float(module.agent_radius), float(module.free_half_extent), float(module.gate_width))
+        if getattr(module, "boundary_gate", False)
         else None
     )
     spec["t"] = float(field.t)

@@ -110,6 +110,7 @@ mod tests {
             goal_relative: false,
             obstacle_frame: false,
             box_half_side: None,
+            boundary_gate: None,
             t: 0.01,
             sigma: 25.0,
             std_eps: 1e-7,

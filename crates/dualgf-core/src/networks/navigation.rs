@@ -8,8 +8,12 @@
 //! f_g   = MLP_g([g, g − s_a])                             target network only
 //! h_i   = MLP_o([o_i, s_a − p_i, |s_a − p_i|, R_iᵀ(s_a − p_i), [e_i, |e_i|], f_t])
 //!                                                         per obstacle; e_i: box offset
-//! Φ     = MLP_f([f_a, f_t, f_g, Σ_i h_i, max_i h_i]) / (σ(t) + ε)
+//! Φ     = MLP_f([f_a, f_t, f_g, Σ_i h_i, max_i h_i]) · γ / (σ(t) + ε)
+//! γ     = exp(−½ (d / (c σ(t)))²)                         gated network only; else 1
 //! ```
+//!
+//! `d` is the agent centre's distance to its free space's nearest boundary (the boxes less
+//! the agent radius, the edge of the square it may occupy), 0 outside it.
 //!
 //! Because t is fixed, `f_t` is computed once and its columns of the two layers that read
 //! it are folded into their biases ([`Dense::with_inputs_fixed`]).
@@ -45,6 +49,10 @@ pub struct NavigationMlpSpec {
     /// and the encoder also reads the agent's offset from the square's nearest point
     /// (world frame) and its length (the `navigation-box-mlp` network).
     pub box_half_side: Option<[f32; 2]>,
+    /// `Some([agent_radius, free_half_extent, c])`: the output is multiplied by the boundary
+    /// gate `exp(−½ (d / (c σ(t)))²)` (the `navigation-gated-mlp` network; needs
+    /// `box_half_side`).
+    pub boundary_gate: Option<[f32; 3]>,
     /// The noise level t the field is read at.
     pub t: f32,
     /// σ of the VE-SDE.
@@ -141,6 +149,8 @@ pub struct NavigationMlp {
     fusion: Mlp,
     /// σ(t) + ε, the output's divisor.
     divisor: f32,
+    /// σ(t), the gate's scale.
+    std: f32,
 }
 
 impl NavigationMlp {
@@ -171,6 +181,16 @@ impl NavigationMlp {
             }
             if !half.iter().all(|v| v.is_finite()) {
                 return invalid(format!("box_half_side must be finite, got {half:?}"));
+            }
+        }
+        if let Some(gate) = spec.boundary_gate {
+            if spec.box_half_side.is_none() {
+                return invalid("the boundary gate needs box offsets".into());
+            }
+            if !(gate.iter().all(|v| v.is_finite()) && gate[1] > 0.0 && gate[2] > 0.0) {
+                return invalid(format!(
+                    "boundary_gate must be finite with a positive extent and width, got {gate:?}"
+                ));
             }
         }
         if !(spec.t.is_finite() && spec.t > 0.0 && spec.sigma.is_finite() && spec.sigma > 1.0) {
@@ -234,6 +254,7 @@ impl NavigationMlp {
             obstacle,
             fusion,
             divisor,
+            std: std as f32,
         })
     }
 
@@ -365,7 +386,41 @@ impl NavigationMlp {
         }
 
         self.fusion.forward(fused, rows, out, a, b);
+        if let Some([radius, extent, width]) = sp.boundary_gate {
+            for (s, o) in states.chunks_exact(d).zip(out.chunks_exact_mut(da)) {
+                let u = self.clearance(s, radius, extent) / (width * self.std);
+                let gate = (-0.5 * u * u).exp();
+                o.iter_mut().for_each(|v| *v *= gate);
+            }
+        }
         out[..rows * da].iter_mut().for_each(|v| *v /= self.divisor);
+    }
+
+    /// The gate's `d` for one state: the distance to the nearest box less `radius`, or to
+    /// the edge of `|x_k| ≤ extent`, whichever is smaller; 0 outside the free space.
+    fn clearance(&self, state: &[f32], radius: f32, extent: f32) -> f32 {
+        let sp = &self.spec;
+        let [base, slope] = sp.box_half_side.expect("a gated network has box features");
+        let agent = &state[..sp.agent_dim];
+        let start = sp.agent_dim + sp.goal_dim;
+        let obstacles = &state[start..start + sp.num_obstacles * sp.obstacle_dim];
+        let to_box = obstacles
+            .chunks_exact(sp.obstacle_dim)
+            .map(|o| {
+                let (rx, ry) = (agent[0] - o[0], agent[1] - o[1]);
+                let (sin, cos) = (o[2], o[3]);
+                let (bx, by) = (cos * rx + sin * ry, cos * ry - sin * rx);
+                let half = base + slope * o[4];
+                let (ex, ey) = ((bx.abs() - half).max(0.0), (by.abs() - half).max(0.0));
+                (ex * ex + ey * ey).sqrt()
+            })
+            .fold(f32::INFINITY, f32::min)
+            - radius;
+        let to_wall = agent
+            .iter()
+            .map(|a| extent - a.abs())
+            .fold(f32::INFINITY, f32::min);
+        to_box.min(to_wall).max(0.0)
     }
 }
 
@@ -415,6 +470,7 @@ mod tests {
             goal_relative: true,
             obstacle_frame: true,
             box_half_side: None,
+            boundary_gate: None,
             t: 0.01,
             sigma: 25.0,
             std_eps: 1e-7,
