@@ -571,6 +571,58 @@ mod tests {
     }
 
     #[test]
+    fn the_gate_reads_the_nearest_boundary_and_scales_the_output() {
+        let boxed = NavigationMlpSpec {
+            box_half_side: Some([0.2, 0.0]),
+            ..spec()
+        };
+        let gated = NavigationMlpSpec {
+            boundary_gate: Some([0.1, 1.0, 1.5]),
+            ..boxed.clone()
+        };
+        let p = params(&boxed, 16, 8);
+        let (plain, net) = (
+            NavigationMlp::new(boxed, &p).unwrap(),
+            NavigationMlp::new(gated.clone(), &p).unwrap(),
+        );
+        // Boxes of half side 0.2: one at (0.5, 0) turned by 90°, two far away.
+        let far = [5.0, 5.0, 0.0, 1.0, 0.0];
+        let state = |x: f32, y: f32| -> Vec<f32> {
+            let mut s = vec![x, y, 0.0, 0.0, 0.5, 0.0, 1.0, 0.0, 0.0];
+            s.extend(far.iter().chain(&far));
+            s
+        };
+        // Beside the box's face: 0.5 − 0.2 − 0.15 = 0.15 from it, less the radius.
+        assert!((net.clearance(&state(0.15, 0.0), 0.1, 1.0) - 0.05).abs() < 1e-6);
+        // Nearer the wall at x = −1 than the box: 1 − 0.95.
+        assert!((net.clearance(&state(-0.95, 0.0), 0.1, 1.0) - 0.05).abs() < 1e-6);
+        // Off the box's corner (0.7, 0.2): 0.1 · √2 − 0.1; inside the box: 0.
+        let corner = net.clearance(&state(0.8, 0.3), 0.1, 1.0);
+        assert!((corner - (0.02f32.sqrt() - 0.1)).abs() < 1e-6);
+        assert_eq!(net.clearance(&state(0.5, 0.1), 0.1, 1.0), 0.0);
+        let x = state(0.0, 0.6);
+        let (mut gated_out, mut plain_out) = ([0.0; 2], [0.0; 2]);
+        net.evaluate(&x, 1, &mut gated_out, &mut Scratch::default());
+        plain.evaluate(&x, 1, &mut plain_out, &mut Scratch::default());
+        let u = net.clearance(&x, 0.1, 1.0) / (1.5 * net.std);
+        for (g, p) in gated_out.iter().zip(plain_out) {
+            assert!((g - p * (-0.5 * u * u).exp()).abs() <= 1e-6 * p.abs().max(1.0));
+        }
+        for bad in [[0.1, 0.0, 1.5], [0.1, 1.0, 0.0], [f32::NAN, 1.0, 1.5]] {
+            let spec = NavigationMlpSpec {
+                boundary_gate: Some(bad),
+                ..gated.clone()
+            };
+            assert!(NavigationMlp::new(spec, &p).is_err(), "{bad:?}");
+        }
+        let boxless = NavigationMlpSpec {
+            box_half_side: None,
+            ..gated
+        };
+        assert!(NavigationMlp::new(boxless, &params(&spec(), 16, 8)).is_err());
+    }
+
+    #[test]
     fn missing_or_misshapen_parameters_are_named() {
         let spec = spec();
         let mut p = params(&spec, 16, 8);
