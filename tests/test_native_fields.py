@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import types
 
 import numpy as np
 import pytest
@@ -140,6 +141,17 @@ def test_the_gated_network_runs_natively_and_agrees_with_torchscript(tmp_path) -
     bad["spec"]["boundary_gate"] = (radius, extent, 0.0)
     with pytest.raises(FieldFileError, match="boundary_gate"):
         _core.NativeFields(network_description(fields[0]), bad)
+
+
+def test_a_gated_network_without_its_gate_settings_is_left_to_torchscript() -> None:
+    class NavigationScoreNet:  # the known name, as a field file of another make has it
+        agent_dim, goal_dim, num_obstacles, obstacle_dim = 2, 2, 4, 5
+        goal_relative, obstacle_frame, sigma, std_eps = True, True, 25.0, 1e-7
+        box_offsets, half_side_base, half_side_slope = True, 0.18, 0.09
+        boundary_gate, agent_radius, free_half_extent = True, 0.14, 1.0  # no gate_width
+
+    field = types.SimpleNamespace(module=NavigationScoreNet(), t=0.01)
+    assert network_description(field) is None
 
 
 def test_a_changed_network_of_the_same_name_is_not_taken_for_the_shipped_one(shipped) -> None:

@@ -69,11 +69,13 @@ def network_description(field: ScoreField) -> dict[str, Any] | None:
         if getattr(module, "box_offsets", False)
         else None
     )
-    spec["boundary_gate"] = (
-        (float(module.agent_radius), float(module.free_half_extent), float(module.gate_width))
-        if getattr(module, "boundary_gate", False)
-        else None
-    )
+    spec["boundary_gate"] = None
+    if getattr(module, "boundary_gate", False):
+        try:
+            gate = (module.agent_radius, module.free_half_extent, module.gate_width)
+        except AttributeError:
+            return None  # a gated network of another make: TorchScript evaluates it
+        spec["boundary_gate"] = tuple(float(v) for v in gate)
     spec["t"] = float(field.t)
     parameters = {
         name: np.ascontiguousarray(value.detach().cpu().numpy(), dtype=np.float32)
