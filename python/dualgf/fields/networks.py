@@ -28,7 +28,8 @@ is what the support field must express.  We therefore
   corners out of smooth functions of the centre offset, and it reads the free space's
   boundary too far off them (``benches/clearance_reading.py``; README, "Fields that ship").
 * optionally (``boundary_gate``; the ``navigation-gated-mlp`` network) multiply the
-  output by ``exp(−u²/2)``, ``u = d/σ(t)``, ``d`` the agent centre's distance to the
+  output by ``exp(−(u/c)²/2)``, ``u = d/σ(t)``, ``c`` a width (1.5 in
+  ``navigation-gated-mlp``), ``d`` the agent centre's distance to the
   nearest boundary of its free space (the boxes' nearest points and the arena's walls,
   less the agent radius): the smoothed uniform density's score falls off as the
   smoothing kernel does away from its boundary (``φ(u)/(σ Φ(u))`` beside one face), so
@@ -131,7 +132,7 @@ class NavigationScoreNet(nn.Module):
             add its nearest-point offset and distance to the obstacle features. Needs the
             obstacle frame and ``w >= 5``. ``None`` (default): no box features.
         boundary_gate: ``(agent_radius, free_half_extent)`` (position units): multiply the
-            output by ``exp(−u²/2)``, ``u = max(d, 0)/σ(t)``, where ``d`` is the smaller of
+            output by ``exp(−(u/c)²/2)``, ``u = max(d, 0)/σ(t)``, where ``d`` is the smaller of
             the distance to the nearest box less ``agent_radius`` and the distance to the
             square ``|x|, |y| ≤ free_half_extent``'s edge (the agent centre's free arena).
             Needs ``box_half_side``. ``None`` (default): no gate.
