@@ -327,6 +327,7 @@ class NavigationScoreNet(nn.Module):
                 goal = torch.cat([goal, goal - agent], dim=1)
             feats.append(goal_encoder(goal))
 
+        clearance: Tensor | None = None
         obstacle_encoder = self.obstacle_encoder
         if obstacle_encoder is not None:
             end = self.obstacle_start + self.num_obstacles * self.obstacle_dim
@@ -336,16 +337,14 @@ class NavigationScoreNet(nn.Module):
             rel = agent[:, None, :] - obs[:, :, : self.agent_dim]
             parts = [obs, rel, torch.linalg.vector_norm(rel, dim=-1, keepdim=True)]
             if self.obstacle_frame:
-                sin = obs[:, :, 2:3]
-                cos = obs[:, :, 3:4]
-                rx = rel[:, :, 0:1]
-                ry = rel[:, :, 1:2]
-                bx = cos * rx + sin * ry
-                by = cos * ry - sin * rx
+                bx, by = self._in_box_frames(rel, obs)
                 parts.append(torch.cat([bx, by], dim=-1))
                 if self.box_offsets:
                     half = self.half_side_base + self.half_side_slope * obs[:, :, 4:5]
+                    sin, cos = obs[:, :, 2:3], obs[:, :, 3:4]
                     parts.append(box_offset(bx, by, half, sin, cos, self.box_distance_eps))
+                    if self.boundary_gate:
+                        clearance = self._gate_clearance(agent, bx, by, half)
             parts.append(f_t[:, None, :].expand(batch, self.num_obstacles, f_t.shape[1]))
             h = obstacle_encoder(torch.cat(parts, dim=-1))
             feats.append(h.sum(dim=1))
@@ -353,29 +352,39 @@ class NavigationScoreNet(nn.Module):
 
         out = self.fusion(torch.cat(feats, dim=1))
         std = marginal_std_tensor(t, self.sigma)
-        if self.boundary_gate:
-            u = self._clearance(states) / (self.gate_width * std[:, None])
+        if clearance is not None:
+            u = clearance / (self.gate_width * std[:, None])
             out = out * torch.exp(-0.5 * u * u)
         return out / (std + self.std_eps)[:, None]
 
-    def _clearance(self, states: Tensor) -> Tensor:
-        """[B, 1]: the agent centre's distance to its free space's nearest boundary (the
-        boxes less the agent radius, the arena's edge), 0 outside it."""
-        agent = states[:, : self.agent_dim]
-        end = self.obstacle_start + self.num_obstacles * self.obstacle_dim
-        obs = states[:, self.obstacle_start : end].reshape(
-            states.shape[0], self.num_obstacles, self.obstacle_dim
-        )
-        rel = agent[:, None, :] - obs[:, :, :2]
+    def _in_box_frames(self, rel: Tensor, obs: Tensor) -> tuple[Tensor, Tensor]:
+        """``rel`` [B, N, 2] (agent − obstacle position) in each obstacle's frame, whose yaw
+        has ``sin, cos`` after the position in ``obs`` [B, N, w]: ``(bx, by)``, [B, N, 1]
+        each."""
         sin, cos = obs[:, :, 2:3], obs[:, :, 3:4]
-        bx = cos * rel[:, :, 0:1] + sin * rel[:, :, 1:2]
-        by = cos * rel[:, :, 1:2] - sin * rel[:, :, 0:1]
-        half = self.half_side_base + self.half_side_slope * obs[:, :, 4:5]
+        rx, ry = rel[:, :, 0:1], rel[:, :, 1:2]
+        return cos * rx + sin * ry, cos * ry - sin * rx
+
+    def _gate_clearance(self, agent: Tensor, bx: Tensor, by: Tensor, half: Tensor) -> Tensor:
+        """[B, 1]: the agent centre's distance to its free space's nearest boundary (the
+        boxes less the agent radius, the arena's edge), 0 outside it; ``bx, by, half``
+        [B, N, 1] are the agent in each box's frame and the boxes' half sides."""
         ex = (bx.abs() - half).clamp(min=0.0)
         ey = (by.abs() - half).clamp(min=0.0)
         to_box = torch.sqrt(ex * ex + ey * ey).amin(dim=1) - self.agent_radius
         to_wall = (self.free_half_extent - agent.abs()).amin(dim=1, keepdim=True)
         return torch.minimum(to_box, to_wall).clamp(min=0.0)
+
+    def _clearance(self, states: Tensor) -> Tensor:
+        """The boundary gate's distance ([B, 1], position units) for ``states`` [B, d]."""
+        agent = states[:, : self.agent_dim]
+        end = self.obstacle_start + self.num_obstacles * self.obstacle_dim
+        obs = states[:, self.obstacle_start : end].reshape(
+            -1, self.num_obstacles, self.obstacle_dim
+        )
+        bx, by = self._in_box_frames(agent[:, None, :] - obs[:, :, : self.agent_dim], obs)
+        half = self.half_side_base + self.half_side_slope * obs[:, :, 4:5]
+        return self._gate_clearance(agent, bx, by, half)
 
 
 @register_network("navigation-mlp")
