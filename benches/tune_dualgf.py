@@ -8,7 +8,9 @@ metrics (Table 1) weighted equally, so that neither a reckless agent (high TRS f
 episodes that happen to be free, low SR) nor a frozen one (high SR, no return) wins. Those
 pairs are the defaults in ``dualgf/planners.py``.
 
-Run: ``python benches/tune_dualgf.py [--episodes 100]``.
+Run: ``python benches/tune_dualgf.py [--episodes 100] [--support F] [--seed 2000000]``
+(``--target``, ``--support``: candidate field files in place of the shipped ones;
+``--seed``: the first validation seed, for a confirmation on further episodes).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from __future__ import annotations
 import argparse
 import itertools
 
+from dualgf.fields import load_field
 from dualgf.planners import DualGFParams
 from dualgf.planning import load_shipped_fields, plan
 
@@ -31,8 +34,20 @@ def main() -> None:
     )
     parser.add_argument("--c-prime", type=float, nargs="+", default=[-8.0, -2.0, 0.0, 2.0, 8.0])
     parser.add_argument("--tasks", nargs="+", default=list(TASKS))
+    parser.add_argument("--target", default=None, help="target field file (default: shipped)")
+    parser.add_argument("--support", default=None, help="support field file (default: shipped)")
+    parser.add_argument(
+        "--seed", type=int, default=VALIDATION_SEED, help="first validation seed (≥ 1,000,000)"
+    )
     args = parser.parse_args()
-    fields = load_shipped_fields()
+    if args.seed < VALIDATION_SEED:
+        parser.error(f"--seed must be a validation seed (≥ {VALIDATION_SEED})")
+    target, support = load_shipped_fields()
+    if args.target is not None:
+        target = load_field(args.target, kind="target")
+    if args.support is not None:
+        support = load_field(args.support, kind="support")
+    fields = (target, support)
     print("| λ_0 | c′ | " + " | ".join(f"{t} SR / TRS / SR∧reached" for t in args.tasks) + " |")
     print("|---|---|" + "---|" * len(args.tasks))
     scores: dict[str, list[tuple[float, float, float, float]]] = {t: [] for t in args.tasks}
@@ -45,7 +60,7 @@ def main() -> None:
                 fields=fields,
                 params=params,
                 num_episodes=args.episodes,
-                seed=VALIDATION_SEED,
+                seed=args.seed,
             ).summary()
             cells.append(f"{s['sr']:.2f} / {s['trs']:.1f} / {s['sr_reached']:.2f}")
             scores[task].append((s["sr"], s["trs"], lambda0, c_prime))

@@ -92,7 +92,12 @@ def main() -> None:
     parser.add_argument(
         "--support-t", type=float, nargs="+", default=[0.0], help="support_t (0: the field's)"
     )
+    parser.add_argument(
+        "--seed", type=int, default=VALIDATION_SEED, help="first validation seed (≥ 1,000,000)"
+    )
     args = parser.parse_args()
+    if args.seed < VALIDATION_SEED:
+        parser.error(f"--seed must be a validation seed (≥ {VALIDATION_SEED})")
     target, support = load_shipped_fields()
     if args.target is not None:
         target = load_field(args.target, kind="target")
@@ -138,7 +143,7 @@ def main() -> None:
                 fields=fields,
                 params=params,
                 num_episodes=args.episodes,
-                seed=VALIDATION_SEED,
+                seed=args.seed,
             ).summary()
             cells.append(f"{s['sr']:.3f} / {s['sr_reached']:.3f} / {s['trs']:.1f}")
             scores[task].append((s["sr"], s["sr_reached"], s["trs"], params))
