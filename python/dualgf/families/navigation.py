@@ -117,12 +117,13 @@ def stack_scenes(scenes: Sequence[Scene]) -> dict[str, np.ndarray]:
     return {"agents": agents, "goals": goals, "obstacles": obstacles}
 
 
-#: DualGF settings per task (ours: chosen on 100 validation episodes of each task, seeds
-#: disjoint from evaluation, by ``benches/tune_dualgf.py``, which weighs SR and TRS equally;
-#: the paper gives c′ = 8, λ_0 ≥ 1 only for Clustering, App. D.1). μ_λ = 0.01 is the
-#: paper's (§4.1).
+#: DualGF settings per task (ours: chosen by ``benches/tune_dualgf.py``, which weighs SR and
+#: TRS equally, on validation episodes, seeds disjoint from evaluation: the grid on 200
+#: episodes per task chose λ_0 = 16 everywhere, and c′ ∈ {−2, 0, 2} at λ_0 = 16 was then
+#: chosen over those and 500 further ones, seeds from 2,000,000; the paper gives c′ = 8,
+#: λ_0 ≥ 1 only for Clustering, App. D.1). μ_λ = 0.01 is the paper's (§4.1).
 _DUALGF: dict[str, DualGFParams] = {
-    "navigation-static": DualGFParams(lambda0=16.0, c_prime=-2.0),
+    "navigation-static": DualGFParams(lambda0=16.0, c_prime=0.0),
     "navigation-dynamic": DualGFParams(lambda0=16.0, c_prime=0.0),
     "tracking": DualGFParams(lambda0=16.0, c_prime=2.0),
 }
@@ -140,14 +141,22 @@ _DUALGF: dict[str, DualGFParams] = {
 #: ``--barrier-rate``): the static layout keeps the defaults (0.5 / 0.5). In the dynamic task
 #: the clearances were then chosen again with them (d_safe ∈ {1.0, 1.1, 1.2, 1.3} × d_f ∈
 #: {1.2, 1.3, 1.5} × k ∈ {0.8, 1.0} × α ∈ {0.7, 1.0}): 1.2 / 1.3 / 0.8 / 1.0 → 1.0 / 1.2 /
-#: 1.0 / 1.0.
+#: 1.0 / 1.0. For the gated support field all four were chosen again together (d_safe ∈
+#: {0.8, 1.0, 1.2, 1.4} × d_f ∈ {1.1, 1.2, 1.3, 1.5, 1.7} × k ∈ {0.5, 1.0, 1.2} × α ∈ {0.5,
+#: 1.0}, 200 episodes; the two best per task then on 500 further ones, seeds from
+#: 2,000,000, the better over all 700 taken): static 1.0 / 1.1 / 0.5 / 0.5 → 1.0 / 1.2 / 1.0
+#: / 0.5, dynamic 1.0 / 1.2 → 1.0 / 1.1, Tracking's k 1.2 kept.
 _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
     "navigation-static": DualGFPlusParams(
-        safe_clearance=1.0, follow_clearance=1.1, lookahead=30, circling_window=12
+        safe_clearance=1.0,
+        follow_clearance=1.2,
+        lookahead=30,
+        circling_window=12,
+        follow_gain=1.0,
     ),
     "navigation-dynamic": DualGFPlusParams(
         safe_clearance=1.0,
-        follow_clearance=1.2,
+        follow_clearance=1.1,
         lookahead=50,
         circling_window=12,
         follow_gain=1.0,
@@ -239,9 +248,10 @@ class NavigationFamily(TaskFamily):
     name = "navigation"
     network = "navigation-mlp"
     #: The shipped support field's network: the same with each box's nearest-point offset
-    #: (README, "Fields that ship": it reads the free space's boundary off box corners as
-    #: the exact field does, where the plain network read it too far).
-    support_network = "navigation-box-mlp"
+    #: (it reads the free space's boundary off box corners as the exact field does, where the
+    #: plain network read it too far) and its output gated by the clearance (it falls off in
+    #: the open as the exact score does; README, "Fields that ship").
+    support_network = "navigation-gated-mlp"
     #: Every planner but Ball Rearrangement's TarGF(ORCA) and Heuristic(SAC).
     planners = tuple(p for p in PLANNERS if p not in ("targf-orca", "heuristic-sac"))
     gym_ids: ClassVar[Mapping[str, str]] = {
