@@ -94,7 +94,7 @@ def test_the_ball_family_trains_its_support_field_with_it() -> None:
     )
     navigation = FAMILIES["navigation"]
     assert (navigation.network_for("support"), navigation.network_for("target")) == (
-        "navigation-box-mlp",
+        "navigation-gated-mlp",
         "navigation-mlp",
     )
     examples = dualgf.sample_support_examples("clustering", 64, seed=0)
