@@ -16,12 +16,11 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from bench_args import VALIDATION_SEED, add_field_arguments, fields_from
 
 from dualgf.exact import exact_fields
-from dualgf.fields import load_field
-from dualgf.planning import load_shipped_fields, plan
+from dualgf.planning import plan
 
-VALIDATION_SEED = 1_000_000
 TASKS = ("navigation-static", "navigation-dynamic", "tracking")
 #: Bands of the agent's distance to its goal, in the state's position units.
 DISTANCE_BANDS = ((0.0, 0.05), (0.05, 0.1), (0.1, 0.2), (0.2, 0.4), (0.4, 0.8), (0.8, 3.0))
@@ -31,14 +30,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--tasks", nargs="+", default=list(TASKS))
-    parser.add_argument("--target", default=None, help="target field file (default: shipped)")
-    parser.add_argument("--support", default=None, help="support field file (default: shipped)")
+    add_field_arguments(parser)
     args = parser.parse_args()
-    learned_target, learned_support = load_shipped_fields()
-    if args.target is not None:
-        learned_target = load_field(args.target, kind="target")
-    if args.support is not None:
-        learned_support = load_field(args.support, kind="support")
+    learned_target, learned_support = fields_from(args)
     exact_target, exact_support = exact_fields()
     pairs = {
         "learned / learned": (learned_target, learned_support),

@@ -16,10 +16,11 @@ from __future__ import annotations
 import argparse
 import itertools
 
+from bench_args import VALIDATION_SEED
+
 from dualgf.planners import DualGFParams
 from dualgf.planning import plan
 
-VALIDATION_SEED = 1_000_000
 TASKS = ("navigation-static", "navigation-dynamic")
 
 

@@ -18,11 +18,16 @@ from __future__ import annotations
 import argparse
 import itertools
 
-from dualgf.fields import load_field
-from dualgf.planners import DualGFParams
-from dualgf.planning import load_shipped_fields, plan
+from bench_args import (
+    add_field_arguments,
+    add_seed_argument,
+    fields_from,
+    validation_seed,
+)
 
-VALIDATION_SEED = 1_000_000
+from dualgf.planners import DualGFParams
+from dualgf.planning import plan
+
 TASKS = ("navigation-static", "navigation-dynamic", "tracking")
 
 
@@ -34,20 +39,11 @@ def main() -> None:
     )
     parser.add_argument("--c-prime", type=float, nargs="+", default=[-8.0, -2.0, 0.0, 2.0, 8.0])
     parser.add_argument("--tasks", nargs="+", default=list(TASKS))
-    parser.add_argument("--target", default=None, help="target field file (default: shipped)")
-    parser.add_argument("--support", default=None, help="support field file (default: shipped)")
-    parser.add_argument(
-        "--seed", type=int, default=VALIDATION_SEED, help="first validation seed (≥ 1,000,000)"
-    )
+    add_field_arguments(parser)
+    add_seed_argument(parser)
     args = parser.parse_args()
-    if args.seed < VALIDATION_SEED:
-        parser.error(f"--seed must be a validation seed (≥ {VALIDATION_SEED})")
-    target, support = load_shipped_fields()
-    if args.target is not None:
-        target = load_field(args.target, kind="target")
-    if args.support is not None:
-        support = load_field(args.support, kind="support")
-    fields = (target, support)
+    seed = validation_seed(parser, args)
+    fields = fields_from(args)
     print("| λ_0 | c′ | " + " | ".join(f"{t} SR / TRS / SR∧reached" for t in args.tasks) + " |")
     print("|---|---|" + "---|" * len(args.tasks))
     scores: dict[str, list[tuple[float, float, float, float]]] = {t: [] for t in args.tasks}
@@ -60,7 +56,7 @@ def main() -> None:
                 fields=fields,
                 params=params,
                 num_episodes=args.episodes,
-                seed=args.seed,
+                seed=seed,
             ).summary()
             cells.append(f"{s['sr']:.2f} / {s['trs']:.1f} / {s['sr_reached']:.2f}")
             scores[task].append((s["sr"], s["trs"], lambda0, c_prime))

@@ -68,11 +68,16 @@ from __future__ import annotations
 import argparse
 import itertools
 
-from dualgf.fields import load_field
-from dualgf.planners import DualGFPlusParams
-from dualgf.planning import load_shipped_fields, plan
+from bench_args import (
+    add_field_arguments,
+    add_seed_argument,
+    fields_from,
+    validation_seed,
+)
 
-VALIDATION_SEED = 1_000_000
+from dualgf.planners import DualGFPlusParams
+from dualgf.planning import plan
+
 TASKS = ("navigation-static", "navigation-dynamic", "tracking")
 
 
@@ -86,24 +91,15 @@ def main() -> None:
     parser.add_argument("--follow-gain", type=float, nargs="+", default=[0.5])
     parser.add_argument("--barrier-rate", type=float, nargs="+", default=[0.5])
     parser.add_argument("--tasks", nargs="+", default=list(TASKS))
-    parser.add_argument("--target", default=None, help="target field file (default: shipped)")
-    parser.add_argument("--support", default=None, help="support field file (default: shipped)")
+    add_field_arguments(parser)
     parser.add_argument("--exact", action="store_true", help="the exact fields (App. D.8)")
     parser.add_argument(
         "--support-t", type=float, nargs="+", default=[0.0], help="support_t (0: the field's)"
     )
-    parser.add_argument(
-        "--seed", type=int, default=VALIDATION_SEED, help="first validation seed (≥ 1,000,000)"
-    )
+    add_seed_argument(parser)
     args = parser.parse_args()
-    if args.seed < VALIDATION_SEED:
-        parser.error(f"--seed must be a validation seed (≥ {VALIDATION_SEED})")
-    target, support = load_shipped_fields()
-    if args.target is not None:
-        target = load_field(args.target, kind="target")
-    if args.support is not None:
-        support = load_field(args.support, kind="support")
-    fields: object = "exact" if args.exact else (target, support)
+    seed = validation_seed(parser, args)
+    fields: object = "exact" if args.exact else fields_from(args)
     print(
         "| t_sup | d_safe | d_f | K | W_o | k | α | "
         + " | ".join(f"{t} SR / SR∧reached / TRS" for t in args.tasks)
@@ -143,7 +139,7 @@ def main() -> None:
                 fields=fields,
                 params=params,
                 num_episodes=args.episodes,
-                seed=args.seed,
+                seed=seed,
             ).summary()
             cells.append(f"{s['sr']:.3f} / {s['sr_reached']:.3f} / {s['trs']:.1f}")
             scores[task].append((s["sr"], s["sr_reached"], s["trs"], params))
