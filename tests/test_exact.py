@@ -95,6 +95,23 @@ def test_field_quality_of_the_exact_fields_is_perfect_and_of_zero_fields_is_not(
     assert "| band |" in exact[1].markdown()
 
 
+def test_the_shipped_support_field_meets_the_support_bounds_on_held_out_layouts() -> None:
+    # Issue "Navigation as hard as the paper's": cosine >= 0.95 at 0.01-0.03 m from an edge,
+    # magnitude within 30 % of exact within 3 cm of one, and in the open <= 1 % of its
+    # value at a wall (README, "Field quality"; 2200 of the 10,000 held-out states).
+    from dualgf.field_quality import held_out_states
+    from dualgf.planning import load_shipped_fields
+
+    states = held_out_states(uniform=2000, near_goal=200)
+    target, support = measure_field_quality(load_shipped_fields("navigation-static"), states)
+    near, middle = support.bands[:2]
+    assert middle.cosine >= 0.95, middle
+    for band in (near, middle):
+        assert 0.7 <= band.magnitude_ratio <= 1.3, band
+    assert support.open_over_wall_learned <= 0.01, support
+    assert target.bands[2].cosine >= 0.99, target.bands[2]
+
+
 def test_reaching_metrics_count_what_sr_hides() -> None:
     r = REACH_RADIUS_M
     # Three episodes of three states: one settles, one reaches and leaves, one never moves.
