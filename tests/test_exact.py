@@ -9,7 +9,8 @@ import dualgf
 from dualgf import _core, analytic, errors
 from dualgf.exact import ExactField, clearance, exact_fields
 from dualgf.families.navigation import REACH_RADIUS_M, reaching_metrics
-from dualgf.field_quality import measure_field_quality
+from dualgf.field_quality import held_out_states, measure_field_quality
+from dualgf.planning import load_shipped_fields
 
 SCALE = dualgf.get_task("navigation-dynamic").position_scale
 
@@ -99,9 +100,6 @@ def test_the_shipped_support_field_meets_the_support_bounds_on_held_out_layouts(
     # Issue "Navigation as hard as the paper's": cosine >= 0.95 at 0.01-0.03 m from an edge,
     # magnitude within 30 % of exact within 3 cm of one, and in the open <= 1 % of its
     # value at a wall (README, "Field quality"; 2200 of the 10,000 held-out states).
-    from dualgf.field_quality import held_out_states
-    from dualgf.planning import load_shipped_fields
-
     states = held_out_states(uniform=2000, near_goal=200)
     target, support = measure_field_quality(load_shipped_fields("navigation-static"), states)
     near, middle = support.bands[:2]

@@ -134,6 +134,8 @@ pub struct Scratch {
     obstacle_out: Vec<f32>,
     fused: Vec<f32>,
     feature: Vec<f32>,
+    /// Per row, the agent's distance to its nearest box (the boundary gate's).
+    nearest_box: Vec<f32>,
     a: Vec<f32>,
     b: Vec<f32>,
 }
@@ -298,6 +300,7 @@ impl NavigationMlp {
             obstacle_out,
             fused,
             feature,
+            nearest_box,
             a,
             b,
         } = sc;
@@ -337,12 +340,14 @@ impl NavigationMlp {
             place(feature, h, fused);
         }
 
-        // h_i per obstacle, pooled by sum and max.
+        // h_i per obstacle, pooled by sum and max; each row's nearest box on the way.
+        nearest_box.clear();
+        nearest_box.resize(rows, f32::INFINITY);
         if let Some(obstacle) = &self.obstacle {
             let (n, w) = (sp.num_obstacles, sp.obstacle_dim);
             let start = da + sp.goal_dim;
             obstacle_in.clear();
-            for s in states.chunks_exact(d) {
+            for (s, nearest) in states.chunks_exact(d).zip(nearest_box.iter_mut()) {
                 let agent = &s[..da];
                 for o in s[start..start + n * w].chunks_exact(w) {
                     obstacle_in.extend_from_slice(o);
@@ -354,16 +359,16 @@ impl NavigationMlp {
                     obstacle_in.push(norm);
                     if sp.obstacle_frame {
                         let (sin, cos) = (o[2], o[3]);
-                        let (bx, by) = (cos * rx + sin * ry, cos * ry - sin * rx);
+                        let (bx, by) = in_box_frame(rx, ry, sin, cos);
                         obstacle_in.push(bx);
                         obstacle_in.push(by);
                         if let Some([base, slope]) = sp.box_half_side {
-                            let half = base + slope * o[4];
-                            let ex = sign(bx) * (bx.abs() - half).max(0.0);
-                            let ey = sign(by) * (by.abs() - half).max(0.0);
+                            let (ex, ey) = box_offset(bx, by, base + slope * o[4]);
+                            let squared = ex * ex + ey * ey;
                             obstacle_in.push(cos * ex - sin * ey);
                             obstacle_in.push(sin * ex + cos * ey);
-                            obstacle_in.push((ex * ex + ey * ey + BOX_DISTANCE_EPS).sqrt());
+                            obstacle_in.push((squared + BOX_DISTANCE_EPS).sqrt());
+                            *nearest = nearest.min(squared.sqrt());
                         }
                     }
                 }
@@ -387,8 +392,12 @@ impl NavigationMlp {
 
         self.fusion.forward(fused, rows, out, a, b);
         if let Some([radius, extent, width]) = sp.boundary_gate {
-            for (s, o) in states.chunks_exact(d).zip(out.chunks_exact_mut(da)) {
-                let u = self.clearance(s, radius, extent) / (width * self.std);
+            for ((s, o), to_box) in states
+                .chunks_exact(d)
+                .zip(out.chunks_exact_mut(da))
+                .zip(nearest_box.iter())
+            {
+                let u = free_clearance(&s[..da], *to_box, radius, extent) / (width * self.std);
                 let gate = (-0.5 * u * u).exp();
                 o.iter_mut().for_each(|v| *v *= gate);
             }
@@ -396,8 +405,9 @@ impl NavigationMlp {
         out[..rows * da].iter_mut().for_each(|v| *v /= self.divisor);
     }
 
-    /// The gate's `d` for one state: the distance to the nearest box less `radius`, or to
-    /// the edge of `|x_k| ≤ extent`, whichever is smaller; 0 outside the free space.
+    /// The gate's `d` for one state, box by box (the evaluation takes the box distances
+    /// from the features it computes anyway): a reference for the tests.
+    #[cfg(test)]
     fn clearance(&self, state: &[f32], radius: f32, extent: f32) -> f32 {
         let sp = &self.spec;
         let [base, slope] = sp.box_half_side.expect("a gated network has box features");
@@ -407,21 +417,37 @@ impl NavigationMlp {
         let to_box = obstacles
             .chunks_exact(sp.obstacle_dim)
             .map(|o| {
-                let (rx, ry) = (agent[0] - o[0], agent[1] - o[1]);
-                let (sin, cos) = (o[2], o[3]);
-                let (bx, by) = (cos * rx + sin * ry, cos * ry - sin * rx);
-                let half = base + slope * o[4];
-                let (ex, ey) = ((bx.abs() - half).max(0.0), (by.abs() - half).max(0.0));
+                let (bx, by) = in_box_frame(agent[0] - o[0], agent[1] - o[1], o[2], o[3]);
+                let (ex, ey) = box_offset(bx, by, base + slope * o[4]);
                 (ex * ex + ey * ey).sqrt()
             })
-            .fold(f32::INFINITY, f32::min)
-            - radius;
-        let to_wall = agent
-            .iter()
-            .map(|a| extent - a.abs())
             .fold(f32::INFINITY, f32::min);
-        to_box.min(to_wall).max(0.0)
+        free_clearance(agent, to_box, radius, extent)
     }
+}
+
+/// The agent's offset `(rx, ry)` from an obstacle, in the frame of its yaw `(sin, cos)`.
+fn in_box_frame(rx: f32, ry: f32, sin: f32, cos: f32) -> (f32, f32) {
+    (cos * rx + sin * ry, cos * ry - sin * rx)
+}
+
+/// The offset from the nearest point of a square of half side `half` to `(bx, by)`, both in
+/// the square's frame (zero inside it).
+fn box_offset(bx: f32, by: f32, half: f32) -> (f32, f32) {
+    (
+        sign(bx) * (bx.abs() - half).max(0.0),
+        sign(by) * (by.abs() - half).max(0.0),
+    )
+}
+
+/// The boundary gate's `d`: the distance `to_box` to the nearest box less `radius`, or to the
+/// edge of `|x_k| ≤ extent`, whichever is smaller; 0 outside the free space.
+fn free_clearance(agent: &[f32], to_box: f32, radius: f32, extent: f32) -> f32 {
+    let to_wall = agent
+        .iter()
+        .map(|a| extent - a.abs())
+        .fold(f32::INFINITY, f32::min);
+    (to_box - radius).min(to_wall).max(0.0)
 }
 
 /// torch.sign: 0 at 0 (`f32::signum` gives 1 there).
