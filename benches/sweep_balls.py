@@ -7,7 +7,8 @@ the PL of a small fixed λ with the ACN of a large one, and DualGF is robust to 
 
 With ``--plus D ...`` it also runs DualGF+ (the family's settings, ``BALL_DUALGF_PLUS``)
 at each barrier clearance ``d_safe = D`` (units of σ(t)), read per ball and from the whole
-state, with the barrier off for reference; that sweep chose the ball family's settings.
+state (per ball only with ``--step-norm inf``), with the barrier off for reference; that
+sweep chose the ball family's settings.
 
 Run: ``python benches/sweep_balls.py [--task clustering] [--episodes 50] [--plus 0.5 1 2]``.
 """
@@ -64,11 +65,13 @@ def main() -> None:
     if args.plus:
         print("DualGF+ barrier clearance d_safe (units of σ(t)):\n")
         print(header)
-        off = replace(BALL_DUALGF_PLUS, barrier=False)
+        plus = replace(BALL_DUALGF_PLUS, step_norm=args.step_norm)
+        off = replace(plus, barrier=False)
         print(row("DualGF+, no barrier", run(args.task, fields, off, args.episodes)))
-        for per_ball in (True, False):
+        # The whole-state barrier keeps the Euclidean step length: l2 only.
+        for per_ball in (True, False) if args.step_norm == "l2" else (True,):
             for safe in args.plus:
-                params = replace(BALL_DUALGF_PLUS, safe_clearance=safe, object_barrier=per_ball)
+                params = replace(plus, safe_clearance=safe, object_barrier=per_ball)
                 label = f"DualGF+, {'per-ball' if per_ball else 'whole-state'} d_safe = {safe}"
                 print(row(label, run(args.task, fields, params, args.episodes)))
         print()

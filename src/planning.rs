@@ -249,8 +249,8 @@ type EscapeArgs = (usize, f32, f32, f32, f32, usize, f32, usize, usize, f32);
 /// `imagined_rows`.
 #[pyfunction]
 #[pyo3(signature = (env, target, support, *, steps, v_max, lambda0, mu_lambda, c_prime,
-                    lambda_grad_clip, rule_name, noise_std, step_length, barrier=None,
-                    escape=None, settle=None, fused=false))]
+                    lambda_grad_clip, rule_name, noise_std, step_length, step_norm="l2",
+                    barrier=None, escape=None, settle=None, fused=false))]
 #[allow(clippy::too_many_arguments)]
 fn run_dualgf_plus_rollout<'py>(
     py: Python<'py>,
@@ -266,6 +266,7 @@ fn run_dualgf_plus_rollout<'py>(
     rule_name: &str,
     noise_std: f32,
     step_length: f32,
+    step_norm: &str,
     barrier: Option<(f32, f32, usize)>,
     escape: Option<EscapeArgs>,
     settle: Option<(f32, f32)>,
@@ -279,7 +280,7 @@ fn run_dualgf_plus_rollout<'py>(
             c_prime,
             lambda_grad_clip,
             rule_name,
-            "l2",
+            step_norm,
             settle,
         )?,
         noise_std,

@@ -176,3 +176,23 @@ def test_dualgf_plus_on_the_balls_reads_its_barrier_per_ball() -> None:
     wider = plan("clustering", planner="dualgf-plus", params=wide, **run)
     acn = [r.collisions.mean() for r in (dual, plus, wider)]
     assert acn[0] >= acn[1] > acn[2], acn
+
+
+def test_dualgf_plus_takes_the_largest_component_controller_on_the_balls() -> None:
+    from dataclasses import replace
+
+    from dualgf.evaluation import _params
+    from dualgf.families.balls import BALL_DUALGF_PLUS
+
+    run = dict(num_episodes=4, seed=1_000_000, horizon=20)
+    fast = replace(BALL_DUALGF_PLUS, step_norm="inf")
+    l2 = plan("clustering", planner="dualgf-plus", **run)
+    inf = plan("clustering", planner="dualgf-plus", params=fast, **run)
+    v_max = l2.task_info.v_max
+    # Eq. 11 spreads v_max over the 42-vector; here the fastest coordinate moves at v_max.
+    assert np.median(np.abs(l2.actions).max(axis=-1)) < 0.5 * v_max
+    fastest = np.abs(inf.actions).max(axis=-1)
+    assert fastest.max() <= v_max * (1 + 1e-5) and np.median(fastest) > 0.9 * v_max
+    # `dualgf eval --step-norm inf` gives it to the ball DualGF+, not to Navigation's (escape).
+    assert _params("dualgf-plus", "clustering", "inf").step_norm == "inf"
+    assert _params("dualgf-plus", "navigation-static", "inf").step_norm == "l2"

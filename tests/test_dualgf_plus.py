@@ -106,6 +106,14 @@ def test_bad_settings_are_refused() -> None:
         DualGFPlusParams(safe_clearance="1")  # type: ignore[arg-type]
     with pytest.raises(errors.DTypeError, match="barrier"):
         DualGFPlusParams(barrier=1)  # type: ignore[arg-type]
+    # The largest-component controller needs the escape off and a per-object barrier.
+    with pytest.raises(errors.InvalidInputError, match="step_norm='inf' needs escape=False"):
+        DualGFPlusParams(step_norm="inf")
+    with pytest.raises(errors.InvalidInputError, match="step_norm='inf' needs"):
+        DualGFPlusParams(step_norm="inf", escape=False)
+    with pytest.raises(errors.InvalidInputError, match="step_norm must be"):
+        DualGFPlusParams(step_norm="l1")  # type: ignore[arg-type]
+    assert DualGFPlusParams(step_norm="inf", escape=False, object_barrier=True).step_norm == "inf"
     # Out-of-range numbers are refused by the core, with the name.
     for name, value in (("barrier_rate", 2.0), ("safe_clearance", -1.0), ("near_boundary", 0.0)):
         params = dataclasses.replace(DualGFPlusParams(), **{name: value})

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 import zipfile
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -14,11 +16,13 @@ import dualgf
 from dualgf import _core
 from dualgf.errors import FieldFileError, InvalidInputError, UnsupportedError
 from dualgf.families import family_of
+from dualgf.fields import load_field
 from dualgf.learned import METHODS, RustVecEnv, TaskReward, load_policy, train_baseline
 from dualgf.learned.methods import Setup
 from dualgf.learned.rce import RCE
 from dualgf.learned.rewards import PseudoLikelihoodReward
 from dualgf.learned.training import VALIDATION_SEED
+from dualgf.planning import shipped_policy_path
 
 #: Settings that let a few hundred steps include updates.
 QUICK = {"learning_starts": 64, "batch_size": 32}
@@ -294,3 +298,61 @@ def test_setup_draws_the_shipped_fields_example_sets() -> None:
         setup.examples("target")[:5],
         dualgf.sample_target_examples("navigation-static", 100_000, 0).states[:5],
     )
+
+
+#: A committed target field other than the shipped one (README, "Fields that ship").
+OTHER_TARGET = Path(__file__).parents[1] / "training" / "navigation-target128" / "target.pt"
+
+
+def test_targf_sac_carries_the_target_field_it_was_trained_with(tmp_path) -> None:
+    kwargs = dict(eval_every=1000, checkpoint_every=160, progress=False, settings=QUICK)
+    result = train_baseline(
+        "targf-sac", "navigation-static", steps=160, out=tmp_path, target=OTHER_TARGET, **kwargs
+    )
+    digest = hashlib.sha256(OTHER_TARGET.read_bytes()).hexdigest()
+    policy = load_policy(result.policy, method="targf-sac", task="navigation-static")
+    assert policy.metadata["target_field"] == {"sha256": digest, "source": "target.pt"}
+    # Its base action reads that field, not the shipped one.
+    states = dualgf.sample_target_examples(
+        "navigation-static", 8, VALIDATION_SEED
+    ).states  # near goals: tanh unsaturated
+    info = dualgf.get_task("navigation-static")
+    own = info.v_max * np.tanh(load_field(OTHER_TARGET)(states))
+    shipped = info.v_max * np.tanh(dualgf.load_shipped_fields("navigation-static")[0](states))
+    np.testing.assert_allclose(policy.base_action(states), own, rtol=1e-5, atol=1e-6)
+    assert np.abs(own - shipped).max() > 1e-3
+    # A resumed run must read the field it started with; the other methods carry none.
+    with pytest.raises(FieldFileError, match="another target field"):
+        train_baseline(
+            "targf-sac", "navigation-static", steps=320, out=tmp_path, resume=True, **kwargs
+        )
+    with pytest.raises(FieldFileError, match="no target field file"):
+        train_baseline(
+            "targf-sac",
+            "navigation-static",
+            steps=10,
+            out=tmp_path / "x",
+            target=tmp_path / "absent.pt",
+            **kwargs,
+        )
+    # A policy whose field does not match its record is refused.
+    tampered = tmp_path / "tampered.zip"
+    with zipfile.ZipFile(result.policy) as src, zipfile.ZipFile(tampered, "w") as dst:
+        for name in src.namelist():
+            data = src.read(name)
+            dst.writestr(name, data + b"\0" if name == "target.pt" else data)
+    with pytest.raises(FieldFileError, match="does not match the SHA-256"):
+        load_policy(tampered, method="targf-sac", task="navigation-static")
+
+
+def test_every_shipped_targf_sac_policy_carries_its_target_field() -> None:
+    for task in ("navigation-static", "navigation-dynamic", "tracking", "circling"):
+        path = shipped_policy_path("targf-sac", task)
+        with zipfile.ZipFile(path) as archive:
+            digest = hashlib.sha256(archive.read("target.pt")).hexdigest()
+        assert (
+            load_policy(path, method="targf-sac", task=task).metadata["target_field"]["sha256"]
+            == digest
+        )
+    with zipfile.ZipFile(shipped_policy_path("sac", "tracking")) as archive:
+        assert "target.pt" not in archive.namelist()

@@ -143,6 +143,32 @@ def test_the_gated_network_runs_natively_and_agrees_with_torchscript(tmp_path) -
         _core.NativeFields(network_description(fields[0]), bad)
 
 
+def test_the_goal_skip_network_runs_natively_and_agrees_with_torchscript(tmp_path) -> None:
+    fields = []
+    for kind, name in (("target", "navigation-goal-mlp"), ("support", "navigation-gated-mlp")):
+        torch.manual_seed(3)
+        net = build_network(name, NAV_LAYOUT, kind, hidden_dim=16).eval()
+        if kind == "target":
+            with torch.no_grad():  # an untrained gain is small: make the skip count
+                net.goal_gain.bias.fill_(3.0)
+        fields.append(_navigation_field(net, tmp_path / f"{kind}.pt", kind))
+    description = network_description(fields[0])
+    assert description is not None and description["spec"]["goal_skip"] is True
+    assert network_description(fields[1])["spec"]["goal_skip"] is False
+    native = native_fields(*fields)
+    assert isinstance(native, _core.NativeFields)
+    states = probe_states(24, 4000, seed=9)
+    assert max_relative_difference(native, *fields, states=states) <= NATIVE_TOLERANCE
+    # The skip is part of the arithmetic; without its flag its parameters are not read.
+    skipless = copy.deepcopy(description)
+    skipless["spec"]["goal_skip"] = False
+    plain = _core.NativeFields(skipless, network_description(fields[1]))
+    assert np.abs(plain(states) - native(states)).max() > 1e-2
+    assert native_fields(fields[0], fields[1]) is not None
+    with pytest.raises(InvalidInputError, match="goal_skip needs a target network"):
+        build_network("navigation-mlp", NAV_LAYOUT, "support", goal_skip=True)
+
+
 def test_a_gated_network_without_its_gate_settings_is_left_to_torchscript() -> None:
     class NavigationScoreNet:  # the known name, as a field file of another make has it
         agent_dim, goal_dim, num_obstacles, obstacle_dim = 2, 2, 4, 5

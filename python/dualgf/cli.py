@@ -71,6 +71,7 @@ def _train(args: argparse.Namespace) -> None:
         lr=args.lr,
         hidden_dim=args.hidden,
         t_max=args.t_max,
+        t_min=args.t_min,
         score_target=args.score_target,
         ema_rate=args.ema_rate,
         network=args.network,
@@ -150,6 +151,7 @@ def _train_baseline(args: argparse.Namespace) -> None:
         checkpoint_every=args.checkpoint_every,
         resume=args.resume,
         progress=not args.quiet,
+        target=args.target,
     )
     print(
         f"wrote {result.policy} ({args.method} on {args.task}, {result.steps} steps, "
@@ -225,7 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
     sample.add_argument("--out", required=True)
     sample.set_defaults(run=_sample)
 
-    from dualgf.fields.constants import BATCH_SIZE, HIDDEN_DIM, LEARNING_RATE
+    from dualgf.fields.constants import BATCH_SIZE, HIDDEN_DIM, LEARNING_RATE, T_EPS
     from dualgf.planners import LEARNED_PLANNERS, PLANNERS
 
     plan = sub.add_parser("plan", help="plan episodes of a task, print metrics, draw a PNG")
@@ -255,6 +257,9 @@ def build_parser() -> argparse.ArgumentParser:
     tb.add_argument("--eval-episodes", type=int, default=20, help="validation episodes per point")
     tb.add_argument("--checkpoint-every", type=int, default=10_000)
     tb.add_argument("--resume", action="store_true", help="continue the run in --out")
+    tb.add_argument(
+        "--target", default=None, help="target field file TarGF(SAC) reads (default: shipped)"
+    )
     tb.add_argument("--quiet", action="store_true", help="no progress bar")
     tb.set_defaults(run=_train_baseline)
 
@@ -268,7 +273,10 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--no-resume", action="store_true", help="re-run finished runs too")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.add_argument(
-        "--step-norm", choices=["l2", "inf"], default=None, help="DualGF's controller (Eq. 11: l2)"
+        "--step-norm",
+        choices=["l2", "inf"],
+        default=None,
+        help="the controller of DualGF, and of DualGF+ where it has no escape (balls); Eq. 11: l2",
     )
     ev.add_argument(
         "--no-references",
@@ -301,7 +309,10 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--lr", type=float, default=LEARNING_RATE)
     train.add_argument("--hidden", type=int, default=HIDDEN_DIM, help="hidden width")
     train.add_argument(
-        "--t-max", type=float, default=1.0, help="train on t ~ U(1e-5, t_max) (paper: 1)"
+        "--t-max", type=float, default=1.0, help="train on t ~ U(t_min, t_max) (paper: 1)"
+    )
+    train.add_argument(
+        "--t-min", type=float, default=T_EPS, help="lower end of the training t (paper: 1e-5)"
     )
     train.add_argument(
         "--score-target",

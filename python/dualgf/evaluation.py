@@ -27,7 +27,13 @@ import numpy as np
 from dualgf._validation import check_count, check_field_backend, check_seed
 from dualgf.errors import DTypeError, FieldFileError, InvalidInputError
 from dualgf.families import FAMILIES, family_of
-from dualgf.planners import LEARNED_PLANNERS, PLANNERS, DualGFParams, default_params
+from dualgf.planners import (
+    LEARNED_PLANNERS,
+    PLANNERS,
+    DualGFParams,
+    DualGFPlusParams,
+    default_params,
+)
 from dualgf.planning import load_shipped_fields, plan, runnable_planners, shipped_policy_path
 from dualgf.tasks import TASKS, get_task
 
@@ -128,10 +134,15 @@ def _write_json(path: Path, payload: dict[str, Any]) -> None:
 
 
 def _params(planner: str, task: str, step_norm: str | None) -> Any:
-    """The planner's settings on ``task``: the family's defaults, with DualGF's step norm
+    """The planner's settings on ``task``: the family's defaults, with the step norm of
+    DualGF, and of DualGF+ where its settings take it (no escape, a per-object barrier),
     replaced by ``step_norm`` when given."""
     params = default_params(planner, task)
-    if step_norm is not None and isinstance(params, DualGFParams):
+    if step_norm is None:
+        return params
+    if isinstance(params, DualGFParams) or (
+        isinstance(params, DualGFPlusParams) and params.takes_step_norm_inf
+    ):
         params = replace(params, step_norm=step_norm)
     return params
 

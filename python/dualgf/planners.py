@@ -196,6 +196,9 @@ class DualGFPlusParams:
             field's own, t = 0.01). Clearances are in units of its ``s``. A lower level
             resolves narrow passages and corners more sharply where the field is accurate
             there (the exact fields); needs a loaded or the exact support field.
+        step_norm: the controller, as :class:`DualGFParams`'s; ``"inf"`` needs the escape
+            off and the barrier, if on, read per object (the follower and the whole-state
+            barrier keep a step's Euclidean length).
     """
 
     lambda0: float = 0.0
@@ -220,6 +223,7 @@ class DualGFPlusParams:
     circling_ratio: float = 0.3
     settle: bool = True
     support_t: float | None = None
+    step_norm: Literal["l2", "inf"] = "l2"
 
     def __post_init__(self) -> None:
         numbers = (
@@ -246,6 +250,19 @@ class DualGFPlusParams:
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= 2**31:
                 raise InvalidInputError(f"{name} must be an int in [{low}, 2**31], got {value!r}")
         check_noise_level("support_t", self.support_t, allow_none=True)
+        if self.step_norm not in ("l2", "inf"):
+            raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {self.step_norm!r}")
+        if self.step_norm == "inf" and not self.takes_step_norm_inf:
+            raise InvalidInputError(
+                "step_norm='inf' needs escape=False and, with the barrier on, "
+                "object_barrier=True: the follower and the whole-state barrier keep the "
+                "step's Euclidean length"
+            )
+
+    @property
+    def takes_step_norm_inf(self) -> bool:
+        """Whether these settings can take the largest-component controller."""
+        return not self.escape and (self.object_barrier or not self.barrier)
 
 
 @dataclass(frozen=True)

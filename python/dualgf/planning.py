@@ -131,22 +131,28 @@ def _check_prm_samples(value: object) -> int:
     return n
 
 
+def shipped_field_path(task: str, kind: str) -> Path:
+    """The file of the ``kind`` field that ships for ``task`` (a task name; a family name
+    is accepted for families whose tasks share their fields)."""
+    if task in FAMILIES:
+        task = FAMILIES[task].tasks[0]
+    family = family_of(task)
+    folder = resources.files("dualgf") / "data" / "fields"
+    path = Path(str(folder / family.shipped_field(task, kind)))
+    if not path.exists():
+        raise FieldFileError(f"no shipped {kind} field for {task!r} (looked for {path})")
+    return path
+
+
 def load_shipped_fields(task: str = "navigation-dynamic") -> tuple[Any, Any]:
     """The target and support fields that ship with the package for ``task`` (a task
     name; a family name is accepted for families whose tasks share their fields)."""
     from dualgf.fields import load_field
 
-    if task in FAMILIES:
-        task = FAMILIES[task].tasks[0]
-    family = family_of(task)
-    folder = resources.files("dualgf") / "data" / "fields"
-    loaded = []
-    for kind in ("target", "support"):
-        path = Path(str(folder / family.shipped_field(task, kind)))
-        if not path.exists():
-            raise FieldFileError(f"no shipped {kind} field for {task!r} (looked for {path})")
-        loaded.append(load_field(path, kind=kind))
-    return loaded[0], loaded[1]
+    target, support = (
+        load_field(shipped_field_path(task, kind), kind=kind) for kind in ("target", "support")
+    )
+    return target, support
 
 
 def _resolve_field(value: FieldLike, kind: str, info: TaskInfo) -> Any:
@@ -341,6 +347,7 @@ def _run_dualgf_plus(
             **_lambda_settings(params),
             noise_std=support_noise,
             step_length=info.v_max * info.dt / info.position_scale,
+            step_norm=params.step_norm,
             barrier=barrier,
             escape=escape,
             settle=_settle(params, info),

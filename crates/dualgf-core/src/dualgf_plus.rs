@@ -68,7 +68,9 @@ use nalgebra::{DVectorView, DVectorViewMut};
 use rayon::prelude::*;
 
 use crate::FieldPair;
-use crate::dualgf::{DualGfConfig, DualGfState, StepNorm, ZERO_GRADIENT, dual_step, settle_step};
+use crate::dualgf::{
+    DualGfConfig, DualGfState, StepNorm, ZERO_GRADIENT, dual_step_with, settle_step,
+};
 
 /// The barrier's settings: the step never enters the layer `d̂ < d_safe` faster than the
 /// rate `α` allows.
@@ -320,6 +322,7 @@ fn apply_object_barriers(
     config: &DualGfPlusConfig,
     normal: &mut [f32],
     dir: &mut [f32],
+    step_norm: StepNorm,
 ) -> bool {
     let k = barrier.object_dim;
     let mut changed = false;
@@ -337,7 +340,11 @@ fn apply_object_barriers(
             changed = true;
         }
     }
-    let norm = dir.iter().map(|x| x * x).sum::<f32>().sqrt();
+    // The raised normal parts may lengthen the step past the controller's unit.
+    let norm = match step_norm {
+        StepNorm::Euclidean => dir.iter().map(|x| x * x).sum::<f32>().sqrt(),
+        StepNorm::LargestComponent => dir.iter().fold(0.0f32, |m, x| m.max(x.abs())),
+    };
     if norm > 1.0 {
         dir.iter_mut().for_each(|x| *x /= norm);
     }
@@ -382,7 +389,7 @@ fn step_direction(
         }
         Course::Nominal => {
             let sup = config.dual.uses_support().then_some(g_sup);
-            dual_step(g_tar, sup, lambda, 1.0, dir);
+            dual_step_with(g_tar, sup, lambda, 1.0, config.dual.step_norm, dir);
         }
     }
     if let Some(barrier) = config.barrier
@@ -390,7 +397,7 @@ fn step_direction(
     {
         let changed = if barrier.object_dim > 0 {
             // The whole-state normal is not needed after this step: reuse it as scratch.
-            apply_object_barriers(barrier, g_sup, config, normal, dir)
+            apply_object_barriers(barrier, g_sup, config, normal, dir, config.dual.step_norm)
         } else {
             apply_barrier(barrier, clearance, normal, config, tangent, dir)
         };
@@ -696,8 +703,14 @@ impl DualGfPlusConfig {
     /// Checks the settings.
     pub fn validate(&self) -> Result<(), String> {
         self.dual.validate()?;
-        if self.dual.step_norm != StepNorm::Euclidean {
-            return Err("DualGF+ uses the Euclidean controller of Eq. 11 (step norm 'l2')".into());
+        // The follower and the whole-state barrier refill a step to Euclidean length ε.
+        let per_object = self.barrier.is_none_or(|b| b.object_dim > 0);
+        if self.dual.step_norm != StepNorm::Euclidean && (self.escape.is_some() || !per_object) {
+            return Err(
+                "DualGF+ with the step norm 'inf' needs the escape off and, if the \
+                 barrier is on, the per-object barrier (object_dim > 0)"
+                    .into(),
+            );
         }
         let mut checks = vec![
             ("noise_std", self.noise_std, self.noise_std > 0.0),
@@ -1203,6 +1216,31 @@ mod tests {
     }
 
     #[test]
+    fn the_largest_component_controller_moves_each_object_at_up_to_full_speed() {
+        // The same two objects as above with the controller `v_max · g / ‖g‖_∞`: the free
+        // object 1 moves at v_max, not v_max/√2; object 0, at its wall, is still held to
+        // its bound (+0.5 of a unit step), which is within the unit, so nothing rescales.
+        let mut cfg = config(true, false);
+        cfg.dual.step_norm = StepNorm::LargestComponent;
+        cfg.barrier.as_mut().unwrap().object_dim = 2;
+        let [_, gy] = half_plane_score(0.05, 0.1);
+        let [_, far] = half_plane_score(0.35, 0.1);
+        let mut state = DualGfPlusState::new(&cfg, 1);
+        let mut action = [0.0; 4];
+        state.plan(
+            &cfg,
+            &[0.0, -1.0, -1.0, 0.0],
+            &[0.0, gy, far, 0.0],
+            &[0.0; 4],
+            &mut action,
+        );
+        assert_eq!(state.modes[0], mode::BARRIER);
+        assert!((action[1] - 0.3 * 0.5).abs() < 1e-3, "{action:?}");
+        assert!((action[2] + 0.3).abs() < 1e-3, "{action:?}");
+        assert!(action.iter().all(|a| a.abs() <= 0.3 + 1e-6), "{action:?}");
+    }
+
+    #[test]
     fn a_stall_in_front_of_a_wall_starts_the_follower_and_progress_ends_it() {
         let cfg = config(true, true);
         let mut state = DualGfPlusState::new(&cfg, 1);
@@ -1469,6 +1507,14 @@ mod tests {
         let mut cfg = config(true, true);
         cfg.dual.step_norm = StepNorm::LargestComponent;
         assert!(cfg.validate().is_err());
+        // The largest-component controller: with the escape off and a per-object barrier
+        // (or none), not with the whole-state barrier, which refills to Euclidean length.
+        cfg.escape = None;
+        assert!(cfg.validate().is_err());
+        cfg.barrier.as_mut().unwrap().object_dim = 2;
+        assert!(cfg.validate().is_ok());
+        cfg.barrier = None;
+        assert!(cfg.validate().is_ok());
         // Circling is answered by the lookahead, so it needs one.
         let mut cfg = config(true, true);
         cfg.escape.as_mut().unwrap().circling_window = 12;

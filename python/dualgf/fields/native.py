@@ -76,6 +76,8 @@ def network_description(field: ScoreField) -> dict[str, Any] | None:
         except AttributeError:
             return None  # a gated network of another make: TorchScript evaluates it
         spec["boundary_gate"] = tuple(float(v) for v in gate)
+    # Field files written before the goal skip have no such constant.
+    spec["goal_skip"] = bool(getattr(module, "goal_skip", False))
     spec["t"] = float(field.t)
     parameters = {
         name: np.ascontiguousarray(value.detach().cpu().numpy(), dtype=np.float32)

@@ -137,6 +137,9 @@ class NavigationScoreNet(nn.Module):
             square ``|x|, |y| ≤ free_half_extent``'s edge (the agent centre's free arena).
             Needs ``box_half_side``. ``None`` (default): no gate.
         gate_width: ``c``: the gate is ``exp(−(u/c)²/2)`` (default 1, the kernel's own).
+        goal_skip: add ``k(t) · (g − s_a)`` to the output (before the division by σ(t)),
+            ``k(t)`` one linear map of the time features shared by every coordinate. Needs a
+            target network whose goal has the agent's width. Default off.
     """
 
     agent_dim: Final[int]
@@ -155,6 +158,7 @@ class NavigationScoreNet(nn.Module):
     agent_radius: Final[float]
     free_half_extent: Final[float]
     gate_width: Final[float]
+    goal_skip: Final[bool]
     sigma: Final[float]
     std_eps: Final[float]
 
@@ -173,6 +177,7 @@ class NavigationScoreNet(nn.Module):
         box_half_side: tuple[float, float] | None = None,
         boundary_gate: tuple[float, float] | None = None,
         gate_width: float = 1.0,
+        goal_skip: bool = False,
     ) -> None:
         super().__init__()
         if kind not in KINDS:
@@ -229,6 +234,14 @@ class NavigationScoreNet(nn.Module):
         if isinstance(gate_width, bool) or not (finite and gate_width > 0):
             raise InvalidInputError(f"gate_width must be a positive number, got {gate_width!r}")
         self.gate_width = float(gate_width)
+        if not isinstance(goal_skip, bool):
+            raise InvalidInputError(f"goal_skip must be a bool, got {goal_skip!r}")
+        if goal_skip and not (kind == "target" and goal_dim == agent_dim):
+            raise InvalidInputError(
+                "goal_skip needs a target network whose goal has the agent's width, got "
+                f"kind={kind!r}, goal_dim={goal_dim}, agent_dim={agent_dim}"
+            )
+        self.goal_skip = goal_skip
         self.dim = self.obstacle_start + num_obstacles * self.obstacle_dim
         self.hidden_dim = hidden_dim
 
@@ -275,6 +288,8 @@ class NavigationScoreNet(nn.Module):
             nn.SiLU(),
             nn.Linear(hidden_dim, agent_dim),
         )
+        # None when off, as the encoders: k(t) of the goal skip.
+        self.goal_gain = nn.Linear(fourier_dim, 1) if goal_skip else None
 
     @classmethod
     def from_layout(
@@ -351,6 +366,10 @@ class NavigationScoreNet(nn.Module):
             feats.append(h.amax(dim=1))
 
         out = self.fusion(torch.cat(feats, dim=1))
+        goal_gain = self.goal_gain
+        if goal_gain is not None:
+            goal = states[:, self.goal_start : self.goal_start + self.goal_dim]
+            out = out + goal_gain(f_t) * (goal - agent)
         std = marginal_std_tensor(t, self.sigma)
         if clearance is not None:
             u = clearance / (self.gate_width * std[:, None])
@@ -419,6 +438,12 @@ def navigation_free_space() -> tuple[float, float]:
     scale = float(config["position_scale"])
     radius = float(config["agent_radius"]) / scale
     return radius, float(config["arena_half_extent"]) / scale - radius
+
+
+@register_network("navigation-goal-mlp")
+def _navigation_goal_mlp(layout: str | StateLayout, kind: str, **options: object) -> nn.Module:
+    options.setdefault("goal_skip", kind == "target")
+    return NavigationScoreNet.from_layout(layout, kind, **options)
 
 
 #: The gate width ``c`` of ``navigation-gated-mlp`` (ours): of 1, 1.5 and 2 (width 64, 20k

@@ -251,6 +251,7 @@ def train_field(
     num_threads: int | None = None,
     hidden_dim: int = HIDDEN_DIM,
     t_max: float = 1.0,
+    t_min: float = T_EPS,
     network: str | None = None,
     score_target: str = "sample",
     ema_rate: float = 0.0,
@@ -282,6 +283,8 @@ def train_field(
             and the reference code use 1; a smaller value (e.g. 0.2) spends the training
             budget near the read-out level FIELD_T = 0.01 at the cost of the fields at
             large t, which the planner does not use.  An option of ours, off by default.
+        t_min: lower end of the training times (default ``T_EPS``, the reference code's);
+            ``t_min = t_max`` trains at the one level ``t_max``. An option of ours.
         network: the network's name in ``dualgf.fields.NETWORKS``; default: the family's
             network for ``kind`` (``TaskFamily.network_for``; ``task`` a task or family
             name), else ``navigation-mlp``.
@@ -320,6 +323,7 @@ def train_field(
     )
     hidden_dim = v.check_int("hidden_dim", hidden_dim, minimum=1)
     t_max = v.check_float("t_max", t_max, low=T_EPS, high=1.0, low_open=True, high_open=False)
+    t_min = v.check_float("t_min", t_min, low=T_EPS, high=t_max, low_open=False, high_open=False)
     lr = v.check_float("lr", lr, low=0.0, high=float("inf"), low_open=True, high_open=True)
     if not isinstance(betas, tuple | list) or len(betas) != 2:
         raise DTypeError(f"betas must be a pair of floats, got {betas!r}")
@@ -368,7 +372,7 @@ def train_field(
         "hidden_dim": hidden_dim,
         "network": network,
         "sigma": SIGMA,
-        "t_eps": T_EPS,
+        "t_eps": t_min,
         "t_max": t_max,
         "n_examples": n,
         "n_held_out": n_held,
@@ -432,7 +436,11 @@ def _train(
     held_states = data[order[:n_held]]
     train_states = data[order[n_held:]]
     held_t, held_z = sample_noise(
-        n_held, agent_dim, _generator(seeds["held_out"]), t_max=config["t_max"]
+        n_held,
+        agent_dim,
+        _generator(seeds["held_out"]),
+        t_eps=config["t_eps"],
+        t_max=config["t_max"],
     )
 
     references = (
@@ -506,6 +514,7 @@ def _train(
                 train_states[rows],
                 agent_dim,
                 noise_gen,
+                t_eps=config["t_eps"],
                 t_max=config["t_max"],
                 agent_columns=columns,
                 references=None if references is None else references.of(rows),

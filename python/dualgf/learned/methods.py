@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -77,21 +78,39 @@ class TargetBaseAction:
 
 @dataclass
 class Setup:
-    """What building a method needs: the task, the seed, the shipped fields (loaded on
-    demand) and the example sets (drawn on demand)."""
+    """What building a method needs: the task, the seed, the target field (a file, the
+    shipped one by default; loaded on demand) and the example sets (drawn on demand)."""
 
     info: TaskInfo
     seed: int
-    _fields: tuple[Any, Any] | None = field(default=None, repr=False)
+    #: The target field file the method reads (``None``: the shipped one).
+    target_file: Path | None = None
+    _target: Any = field(default=None, repr=False)
     _examples: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     @property
-    def target_field(self) -> Any:
-        if self._fields is None:
-            from dualgf.planning import load_shipped_fields
+    def target_path(self) -> Path:
+        """The target field file this setup reads."""
+        if self.target_file is not None:
+            return Path(self.target_file)
+        from dualgf.planning import shipped_field_path
 
-            self._fields = load_shipped_fields(self.info.name)
-        return self._fields[0]
+        return shipped_field_path(self.info.name, "target")
+
+    @property
+    def target_field(self) -> Any:
+        """The target field (loaded on first use; :attr:`reads_target` is then true)."""
+        if self._target is None:
+            from dualgf.fields import load_field
+
+            self._target = load_field(self.target_path, kind="target")
+        return self._target
+
+    @property
+    def reads_target(self) -> bool:
+        """Whether the method built on this setup reads the target field (its policy file
+        then carries the field)."""
+        return self._target is not None
 
     @property
     def collision_penalty(self) -> float:

@@ -3,16 +3,22 @@
 A policy file is a zip of two entries: ``dualgf.json`` (the format, the method, the task and
 its state layout, the training steps and seed) and ``actor.pth`` (the state dict of the SB3
 actor, the only part planning needs; the critics, optimisers and replay buffer stay in the
-run's checkpoint). :func:`load_policy` reads the metadata first and refuses a file made for
-another task, layout or method before any weights are read; the actor is rebuilt with the
+run's checkpoint); a method that reads the target field (TarGF(SAC): its reward and base
+action) adds a third, ``target.pt``, the field file it was trained with, so the policy acts
+with its own field whatever field the package ships later (``dualgf.json`` then names its
+SHA-256 and where it came from; a file without it acts with the shipped field).
+:func:`load_policy` reads the metadata first and refuses a file made for another task,
+layout or method before any weights are read; the actor is rebuilt with the
 method's architecture and loaded strictly, so a damaged or foreign file is an error too.
 """
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import os
+import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,19 +43,35 @@ POLICY_FORMAT_VERSION: int = 1
 
 #: The actor's entry inside a policy zip.
 ACTOR_ENTRY: str = "actor.pth"
+#: The entry of the target field a method was trained with, where it reads one.
+TARGET_ENTRY: str = "target.pt"
 
 
-def save_policy(model: Any, path: str | os.PathLike[str], metadata: dict[str, Any]) -> Path:
-    """Writes the actor of ``model`` (an SB3 SAC) with ``metadata`` (method, task, ...)."""
+def save_policy(
+    model: Any,
+    path: str | os.PathLike[str],
+    metadata: dict[str, Any],
+    target_file: str | os.PathLike[str] | None = None,
+) -> Path:
+    """Writes the actor of ``model`` (an SB3 SAC) with ``metadata`` (method, task, ...), and
+    the target field file ``target_file`` the method read, if any."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".partial")
     record = {"format": POLICY_FORMAT, "format_version": POLICY_FORMAT_VERSION, **metadata}
+    target = None if target_file is None else Path(target_file).read_bytes()
+    if target is not None:
+        record["target_field"] = {
+            "sha256": hashlib.sha256(target).hexdigest(),
+            "source": Path(target_file).name,  # type: ignore[arg-type]
+        }
     weights = io.BytesIO()
     torch.save(model.actor.state_dict(), weights)
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
         archive.writestr(POLICY_ENTRY, json.dumps(record, indent=1, sort_keys=True))
         archive.writestr(ACTOR_ENTRY, weights.getvalue())
+        if target is not None:
+            archive.writestr(TARGET_ENTRY, target)
     os.replace(tmp, path)
     return path
 
@@ -97,10 +119,12 @@ class LoadedPolicy:
         return np.ascontiguousarray(actions, dtype=np.float32)
 
 
-def policy_from_model(model: Any, method: str, info: TaskInfo, seed: int = 0) -> LoadedPolicy:
-    """A model being trained, as a :class:`LoadedPolicy` (for evaluation during training)."""
-    setup = Setup(info, seed)
-    return LoadedPolicy(method, info.name, {}, model.policy, get_method(method).base_action(setup))
+def policy_from_model(model: Any, method: str, setup: Setup) -> LoadedPolicy:
+    """A model being trained on ``setup``, as a :class:`LoadedPolicy` (for evaluation
+    during training)."""
+    return LoadedPolicy(
+        method, setup.info.name, {}, model.policy, get_method(method).base_action(setup)
+    )
 
 
 def load_policy(path: str | os.PathLike[str], *, method: str, task: str) -> LoadedPolicy:
@@ -122,12 +146,24 @@ def load_policy(path: str | os.PathLike[str], *, method: str, task: str) -> Load
     try:
         with zipfile.ZipFile(path) as archive:
             state = torch.load(io.BytesIO(archive.read(ACTOR_ENTRY)), weights_only=True)
+            target = archive.read(TARGET_ENTRY) if TARGET_ENTRY in archive.namelist() else None
         policy.actor.load_state_dict(state, strict=True)
     except Exception as err:  # a damaged archive or weights of another architecture
         raise FieldFileError(f"{path}: the actor could not be loaded ({err})") from err
     policy.set_training_mode(False)
-    setup = Setup(info, int(record.get("seed", 0)))
-    return LoadedPolicy(method, info.name, record, policy, spec.base_action(setup))
+    seed = int(record.get("seed", 0))
+    if target is None:
+        return LoadedPolicy(method, info.name, record, policy, spec.base_action(Setup(info, seed)))
+    expected = record.get("target_field", {}).get("sha256")
+    if hashlib.sha256(target).hexdigest() != expected:
+        raise FieldFileError(f"{path}: its target field does not match the SHA-256 it records")
+    with tempfile.TemporaryDirectory() as folder:
+        field_file = Path(folder) / TARGET_ENTRY
+        field_file.write_bytes(target)
+        setup = Setup(info, seed, target_file=field_file)
+        setup.target_field  # noqa: B018 -- loaded while the file exists
+        base_action = spec.base_action(setup)
+    return LoadedPolicy(method, info.name, record, policy, base_action)
 
 
 def build_policy(info: TaskInfo) -> Any:

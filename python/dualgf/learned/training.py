@@ -19,6 +19,7 @@ evaluation (0–4099) and validation seeds.
 from __future__ import annotations
 
 import csv
+import hashlib
 import os
 import time
 from dataclasses import dataclass
@@ -110,6 +111,7 @@ class _Run:
         eval_every: int,
         eval_episodes: int,
         checkpoint_every: int,
+        target_file: Path | None = None,
     ) -> None:
         self.method, self.task, self.seed, self.steps, self.out = method, task, seed, steps, out
         self.info = get_task(task)
@@ -119,7 +121,7 @@ class _Run:
         self.next_checkpoint = checkpoint_every
         self.wall_before = 0.0  # wall seconds of earlier sessions of this run
         self.started = time.perf_counter()
-        self.setup = Setup(self.info, seed)
+        self.setup = Setup(self.info, seed, target_file=target_file)
         self.env = RustVecEnv(
             task,
             NUM_ENVS,
@@ -147,7 +149,7 @@ class _Run:
         from dualgf.planners import LearnedParams
         from dualgf.planning import plan
 
-        policy = policy_from_model(model, self.method.name, self.info, self.seed)
+        policy = policy_from_model(model, self.method.name, self.setup)
         result = plan(
             self.task,
             planner=self.method.name,
@@ -180,6 +182,12 @@ class _Run:
         for name, path in partial.items():
             os.replace(path, self.out / name)
 
+    def target_sha256(self) -> str | None:
+        """The SHA-256 of the target field file the method reads, if it reads one."""
+        if not self.setup.reads_target:
+            return None
+        return hashlib.sha256(self.setup.target_path.read_bytes()).hexdigest()
+
     def extra_state(self, model: Any) -> dict[str, Any]:
         state: dict[str, Any] = {
             "method": self.method.name,
@@ -191,6 +199,7 @@ class _Run:
             "next_checkpoint": self.next_checkpoint,
             "wall_seconds": self.wall,
             "reward": getattr(self.env.reward, "state", lambda: None)(),
+            "target_sha256": self.target_sha256(),
         }
         discriminator = getattr(model, "discriminator", None)
         if discriminator is not None:
@@ -212,6 +221,7 @@ def train_baseline(
     resume: bool = False,
     progress: bool = True,
     settings: dict[str, Any] | None = None,
+    target: str | os.PathLike[str] | None = None,
 ) -> TrainBaselineResult:
     """Trains ``method`` on ``task`` for ``steps`` environment steps (see the module doc).
 
@@ -231,6 +241,9 @@ def train_baseline(
         progress: a tqdm bar.
         settings: overrides of :data:`dualgf.learned.SAC_SETTINGS` for a new run (a resumed
             run keeps its own).
+        target: the target field file of the methods that read one (TarGF(SAC)); default
+            the shipped one. The policy file carries it; a resumed run must be given the
+            field it started with.
     """
     spec = get_method(method)
     info = get_task(task)
@@ -252,7 +265,22 @@ def train_baseline(
         raise FieldFileError(f"cannot resume {out}: missing {', '.join(missing)}")
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)
-    run = _Run(spec, info.name, seed, steps, out, eval_every, eval_episodes, checkpoint_every)
+    target_file = None
+    if target is not None:
+        target_file = Path(target)
+        if not target_file.is_file():
+            raise FieldFileError(f"no target field file at {target_file}")
+    run = _Run(
+        spec,
+        info.name,
+        seed,
+        steps,
+        out,
+        eval_every,
+        eval_episodes,
+        checkpoint_every,
+        target_file,
+    )
     if resume:
         model = _restore(run, spec)
     else:
@@ -262,7 +290,8 @@ def train_baseline(
     if remaining > 0:
         model.learn(remaining, callback=_Progress(run, progress), reset_num_timesteps=not resume)
     run.checkpoint(model)
-    policy = save_policy(model, out / "policy.zip", run.metadata(model))
+    target_file = run.setup.target_path if run.setup.reads_target else None
+    policy = save_policy(model, out / "policy.zip", run.metadata(model), target_file)
     _plot_curve(out / "curve.csv", out / "curve.png", spec.title, info.name)
     return TrainBaselineResult(out, policy, out / "curve.csv", int(model.num_timesteps), run.wall)
 
@@ -279,6 +308,13 @@ def _restore(run: _Run, spec: Method) -> Any:
         if state.get(key) != value:
             raise FieldFileError(f"{out} is a run of {key} {state.get(key)!r}, not {value!r}")
     _grow_replay_buffer(model, run.steps)
+    # The env built the method's reward and base action, so the target is read by now.
+    saved, current = state.get("target_sha256"), run.target_sha256()
+    if saved is not None and saved != current:
+        raise FieldFileError(
+            f"cannot resume {out}: it was trained with another target field (SHA-256 "
+            f"{saved[:12]}…, now {run.setup.target_path} with {str(current)[:12]}…)"
+        )
     spec.attach(model, run.setup)
     discriminator = getattr(model, "discriminator", None)
     if discriminator is not None:

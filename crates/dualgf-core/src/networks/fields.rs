@@ -111,6 +111,7 @@ mod tests {
             obstacle_frame: false,
             box_half_side: None,
             boundary_gate: None,
+            goal_skip: false,
             t: 0.01,
             sigma: 25.0,
             std_eps: 1e-7,

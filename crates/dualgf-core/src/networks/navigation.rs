@@ -8,7 +8,8 @@
 //! f_g   = MLP_g([g, g − s_a])                             target network only
 //! h_i   = MLP_o([o_i, s_a − p_i, |s_a − p_i|, R_iᵀ(s_a − p_i), [e_i, |e_i|], f_t])
 //!                                                         per obstacle; e_i: box offset
-//! Φ     = MLP_f([f_a, f_t, f_g, Σ_i h_i, max_i h_i]) · γ / (σ(t) + ε)
+//! Φ     = (MLP_f([f_a, f_t, f_g, Σ_i h_i, max_i h_i]) + k (g − s_a)) · γ / (σ(t) + ε)
+//! k     = Linear(f_t)                                     goal-skip network only; else 0
 //! γ     = exp(−½ (d / (c σ(t)))²)                         gated network only; else 1
 //! ```
 //!
@@ -53,6 +54,9 @@ pub struct NavigationMlpSpec {
     /// gate `exp(−½ (d / (c σ(t)))²)` (the `navigation-gated-mlp` network; needs
     /// `box_half_side`).
     pub boundary_gate: Option<[f32; 3]>,
+    /// The output gains `k(t) · (g − s_a)`, `k = Linear(f_t)` (`goal_gain`; the
+    /// `navigation-goal-mlp` target network; needs a relative goal).
+    pub goal_skip: bool,
     /// The noise level t the field is read at.
     pub t: f32,
     /// σ of the VE-SDE.
@@ -153,6 +157,8 @@ pub struct NavigationMlp {
     divisor: f32,
     /// σ(t), the gate's scale.
     std: f32,
+    /// `k(t)` of the goal skip (constant at the fixed t), if on.
+    goal_gain: Option<f32>,
 }
 
 impl NavigationMlp {
@@ -194,6 +200,9 @@ impl NavigationMlp {
                     "boundary_gate must be finite with a positive extent and width, got {gate:?}"
                 ));
             }
+        }
+        if spec.goal_skip && !spec.goal_relative {
+            return invalid("the goal skip needs a relative goal (goal_dim == agent_dim)".into());
         }
         if !(spec.t.is_finite() && spec.t > 0.0 && spec.sigma.is_finite() && spec.sigma > 1.0) {
             return invalid(format!(
@@ -245,6 +254,20 @@ impl NavigationMlp {
         // Fusion input order (networks.py): [f_a, f_t, f_g?, Σh, max h].
         fusion.layers[0] = fusion.layers[0].with_inputs_fixed(h, &f_t);
 
+        let goal_gain = if spec.goal_skip {
+            let mut k = [0.0f32];
+            Dense::from_torch(
+                params.get("goal_gain.weight", &[1, fourier])?,
+                params.get("goal_gain.bias", &[1])?,
+                1,
+                fourier,
+            )
+            .forward(&f_t, 1, &mut k);
+            Some(k[0])
+        } else {
+            None
+        };
+
         let log_sigma = f64::from(spec.sigma).ln();
         let std = ((2.0 * log_sigma * f64::from(spec.t)).exp_m1() / (2.0 * log_sigma)).sqrt();
         let divisor = std as f32 + spec.std_eps;
@@ -257,6 +280,7 @@ impl NavigationMlp {
             fusion,
             divisor,
             std: std as f32,
+            goal_gain,
         })
     }
 
@@ -391,6 +415,14 @@ impl NavigationMlp {
         }
 
         self.fusion.forward(fused, rows, out, a, b);
+        if let Some(k) = self.goal_gain {
+            for (s, o) in states.chunks_exact(d).zip(out.chunks_exact_mut(da)) {
+                let (agent, g) = (&s[..da], &s[da..2 * da]);
+                for ((o, g), a) in o.iter_mut().zip(g).zip(agent) {
+                    *o += k * (g - a);
+                }
+            }
+        }
         if let Some([radius, extent, width]) = sp.boundary_gate {
             for ((s, o), to_box) in states
                 .chunks_exact(d)
@@ -497,6 +529,7 @@ mod tests {
             obstacle_frame: true,
             box_half_side: None,
             boundary_gate: None,
+            goal_skip: false,
             t: 0.01,
             sigma: 25.0,
             std_eps: 1e-7,
@@ -646,6 +679,46 @@ mod tests {
             ..gated
         };
         assert!(NavigationMlp::new(boxless, &params(&spec(), 16, 8)).is_err());
+    }
+
+    #[test]
+    fn the_goal_skip_adds_its_gain_times_the_goal_offset() {
+        let skipped = NavigationMlpSpec {
+            goal_skip: true,
+            ..spec()
+        };
+        let mut p = params(&spec(), 16, 8);
+        let plain = NavigationMlp::new(spec(), &p).unwrap();
+        // Missing goal_gain parameters are named.
+        let err = NavigationMlp::new(skipped.clone(), &p).unwrap_err();
+        assert!(err.to_string().contains("goal_gain"), "{err}");
+        p.insert("goal_gain.weight", vec![1, 8], vec![0.25; 8])
+            .unwrap();
+        p.insert("goal_gain.bias", vec![1], vec![-0.5]).unwrap();
+        let net = NavigationMlp::new(skipped.clone(), &p).unwrap();
+        // k = 0.25 Σ f_t − 0.5, from the same time features the network folds in.
+        let f_t = time_features(&spec(), &p, 8).unwrap();
+        let k = 0.25 * f_t.iter().sum::<f32>() - 0.5;
+        let d = net.dim();
+        let states: Vec<f32> = (0..3 * d)
+            .map(|i| ((i * 29) % 17) as f32 / 8.0 - 1.0)
+            .collect();
+        let (mut with, mut without) = ([0.0; 6], [0.0; 6]);
+        net.evaluate(&states, 3, &mut with, &mut Scratch::default());
+        plain.evaluate(&states, 3, &mut without, &mut Scratch::default());
+        for r in 0..3 {
+            let s = &states[r * d..];
+            for j in 0..2 {
+                let expected = without[2 * r + j] + k * (s[2 + j] - s[j]) / net.divisor;
+                assert!((with[2 * r + j] - expected).abs() <= 1e-5 * expected.abs().max(1.0));
+            }
+        }
+        // Only with a relative goal.
+        let absolute = NavigationMlpSpec {
+            goal_relative: false,
+            ..skipped
+        };
+        assert!(NavigationMlp::new(absolute, &p).is_err());
     }
 
     #[test]
