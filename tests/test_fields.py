@@ -37,6 +37,7 @@ from dualgf.fields import (
     train_field_from_examples,
 )
 from dualgf.fields._torchscript import quiet_torchscript
+from dualgf.fields.constants import T_EPS
 from dualgf.fields.networks import box_offset, navigation_box_half_side, navigation_free_space
 
 NAV_LAYOUT = "agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
@@ -313,13 +314,23 @@ def _score_error(field: ScoreField, rng: np.random.Generator, std: float, t: flo
     return float(np.linalg.norm(learned - exact) / np.linalg.norm(exact))
 
 
-@pytest.mark.parametrize(("t_max", "t_check"), [(1.0, 0.1), (0.2, FIELD_T)])
-def test_dsm_training_recovers_gaussian_score(tmp_path, t_max, t_check):
-    """s_a ~ N(m, 0.1² I) with m in the goal slot: the score of p_t is −(x − m)/(s² + σ(t)²)."""
+@pytest.mark.parametrize(
+    ("t_max", "t_min", "t_check"),
+    [(1.0, T_EPS, 0.1), (0.2, T_EPS, FIELD_T), (FIELD_T, FIELD_T, FIELD_T)],
+)
+def test_dsm_training_recovers_gaussian_score(tmp_path, t_max, t_min, t_check):
+    """s_a ~ N(m, 0.1² I) with m in the goal slot: the score of p_t is −(x − m)/(s² + σ(t)²).
+    The last case trains at the one level the planner reads (``t_min = t_max``)."""
     std = 0.1
     states, _ = _gaussian_examples(20_000, np.random.default_rng(0), std)
     common = dict(
-        agent_dim=2, task="gauss", kind="target", layout=SMALL_LAYOUT, seed=0, t_max=t_max
+        agent_dim=2,
+        task="gauss",
+        kind="target",
+        layout=SMALL_LAYOUT,
+        seed=0,
+        t_max=t_max,
+        t_min=t_min,
     )
     # A larger learning rate than the reference 2e-4, so that a short run converges.
     result = train_field(
@@ -334,8 +345,11 @@ def test_dsm_training_recovers_gaussian_score(tmp_path, t_max, t_check):
     )
     untrained = train_field(states, **common, steps=1, hidden_dim=64, lr=1e-12, progress=False)
     assert result.steps_done == 300 and len(result.train_losses) == 300
+    assert result.config["t_eps"] == t_min
     held = [loss for _, loss in result.held_out_losses]
-    assert len(held) == 6 and held[-1] < held[0]
+    assert len(held) == 6
+    if t_min < t_max:  # at one level the loss is mostly the noise's own variance
+        assert held[-1] < held[0]
 
     rng = np.random.default_rng(1)
     error = _score_error(load_field(result.export(tmp_path / "g.pt")), rng, std, t_check)
@@ -520,6 +534,7 @@ def test_train_field_from_examples_duck_typed():
         ({"task": ""}, InvalidInputError, "task"),
         ({"held_out_fraction": 0.9}, InvalidInputError, "held_out_fraction"),
         ({"t_max": 0.0}, InvalidInputError, "t_max"),
+        ({"t_min": 0.5, "t_max": 0.2}, InvalidInputError, "t_min"),
         ({"score_target": "mean"}, InvalidInputError, "score_target"),
     ],
 )

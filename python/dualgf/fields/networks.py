@@ -458,3 +458,10 @@ def _navigation_gated_mlp(layout: str | StateLayout, kind: str, **options: objec
     options.setdefault("boundary_gate", navigation_free_space())
     options.setdefault("gate_width", NAVIGATION_GATE_WIDTH)
     return NavigationScoreNet.from_layout(layout, kind, **options)
+
+
+@register_network("navigation-goal-box-mlp")
+def _navigation_goal_box_mlp(layout: str | StateLayout, kind: str, **options: object) -> nn.Module:
+    options.setdefault("goal_skip", kind == "target")
+    options.setdefault("box_half_side", navigation_box_half_side())
+    return NavigationScoreNet.from_layout(layout, kind, **options)
