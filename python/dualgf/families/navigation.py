@@ -119,13 +119,15 @@ def stack_scenes(scenes: Sequence[Scene]) -> dict[str, np.ndarray]:
 
 #: DualGF settings per task (ours: chosen by ``benches/tune_dualgf.py``, which weighs SR and
 #: TRS equally, on validation episodes, seeds disjoint from evaluation: the grid on 200
-#: episodes per task chose λ_0 = 16 everywhere, and c′ ∈ {−2, 0, 2} at λ_0 = 16 was then
-#: chosen over those and 500 further ones, seeds from 2,000,000; the paper gives c′ = 8,
-#: λ_0 ≥ 1 only for Clustering, App. D.1). μ_λ = 0.01 is the paper's (§4.1).
+#: episodes per task chose λ_0 = 16 / c′ = 8, 16 / 2 and 32 / −8 (static / dynamic /
+#: Tracking), each close to its neighbours, so λ_0 ∈ {16, 32} × c′ ∈ {−8, 0, 2, 8} was then
+#: chosen over those and 500 further ones, seeds from 2,000,000, by the same rule on all
+#: 700; the paper gives c′ = 8, λ_0 ≥ 1 only for Clustering, App. D.1). μ_λ = 0.01 is the
+#: paper's (§4.1).
 _DUALGF: dict[str, DualGFParams] = {
     "navigation-static": DualGFParams(lambda0=16.0, c_prime=0.0),
     "navigation-dynamic": DualGFParams(lambda0=16.0, c_prime=0.0),
-    "tracking": DualGFParams(lambda0=16.0, c_prime=2.0),
+    "tracking": DualGFParams(lambda0=32.0, c_prime=-8.0),
 }
 
 
@@ -145,11 +147,13 @@ _DUALGF: dict[str, DualGFParams] = {
 #: {0.8, 1.0, 1.2, 1.4} × d_f ∈ {1.1, 1.2, 1.3, 1.5, 1.7} × k ∈ {0.5, 1.0, 1.2} × α ∈ {0.5,
 #: 1.0}, 200 episodes; the two best per task then on 500 further ones, seeds from
 #: 2,000,000, the better over all 700 taken): static 1.0 / 1.1 / 0.5 / 0.5 → 1.0 / 1.2 / 1.0
-#: / 0.5, dynamic 1.0 / 1.2 → 1.0 / 1.1, Tracking's k 1.2 kept.
+#: / 0.5, dynamic 1.0 / 1.2 → 1.0 / 1.1, Tracking's k 1.2 kept. For the goal-skip target
+#: field the same grid and procedure: static d_f 1.2 → 1.1, dynamic k 1.0 → 1.2, Tracking
+#: unchanged.
 _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
     "navigation-static": DualGFPlusParams(
         safe_clearance=1.0,
-        follow_clearance=1.2,
+        follow_clearance=1.1,
         lookahead=30,
         circling_window=12,
         follow_gain=1.0,
@@ -159,7 +163,7 @@ _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
         follow_clearance=1.1,
         lookahead=50,
         circling_window=12,
-        follow_gain=1.0,
+        follow_gain=1.2,
         barrier_rate=1.0,
     ),
     "tracking": DualGFPlusParams(
@@ -246,7 +250,10 @@ class NavigationFamily(TaskFamily):
     """Navigation (static / dynamic) and Tracking."""
 
     name = "navigation"
-    network = "navigation-mlp"
+    #: The shipped target field's network: the plain one with a skip linear in ``g − s_a``
+    #: (it carries the target's pull beyond the examples as the exact field does; README,
+    #: "Fields that ship").
+    network = "navigation-goal-mlp"
     #: The shipped support field's network: the same with each box's nearest-point offset
     #: (it reads the free space's boundary off box corners as the exact field does, where the
     #: plain network read it too far) and its output gated by the clearance (it falls off in
