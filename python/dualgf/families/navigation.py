@@ -149,7 +149,10 @@ _DUALGF: dict[str, DualGFParams] = {
 #: 2,000,000, the better over all 700 taken): static 1.0 / 1.1 / 0.5 / 0.5 → 1.0 / 1.2 / 1.0
 #: / 0.5, dynamic 1.0 / 1.2 → 1.0 / 1.1, Tracking's k 1.2 kept. For the goal-skip target
 #: field the same grid and procedure: static d_f 1.2 → 1.1, dynamic k 1.0 → 1.2, Tracking
-#: unchanged.
+#: unchanged but for its lookahead: with this target field K = 50 cost 5.9 field rows per
+#: step in Tracking (5.6× DualGF's step, above issue "DualGF+"'s 5× bound), and of K ∈ {20,
+#: 30, 40, 50} on the 700 validation episodes the best within the bound is K = 30 (3.9–4.1
+#: rows; K = 40, the best overall by 0.012, costs 4.9–5.2).
 _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
     "navigation-static": DualGFPlusParams(
         safe_clearance=1.0,
@@ -169,7 +172,7 @@ _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
     "tracking": DualGFPlusParams(
         safe_clearance=1.2,
         follow_clearance=1.3,
-        lookahead=50,
+        lookahead=30,
         follow_gain=1.2,
         barrier_rate=1.0,
     ),
