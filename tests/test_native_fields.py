@@ -164,7 +164,10 @@ def test_the_goal_skip_network_runs_natively_and_agrees_with_torchscript(tmp_pat
     skipless["spec"]["goal_skip"] = False
     plain = _core.NativeFields(skipless, network_description(fields[1]))
     assert np.abs(plain(states) - native(states)).max() > 1e-2
-    assert native_fields(fields[0], fields[1]) is not None
+    absolute = copy.deepcopy(description)
+    absolute["spec"]["goal_relative"] = False
+    with pytest.raises(FieldFileError, match="goal skip needs a relative goal"):
+        _core.NativeFields(absolute, network_description(fields[1]))
     with pytest.raises(InvalidInputError, match="goal_skip needs a target network"):
         build_network("navigation-mlp", NAV_LAYOUT, "support", goal_skip=True)
 
@@ -187,6 +190,7 @@ def test_a_changed_network_of_the_same_name_is_not_taken_for_the_shipped_one(shi
     assert description is not None
     described = copy.deepcopy(description)
     described["spec"]["goal_relative"] = False  # reads the goal differently
+    described["spec"]["goal_skip"] = False  # (the skip needs the relative goal)
     with pytest.raises(FieldFileError, match=r"goal_encoder\.0\.weight"):
         _core.NativeFields(described, network_description(support))
 
