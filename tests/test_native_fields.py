@@ -93,6 +93,15 @@ def _navigation_field(net: torch.nn.Module, path, kind: str):
     )
 
 
+def _native_agreeing_on_probes(fields: list) -> tuple[_core.NativeFields, np.ndarray]:
+    """The native pair of ``fields``, checked against TorchScript on 4000 probe states."""
+    native = native_fields(*fields)
+    assert isinstance(native, _core.NativeFields)
+    states = probe_states(24, 4000, seed=9)
+    assert max_relative_difference(native, *fields, states=states) <= NATIVE_TOLERANCE
+    return native, states
+
+
 def test_the_box_network_runs_natively_and_agrees_with_torchscript(tmp_path) -> None:
     layout = NAV_LAYOUT
     fields = []
@@ -103,10 +112,7 @@ def test_the_box_network_runs_natively_and_agrees_with_torchscript(tmp_path) -> 
     description = network_description(fields[1])
     assert description is not None
     assert description["spec"]["box_half_side"] == pytest.approx(navigation_box_half_side())
-    native = native_fields(*fields)
-    assert isinstance(native, _core.NativeFields)
-    states = probe_states(24, 4000, seed=9)
-    assert max_relative_difference(native, *fields, states=states) <= NATIVE_TOLERANCE
+    _native_agreeing_on_probes(fields)
     # Without the box features the same parameters do not fit the network.
     plain = copy.deepcopy(description)
     plain["spec"]["box_half_side"] = None
@@ -155,10 +161,7 @@ def test_the_goal_skip_network_runs_natively_and_agrees_with_torchscript(tmp_pat
     description = network_description(fields[0])
     assert description is not None and description["spec"]["goal_skip"] is True
     assert network_description(fields[1])["spec"]["goal_skip"] is False
-    native = native_fields(*fields)
-    assert isinstance(native, _core.NativeFields)
-    states = probe_states(24, 4000, seed=9)
-    assert max_relative_difference(native, *fields, states=states) <= NATIVE_TOLERANCE
+    native, states = _native_agreeing_on_probes(fields)
     # The skip is part of the arithmetic; without its flag its parameters are not read.
     skipless = copy.deepcopy(description)
     skipless["spec"]["goal_skip"] = False
