@@ -326,6 +326,14 @@ def test_targf_sac_carries_the_target_field_it_was_trained_with(tmp_path) -> Non
         train_baseline(
             "targf-sac", "navigation-static", steps=320, out=tmp_path, resume=True, **kwargs
         )
+    # A checkpoint written before the record resumes with a warning, not silently.
+    state = torch.load(tmp_path / "state.pt", weights_only=False)
+    del state["target_sha256"]
+    torch.save(state, tmp_path / "state.pt")
+    with pytest.warns(UserWarning, match="predates the record of its target field"):
+        train_baseline(
+            "targf-sac", "navigation-static", steps=160, out=tmp_path, resume=True, **kwargs
+        )
     with pytest.raises(FieldFileError, match="no target field file"):
         train_baseline(
             "targf-sac",

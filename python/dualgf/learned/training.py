@@ -22,6 +22,7 @@ import csv
 import hashlib
 import os
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -314,6 +315,12 @@ def _restore(run: _Run, spec: Method) -> Any:
         raise FieldFileError(
             f"cannot resume {out}: it was trained with another target field (SHA-256 "
             f"{saved[:12]}…, now {run.setup.target_path} with {str(current)[:12]}…)"
+        )
+    if current is not None and "target_sha256" not in state:
+        warnings.warn(
+            f"{out}'s checkpoint predates the record of its target field, so it cannot be "
+            f"checked; resuming with {run.setup.target_path}",
+            stacklevel=3,
         )
     spec.attach(model, run.setup)
     discriminator = getattr(model, "discriminator", None)
