@@ -77,6 +77,14 @@ impl StepNorm {
             .map(|(_, r)| *r)
             .ok_or_else(|| format!("step norm must be 'l2' or 'inf', got {name:?}"))
     }
+
+    /// The length of `v` in this norm: `‖v‖₂` or `max_k |v_k|`.
+    pub fn length(self, v: &[f32]) -> f32 {
+        match self {
+            StepNorm::Euclidean => v.iter().map(|x| x * x).sum::<f32>().sqrt(),
+            StepNorm::LargestComponent => v.iter().fold(0.0f32, |m, x| m.max(x.abs())),
+        }
+    }
 }
 
 /// The settling step (ours, an option; not in the paper): near a mode of the target
@@ -215,10 +223,7 @@ pub(crate) fn settle_step(
     action: &mut [f32],
 ) -> bool {
     let gain = settle.noise_var * settle.velocity_per_unit;
-    let speed = match config.step_norm {
-        StepNorm::Euclidean => gain * g_tar.iter().map(|g| g * g).sum::<f32>().sqrt(),
-        StepNorm::LargestComponent => gain * g_tar.iter().fold(0.0f32, |m, g| m.max(g.abs())),
-    };
+    let speed = gain * config.step_norm.length(g_tar);
     if !(speed.is_finite() && speed <= config.v_max) {
         return false;
     }

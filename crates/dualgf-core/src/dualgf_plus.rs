@@ -341,10 +341,7 @@ fn apply_object_barriers(
         }
     }
     // The raised normal parts may lengthen the step past the controller's unit.
-    let norm = match step_norm {
-        StepNorm::Euclidean => dir.iter().map(|x| x * x).sum::<f32>().sqrt(),
-        StepNorm::LargestComponent => dir.iter().fold(0.0f32, |m, x| m.max(x.abs())),
-    };
+    let norm = step_norm.length(dir);
     if norm > 1.0 {
         dir.iter_mut().for_each(|x| *x /= norm);
     }

@@ -334,13 +334,12 @@ class NavigationScoreNet(nn.Module):
         agent = states[:, : self.agent_dim]
         f_t = self.time_embed(t)
         feats = [self.agent_encoder(agent), f_t]
+        goal = states[:, self.goal_start : self.goal_start + self.goal_dim]
 
         goal_encoder = self.goal_encoder
         if goal_encoder is not None:
-            goal = states[:, self.goal_start : self.goal_start + self.goal_dim]
-            if self.goal_relative:
-                goal = torch.cat([goal, goal - agent], dim=1)
-            feats.append(goal_encoder(goal))
+            goal_in = torch.cat([goal, goal - agent], dim=1) if self.goal_relative else goal
+            feats.append(goal_encoder(goal_in))
 
         clearance: Tensor | None = None
         obstacle_encoder = self.obstacle_encoder
@@ -368,7 +367,6 @@ class NavigationScoreNet(nn.Module):
         out = self.fusion(torch.cat(feats, dim=1))
         goal_gain = self.goal_gain
         if goal_gain is not None:
-            goal = states[:, self.goal_start : self.goal_start + self.goal_dim]
             out = out + goal_gain(f_t) * (goal - agent)
         std = marginal_std_tensor(t, self.sigma)
         if clearance is not None:

@@ -123,6 +123,7 @@ class _Run:
         self.wall_before = 0.0  # wall seconds of earlier sessions of this run
         self.started = time.perf_counter()
         self.setup = Setup(self.info, seed, target_file=target_file)
+        self._target_sha256: str | None = None
         self.env = RustVecEnv(
             task,
             NUM_ENVS,
@@ -184,10 +185,13 @@ class _Run:
             os.replace(path, self.out / name)
 
     def target_sha256(self) -> str | None:
-        """The SHA-256 of the target field file the method reads, if it reads one."""
+        """The SHA-256 of the target field file the method reads, if it reads one (the
+        file is hashed once: the run reads no other)."""
         if not self.setup.reads_target:
             return None
-        return hashlib.sha256(self.setup.target_path.read_bytes()).hexdigest()
+        if self._target_sha256 is None:
+            self._target_sha256 = hashlib.sha256(self.setup.target_path.read_bytes()).hexdigest()
+        return self._target_sha256
 
     def extra_state(self, model: Any) -> dict[str, Any]:
         state: dict[str, Any] = {
