@@ -21,7 +21,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// A target and a support `NavigationScoreNet` evaluated in Rust. Each network is a dict
 /// `{"spec": {agent_dim, goal_dim, num_obstacles, obstacle_dim, goal_relative,
 /// obstacle_frame, box_half_side (None or (base, slope)), boundary_gate (None or (agent_radius,
-/// free_half_extent, width)), goal_skip, t, sigma, std_eps},
+/// free_half_extent, width)), goal_skip, target_variance (None or σ_tar², the posterior
+/// gate), t, sigma, std_eps},
 /// "parameters": {name: float32 array}}`. Called on `float32 (B, d)` it returns
 /// `float32 (B, 2·d_a)`, `[g_tar | g_sup]` per row, like a fused field; the planner bindings evaluate it without calling back into Python.
 #[pyclass(name = "NativeFields", module = "dualgf._core", frozen)]
@@ -131,6 +132,7 @@ fn network(which: &str, description: &Bound<'_, PyDict>) -> CoreResult<Navigatio
         boundary_gate: field::<Option<(f32, f32, f32)>>(spec_dict, "boundary_gate", &bad)?
             .map(|(radius, extent, width)| [radius, extent, width]),
         goal_skip: field(spec_dict, "goal_skip", &bad)?,
+        target_variance: field(spec_dict, "target_variance", &bad)?,
         t: field(spec_dict, "t", &bad)?,
         sigma: field(spec_dict, "sigma", &bad)?,
         std_eps: field(spec_dict, "std_eps", &bad)?,

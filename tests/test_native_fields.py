@@ -31,7 +31,9 @@ from dualgf.fields.networks import (
     NAVIGATION_GATE_WIDTH,
     navigation_box_half_side,
     navigation_free_space,
+    navigation_target_std,
 )
+from dualgf.fields.sde import marginal_std_tensor
 from dualgf.planning import load_shipped_fields
 
 NAV_LAYOUT = "*agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
@@ -173,6 +175,58 @@ def test_the_goal_skip_network_runs_natively_and_agrees_with_torchscript(tmp_pat
         _core.NativeFields(absolute, network_description(fields[1]))
     with pytest.raises(InvalidInputError, match="goal_skip needs a target network"):
         build_network("navigation-mlp", NAV_LAYOUT, "support", goal_skip=True)
+
+
+def test_the_posterior_gated_target_runs_natively_and_gates_its_mlp_at_the_posterior_mean(
+    tmp_path,
+) -> None:
+    fields, nets = [], []
+    for kind in ("target", "support"):
+        torch.manual_seed(4)
+        net = build_network("navigation-posterior-gated-mlp", NAV_LAYOUT, kind, hidden_dim=16)
+        net = net.eval()
+        if kind == "target":
+            with torch.no_grad():  # an untrained gain is small: make the skip count
+                net.goal_gain.bias.fill_(3.0)
+        nets.append(net)
+        fields.append(_navigation_field(net, tmp_path / f"{kind}.pt", kind))
+    description = network_description(fields[0])
+    assert description["spec"]["target_variance"] == pytest.approx(navigation_target_std() ** 2)
+    assert network_description(fields[1])["spec"]["target_variance"] is None
+    native, probes = _native_agreeing_on_probes(fields)
+    free = sample_support_examples(num_layouts=4, per_layout=500, seed=4).states.copy()
+    rng = np.random.default_rng(0)
+    free[:, 2:4] = free[:, :2] + rng.normal(0.0, 0.3, size=(len(free), 2))  # goals near
+    assert max_relative_difference(native, *fields, states=free) <= NATIVE_TOLERANCE
+    # The score is the MLP's part times the gate read at the posterior mean m (width c τ),
+    # plus the goal skip k(t) (g − s_a): both parts of the same network, taken apart.
+    net = nets[0]
+    mlp_only = copy.deepcopy(net)
+    mlp_only.posterior_gate = mlp_only.boundary_gate = False
+    with torch.no_grad():
+        mlp_only.goal_gain.weight.zero_()
+        mlp_only.goal_gain.bias.zero_()
+        states = torch.from_numpy(free)
+        t = torch.full((len(free),), fields[0].t)
+        std = marginal_std_tensor(t, net.sigma)[:, None]
+        variance, target = std * std, net.target_variance
+        mean = (variance * states[:, 2:4] + target * states[:, :2]) / (target + variance)
+        tau = torch.sqrt(target * variance / (target + variance))
+        u = net._clearance_at(mean, states) / (net.gate_width * tau)
+        gate = torch.exp(-0.5 * u * u)
+        skip = net.goal_gain(net.time_embed(t)) * (states[:, 2:4] - states[:, :2])
+        expected = (mlp_only(states, t) * gate + skip / (std + net.std_eps)).numpy()
+    assert 0.05 < float((gate < 0.1).float().mean()) < 0.95  # both kinds of states drawn
+    np.testing.assert_allclose(fields[0](free), expected, rtol=1e-4, atol=1e-4)
+    # The flag is part of the arithmetic.
+    ungated = copy.deepcopy(description)
+    ungated["spec"]["target_variance"] = None
+    plain = _core.NativeFields(ungated, network_description(fields[1]))
+    assert np.abs(plain(free) - native(free)).max() > 1e-3
+    with pytest.raises(InvalidInputError, match="posterior_gate needs"):
+        build_network("navigation-gated-mlp", NAV_LAYOUT, "target", posterior_gate=0.1)
+    with pytest.raises(InvalidInputError, match="posterior_gate must be a positive"):
+        build_network("navigation-posterior-gated-mlp", NAV_LAYOUT, "target", posterior_gate=0)
 
 
 def test_a_gated_network_without_its_gate_settings_is_left_to_torchscript() -> None:

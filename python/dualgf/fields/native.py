@@ -78,6 +78,10 @@ def network_description(field: ScoreField) -> dict[str, Any] | None:
         spec["boundary_gate"] = tuple(float(v) for v in gate)
     # Field files written before the goal skip have no such constant.
     spec["goal_skip"] = bool(getattr(module, "goal_skip", False))
+    # ... and before the posterior gate.
+    spec["target_variance"] = (
+        float(module.target_variance) if getattr(module, "posterior_gate", False) else None
+    )
     spec["t"] = float(field.t)
     parameters = {
         name: np.ascontiguousarray(value.detach().cpu().numpy(), dtype=np.float32)

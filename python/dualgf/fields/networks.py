@@ -140,6 +140,16 @@ class NavigationScoreNet(nn.Module):
         goal_skip: add ``k(t) · (g − s_a)`` to the output (before the division by σ(t)),
             ``k(t)`` one linear map of the time features shared by every coordinate. Needs a
             target network whose goal has the agent's width. Default off.
+        posterior_gate: ``σ_tar`` (position units), the std of the target ``N(g, σ_tar² I)``
+            truncated to the free space: the boundary gate then reads ``d`` at the posterior
+            mean ``m = (σ(t)² g + σ_tar² s_a) / (σ_tar² + σ(t)²)`` with the width
+            ``c τ(t)``, ``τ² = σ_tar² σ(t)² / (σ_tar² + σ(t)²)``, and multiplies the MLP's
+            output before the goal skip is added. That density smoothed at t has the score
+            ``−(s_a − g) / v + (σ_tar² / v) ∇_m log P_free(m)``, ``v = σ_tar² + σ(t)²``,
+            ``P_free`` the mass of ``N(m, τ² I)`` in the free space: the goal skip carries
+            the first term, and the MLP only the second, which vanishes where ``m`` is
+            farther than a few τ from every boundary. Needs ``boundary_gate`` and
+            ``goal_skip``. ``None`` (default): the gate, if any, reads the agent.
     """
 
     agent_dim: Final[int]
@@ -159,6 +169,8 @@ class NavigationScoreNet(nn.Module):
     free_half_extent: Final[float]
     gate_width: Final[float]
     goal_skip: Final[bool]
+    posterior_gate: Final[bool]
+    target_variance: Final[float]
     sigma: Final[float]
     std_eps: Final[float]
 
@@ -178,6 +190,7 @@ class NavigationScoreNet(nn.Module):
         boundary_gate: tuple[float, float] | None = None,
         gate_width: float = 1.0,
         goal_skip: bool = False,
+        posterior_gate: float | None = None,
     ) -> None:
         super().__init__()
         if kind not in KINDS:
@@ -242,6 +255,17 @@ class NavigationScoreNet(nn.Module):
                 f"kind={kind!r}, goal_dim={goal_dim}, agent_dim={agent_dim}"
             )
         self.goal_skip = goal_skip
+        self.posterior_gate = posterior_gate is not None
+        self.target_variance = 0.0
+        if posterior_gate is not None:
+            if not (self.boundary_gate and goal_skip):
+                raise InvalidInputError("posterior_gate needs boundary_gate and goal_skip")
+            finite = isinstance(posterior_gate, int | float) and math.isfinite(posterior_gate)
+            if isinstance(posterior_gate, bool) or not (finite and posterior_gate > 0):
+                raise InvalidInputError(
+                    f"posterior_gate must be a positive number, got {posterior_gate!r}"
+                )
+            self.target_variance = float(posterior_gate) ** 2
         self.dim = self.obstacle_start + num_obstacles * self.obstacle_dim
         self.hidden_dim = hidden_dim
 
@@ -357,7 +381,7 @@ class NavigationScoreNet(nn.Module):
                     half = self.half_side_base + self.half_side_slope * obs[:, :, 4:5]
                     sin, cos = obs[:, :, 2:3], obs[:, :, 3:4]
                     parts.append(box_offset(bx, by, half, sin, cos, self.box_distance_eps))
-                    if self.boundary_gate:
+                    if self.boundary_gate and not self.posterior_gate:
                         clearance = self._gate_clearance(agent, bx, by, half)
             parts.append(f_t[:, None, :].expand(batch, self.num_obstacles, f_t.shape[1]))
             h = obstacle_encoder(torch.cat(parts, dim=-1))
@@ -365,10 +389,18 @@ class NavigationScoreNet(nn.Module):
             feats.append(h.amax(dim=1))
 
         out = self.fusion(torch.cat(feats, dim=1))
+        std = marginal_std_tensor(t, self.sigma)
+        if self.posterior_gate:
+            # ∇ log P_free(m) is read at the posterior mean m, over a width τ(t).
+            variance = (std * std)[:, None]
+            total = self.target_variance + variance
+            mean = (variance * goal + self.target_variance * agent) / total
+            tau = torch.sqrt(self.target_variance * variance / total)
+            u = self._clearance_at(mean, states) / (self.gate_width * tau)
+            out = out * torch.exp(-0.5 * u * u)
         goal_gain = self.goal_gain
         if goal_gain is not None:
             out = out + goal_gain(f_t) * (goal - agent)
-        std = marginal_std_tensor(t, self.sigma)
         if clearance is not None:
             u = clearance / (self.gate_width * std[:, None])
             out = out * torch.exp(-0.5 * u * u)
@@ -394,7 +426,11 @@ class NavigationScoreNet(nn.Module):
 
     def _clearance(self, states: Tensor) -> Tensor:
         """The boundary gate's distance ([B, 1], position units) for ``states`` [B, d]."""
-        agent = states[:, : self.agent_dim]
+        return self._clearance_at(states[:, : self.agent_dim], states)
+
+    def _clearance_at(self, agent: Tensor, states: Tensor) -> Tensor:
+        """[B, 1]: the free-space distance of the points ``agent`` [B, d_a] among the boxes of
+        ``states`` [B, d] (the boundary gate's)."""
         end = self.obstacle_start + self.num_obstacles * self.obstacle_dim
         obs = states[:, self.obstacle_start : end].reshape(
             -1, self.num_obstacles, self.obstacle_dim
@@ -455,6 +491,29 @@ def _navigation_gated_mlp(layout: str | StateLayout, kind: str, **options: objec
     options.setdefault("box_half_side", navigation_box_half_side())
     options.setdefault("boundary_gate", navigation_free_space())
     options.setdefault("gate_width", NAVIGATION_GATE_WIDTH)
+    return NavigationScoreNet.from_layout(layout, kind, **options)
+
+
+def navigation_target_std() -> float:
+    """σ_tar of Navigation's target ``N(g, σ_tar² I)`` in normalised position units (App. A.1;
+    ``config.rs``)."""
+    from dualgf.tasks import get_task
+
+    return float(get_task("navigation-dynamic").config["target_std"])
+
+
+@register_network("navigation-posterior-gated-mlp")
+def _navigation_posterior_gated_mlp(
+    layout: str | StateLayout, kind: str, **options: object
+) -> nn.Module:
+    """The target network with the goal skip and the boundary gate read at the posterior
+    mean (``posterior_gate``); a support network is ``navigation-gated-mlp``'s."""
+    options.setdefault("box_half_side", navigation_box_half_side())
+    options.setdefault("boundary_gate", navigation_free_space())
+    options.setdefault("gate_width", NAVIGATION_GATE_WIDTH)
+    if kind == "target":
+        options.setdefault("goal_skip", True)
+        options.setdefault("posterior_gate", navigation_target_std())
     return NavigationScoreNet.from_layout(layout, kind, **options)
 
 

@@ -112,6 +112,7 @@ mod tests {
             box_half_side: None,
             boundary_gate: None,
             goal_skip: false,
+            target_variance: None,
             t: 0.01,
             sigma: 25.0,
             std_eps: 1e-7,

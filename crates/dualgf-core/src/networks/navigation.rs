@@ -8,13 +8,16 @@
 //! f_g   = MLP_g([g, g − s_a])                             target network only
 //! h_i   = MLP_o([o_i, s_a − p_i, |s_a − p_i|, R_iᵀ(s_a − p_i), [e_i, |e_i|], f_t])
 //!                                                         per obstacle; e_i: box offset
-//! Φ     = (MLP_f([f_a, f_t, f_g, Σ_i h_i, max_i h_i]) + k (g − s_a)) · γ / (σ(t) + ε)
+//! Φ     = (MLP_f([f_a, f_t, f_g, Σ_i h_i, max_i h_i]) γ_m + k (g − s_a)) · γ / (σ(t) + ε)
 //! k     = Linear(f_t)                                     goal-skip network only; else 0
-//! γ     = exp(−½ (d / (c σ(t)))²)                         gated network only; else 1
+//! γ     = exp(−½ (d(s_a) / (c σ(t)))²)                    gated network only; else 1
+//! γ_m   = exp(−½ (d(m) / (c τ))²)                         posterior-gated target only; else 1
+//! m     = (σ(t)² g + σ_tar² s_a) / v,  τ² = σ_tar² σ(t)² / v,  v = σ_tar² + σ(t)²
 //! ```
 //!
-//! `d` is the agent centre's distance to its free space's nearest boundary (the boxes less
-//! the agent radius, the edge of the square it may occupy), 0 outside it.
+//! `d(x)` is the distance of `x` to the agent centre's free space's nearest boundary (the
+//! boxes less the agent radius, the edge of the square it may occupy), 0 outside it. A
+//! posterior-gated target takes `γ_m` in place of `γ`.
 //!
 //! Because t is fixed, `f_t` is computed once and its columns of the two layers that read
 //! it are folded into their biases ([`Dense::with_inputs_fixed`]).
@@ -57,6 +60,10 @@ pub struct NavigationMlpSpec {
     /// The output gains `k(t) · (g − s_a)`, `k = Linear(f_t)` (`goal_gain`; the
     /// `navigation-goal-mlp` target network; needs a relative goal).
     pub goal_skip: bool,
+    /// `Some(σ_tar²)`: the boundary gate reads the posterior mean `m` over the width `c τ`
+    /// and multiplies the MLP's output only, before the goal skip (the
+    /// `navigation-posterior-gated-mlp` target; needs `boundary_gate` and `goal_skip`).
+    pub target_variance: Option<f32>,
     /// The noise level t the field is read at.
     pub t: f32,
     /// σ of the VE-SDE.
@@ -159,6 +166,8 @@ pub struct NavigationMlp {
     std: f32,
     /// `k(t)` of the goal skip (constant at the fixed t), if on.
     goal_gain: Option<f32>,
+    /// The posterior gate's `m = w_g g + w_a s_a` and `τ`, `[w_g, w_a, τ]`, if on.
+    posterior: Option<[f32; 3]>,
 }
 
 impl NavigationMlp {
@@ -203,6 +212,16 @@ impl NavigationMlp {
         }
         if spec.goal_skip && !spec.goal_relative {
             return invalid("the goal skip needs a relative goal (goal_dim == agent_dim)".into());
+        }
+        if let Some(variance) = spec.target_variance {
+            if spec.boundary_gate.is_none() || !spec.goal_skip {
+                return invalid(
+                    "the posterior gate needs the boundary gate and the goal skip".into(),
+                );
+            }
+            if !(variance.is_finite() && variance > 0.0) {
+                return invalid(format!("target_variance must be positive, got {variance}"));
+            }
         }
         if !(spec.t.is_finite() && spec.t > 0.0 && spec.sigma.is_finite() && spec.sigma > 1.0) {
             return invalid(format!(
@@ -271,6 +290,16 @@ impl NavigationMlp {
         let log_sigma = f64::from(spec.sigma).ln();
         let std = ((2.0 * log_sigma * f64::from(spec.t)).exp_m1() / (2.0 * log_sigma)).sqrt();
         let divisor = std as f32 + spec.std_eps;
+        let posterior = spec.target_variance.map(|target| {
+            // In the f32 operations of the module: v = σ_tar² + σ(t)².
+            let variance = (std as f32) * (std as f32);
+            let total = target + variance;
+            [
+                variance / total,
+                target / total,
+                (target * variance / total).sqrt(),
+            ]
+        });
         Ok(NavigationMlp {
             spec,
             hidden,
@@ -281,6 +310,7 @@ impl NavigationMlp {
             divisor,
             std: std as f32,
             goal_gain,
+            posterior,
         })
     }
 
@@ -415,6 +445,17 @@ impl NavigationMlp {
         }
 
         self.fusion.forward(fused, rows, out, a, b);
+        if let (Some([w_goal, w_agent, tau]), Some([radius, extent, width])) =
+            (self.posterior, sp.boundary_gate)
+        {
+            // A gate has box features, so a 2-D agent (checked in `new`).
+            for (s, o) in states.chunks_exact(d).zip(out.chunks_exact_mut(da)) {
+                let mean = [0, 1].map(|j| w_goal * s[da + j] + w_agent * s[j]);
+                let u = self.clearance_of(&mean, s, radius, extent) / (width * tau);
+                let gate = (-0.5 * u * u).exp();
+                o.iter_mut().for_each(|v| *v *= gate);
+            }
+        }
         if let Some(k) = self.goal_gain {
             for (s, o) in states.chunks_exact(d).zip(out.chunks_exact_mut(da)) {
                 let (agent, g) = (&s[..da], &s[da..2 * da]);
@@ -423,7 +464,7 @@ impl NavigationMlp {
                 }
             }
         }
-        if let Some([radius, extent, width]) = sp.boundary_gate {
+        if let (Some([radius, extent, width]), None) = (sp.boundary_gate, self.posterior) {
             for ((s, o), to_box) in states
                 .chunks_exact(d)
                 .zip(out.chunks_exact_mut(da))
@@ -441,20 +482,24 @@ impl NavigationMlp {
     /// from the features it computes anyway): a reference for the tests.
     #[cfg(test)]
     fn clearance(&self, state: &[f32], radius: f32, extent: f32) -> f32 {
+        self.clearance_of(&state[..self.spec.agent_dim], state, radius, extent)
+    }
+
+    /// `d(point)` among the boxes of `state`, box by box.
+    fn clearance_of(&self, point: &[f32], state: &[f32], radius: f32, extent: f32) -> f32 {
         let sp = &self.spec;
         let [base, slope] = sp.box_half_side.expect("a gated network has box features");
-        let agent = &state[..sp.agent_dim];
         let start = sp.agent_dim + sp.goal_dim;
         let obstacles = &state[start..start + sp.num_obstacles * sp.obstacle_dim];
         let to_box = obstacles
             .chunks_exact(sp.obstacle_dim)
             .map(|o| {
-                let (bx, by) = in_box_frame(agent[0] - o[0], agent[1] - o[1], o[2], o[3]);
+                let (bx, by) = in_box_frame(point[0] - o[0], point[1] - o[1], o[2], o[3]);
                 let (ex, ey) = box_offset(bx, by, base + slope * o[4]);
                 (ex * ex + ey * ey).sqrt()
             })
             .fold(f32::INFINITY, f32::min);
-        free_clearance(agent, to_box, radius, extent)
+        free_clearance(point, to_box, radius, extent)
     }
 }
 
@@ -530,6 +575,7 @@ mod tests {
             box_half_side: None,
             boundary_gate: None,
             goal_skip: false,
+            target_variance: None,
             t: 0.01,
             sigma: 25.0,
             std_eps: 1e-7,
@@ -679,6 +725,84 @@ mod tests {
             ..gated
         };
         assert!(NavigationMlp::new(boxless, &params(&spec(), 16, 8)).is_err());
+    }
+
+    #[test]
+    fn the_posterior_gate_reads_the_posterior_mean_and_scales_the_mlp_only() {
+        let boxed = NavigationMlpSpec {
+            box_half_side: Some([0.2, 0.0]),
+            ..spec()
+        };
+        let skipped = NavigationMlpSpec {
+            goal_skip: true,
+            ..boxed.clone()
+        };
+        let gated = NavigationMlpSpec {
+            boundary_gate: Some([0.1, 1.0, 1.5]),
+            target_variance: Some(0.01),
+            ..skipped.clone()
+        };
+        let mut p = params(&boxed, 16, 8);
+        p.insert("goal_gain.weight", vec![1, 8], vec![0.25; 8])
+            .unwrap();
+        p.insert("goal_gain.bias", vec![1], vec![-0.5]).unwrap();
+        let (plain, with_skip, net) = (
+            NavigationMlp::new(boxed, &p).unwrap(),
+            NavigationMlp::new(skipped.clone(), &p).unwrap(),
+            NavigationMlp::new(gated.clone(), &p).unwrap(),
+        );
+        let k = with_skip.goal_gain.unwrap();
+        let far = [5.0, 5.0, 0.0, 1.0, 0.0];
+        // The agent beside a box at (0.5, 0), the goal across the arena: m is in the open,
+        // so the MLP's part is gated off and the field is the goal skip alone.
+        let mut state = vec![0.2, 0.0, -0.6, 0.0, 0.5, 0.0, 1.0, 0.0, 0.0];
+        state.extend(far.iter().chain(&far));
+        let (variance, target) = (net.std * net.std, 0.01f32);
+        let m = [0, 1].map(|j| (variance * state[2 + j] + target * state[j]) / (target + variance));
+        let tau = (target * variance / (target + variance)).sqrt();
+        let u = net.clearance_of(&m, &state, 0.1, 1.0) / (1.5 * tau);
+        let gate = (-0.5 * u * u).exp();
+        assert!(gate < 1e-3, "{gate}");
+        let (mut gated_out, mut plain_out) = ([0.0; 2], [0.0; 2]);
+        net.evaluate(&state, 1, &mut gated_out, &mut Scratch::default());
+        plain.evaluate(&state, 1, &mut plain_out, &mut Scratch::default());
+        for j in 0..2 {
+            let expected = plain_out[j] * gate + k * (state[2 + j] - state[j]) / net.divisor;
+            let got = gated_out[j];
+            assert!(
+                (got - expected).abs() <= 1e-5 * expected.abs().max(1.0),
+                "{got} {expected}"
+            );
+        }
+        // With the goal beside the box too, m is near it and the MLP's part stays.
+        state[2] = 0.2;
+        let m = [0, 1].map(|j| (variance * state[2 + j] + target * state[j]) / (target + variance));
+        let u = net.clearance_of(&m, &state, 0.1, 1.0) / (1.5 * tau);
+        let gate = (-0.5 * u * u).exp();
+        assert!(gate > 0.5, "{gate}");
+        net.evaluate(&state, 1, &mut gated_out, &mut Scratch::default());
+        plain.evaluate(&state, 1, &mut plain_out, &mut Scratch::default());
+        for j in 0..2 {
+            let expected = plain_out[j] * gate + k * (state[2 + j] - state[j]) / net.divisor;
+            assert!((gated_out[j] - expected).abs() <= 1e-5 * expected.abs().max(1.0));
+        }
+        // Only with the boundary gate and the goal skip, and a positive variance.
+        for bad in [
+            NavigationMlpSpec {
+                boundary_gate: None,
+                ..gated.clone()
+            },
+            NavigationMlpSpec {
+                goal_skip: false,
+                ..gated.clone()
+            },
+            NavigationMlpSpec {
+                target_variance: Some(0.0),
+                ..gated.clone()
+            },
+        ] {
+            assert!(NavigationMlp::new(bad, &p).is_err());
+        }
     }
 
     #[test]
