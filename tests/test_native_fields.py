@@ -193,7 +193,7 @@ def test_the_posterior_gated_target_runs_natively_and_gates_its_mlp_at_the_poste
     description = network_description(fields[0])
     assert description["spec"]["target_variance"] == pytest.approx(navigation_target_std() ** 2)
     assert network_description(fields[1])["spec"]["target_variance"] is None
-    native, probes = _native_agreeing_on_probes(fields)
+    native, _ = _native_agreeing_on_probes(fields)
     free = sample_support_examples(num_layouts=4, per_layout=500, seed=4).states.copy()
     rng = np.random.default_rng(0)
     free[:, 2:4] = free[:, :2] + rng.normal(0.0, 0.3, size=(len(free), 2))  # goals near
