@@ -182,7 +182,8 @@ def test_dualgf_plus_takes_the_largest_component_controller_on_the_balls() -> No
     from dataclasses import replace
 
     from dualgf.evaluation import _params
-    from dualgf.families.balls import BALL_DUALGF_PLUS
+    from dualgf.families.balls import BALL_DUALGF_PLUS, BALL_DUALGF_PLUS_INF
+    from dualgf.planners import default_params
 
     run = dict(num_episodes=4, seed=1_000_000, horizon=20)
     fast = replace(BALL_DUALGF_PLUS, step_norm="inf")
@@ -193,6 +194,13 @@ def test_dualgf_plus_takes_the_largest_component_controller_on_the_balls() -> No
     assert np.median(np.abs(l2.actions).max(axis=-1)) < 0.5 * v_max
     fastest = np.abs(inf.actions).max(axis=-1)
     assert fastest.max() <= v_max * (1 + 1e-5) and np.median(fastest) > 0.9 * v_max
-    # `dualgf eval --step-norm inf` gives it to the ball DualGF+, not to Navigation's (escape).
-    assert _params("dualgf-plus", "clustering", "inf").step_norm == "inf"
+    # `dualgf eval --step-norm inf` gives it to the ball DualGF+, with the clearance chosen
+    # for it, and not to Navigation's (escape).
+    assert _params("dualgf-plus", "clustering", "inf") == BALL_DUALGF_PLUS_INF
+    assert BALL_DUALGF_PLUS_INF.step_norm == "inf"
+    assert BALL_DUALGF_PLUS_INF.safe_clearance != BALL_DUALGF_PLUS.safe_clearance
+    assert _params("dualgf-plus", "clustering", "l2") == BALL_DUALGF_PLUS
     assert _params("dualgf-plus", "navigation-static", "inf").step_norm == "l2"
+    assert default_params("dualgf", "navigation-static", "inf").step_norm == "inf"
+    with pytest.raises(errors.InvalidInputError, match="step_norm must be"):
+        default_params("dualgf", "clustering", "l1")

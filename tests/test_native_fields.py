@@ -247,7 +247,8 @@ def test_a_changed_network_of_the_same_name_is_not_taken_for_the_shipped_one(shi
     assert description is not None
     described = copy.deepcopy(description)
     described["spec"]["goal_relative"] = False  # reads the goal differently
-    described["spec"]["goal_skip"] = False  # (the skip needs the relative goal)
+    described["spec"]["goal_skip"] = False  # (the skip needs the relative goal ...
+    described["spec"]["target_variance"] = None  # ... and the posterior gate the skip)
     with pytest.raises(FieldFileError, match=r"goal_encoder\.0\.weight"):
         _core.NativeFields(described, network_description(support))
 

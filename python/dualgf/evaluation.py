@@ -18,7 +18,7 @@ import tempfile
 import time
 import warnings
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -30,8 +30,6 @@ from dualgf.families import FAMILIES, family_of
 from dualgf.planners import (
     LEARNED_PLANNERS,
     PLANNERS,
-    DualGFParams,
-    DualGFPlusParams,
     default_params,
 )
 from dualgf.planning import load_shipped_fields, plan, runnable_planners, shipped_policy_path
@@ -134,17 +132,9 @@ def _write_json(path: Path, payload: dict[str, Any]) -> None:
 
 
 def _params(planner: str, task: str, step_norm: str | None) -> Any:
-    """The planner's settings on ``task``: the family's defaults, with the step norm of
-    DualGF, and of DualGF+ where its settings take it (no escape, a per-object barrier),
-    replaced by ``step_norm`` when given."""
-    params = default_params(planner, task)
-    if step_norm is None:
-        return params
-    if isinstance(params, DualGFParams) or (
-        isinstance(params, DualGFPlusParams) and params.takes_step_norm_inf
-    ):
-        params = replace(params, step_norm=step_norm)
-    return params
+    """The planner's settings on ``task``: the family's defaults, or those it chose for the
+    controller ``step_norm`` where the planner takes it."""
+    return default_params(planner, task, step_norm)
 
 
 def _settings(

@@ -335,7 +335,7 @@ class LearnedParams:
 
 
 def default_params(
-    planner: str, task: str
+    planner: str, task: str, step_norm: str | None = None
 ) -> (
     DualGFParams
     | DualGFPlusParams
@@ -345,11 +345,17 @@ def default_params(
     | LearnedParams
 ):
     """The default settings of ``planner`` on ``task`` (each family keeps its own, with
-    how they were chosen)."""
+    how they were chosen); with ``step_norm`` (``"l2"`` or ``"inf"``), those the family
+    chose for that controller, for the planners that take it (see
+    :meth:`TaskFamily.with_step_norm`)."""
     from dualgf.families import family_of
 
     if planner not in PLANNERS:
         raise InvalidInputError(
             f"unknown planner {planner!r}; known planners: {', '.join(PLANNERS)}"
         )
-    return family_of(task).default_params(planner, task)
+    if step_norm not in (None, "l2", "inf"):
+        raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {step_norm!r}")
+    family = family_of(task)
+    params = family.default_params(planner, task)
+    return params if step_norm is None else family.with_step_norm(planner, task, params, step_norm)

@@ -120,6 +120,15 @@ BALL_DUALGF_PLUS = DualGFPlusParams(
     escape=False,
 )
 
+#: The same with the reference code's per-component controller (``step_norm="inf"``: the
+#: fastest ball at v_max), whose clearance was chosen for it: on 200 validation episodes of
+#: Clustering (``benches/sweep_balls.py --episodes 200 --step-norm inf --plus ...``) the
+#: largest ``d_safe`` whose log PL is at least DualGF's with that controller (−79.9, ACN
+#: 2.41): 0.25 / 0.3 / 0.35 / 0.4 / 0.5 gave −79.7 / −79.4 / −79.6 / −80.5 / −81.0 at ACN
+#: 2.32 / 2.26 / 2.22 / 2.18 / 2.04. With Eq. 11 every clearance costs log PL (0.2: −178.1
+#: against −177.4), so that one keeps the rule above.
+BALL_DUALGF_PLUS_INF = replace(BALL_DUALGF_PLUS, step_norm="inf", safe_clearance=0.35)
+
 
 class BallFamily(TaskFamily):
     """Circling, Clustering and Circling+Clustering."""
@@ -250,6 +259,15 @@ class BallFamily(TaskFamily):
         base = DualGFParams(lambda0=1.0, c_prime=8.0)
         rule = {"dualgf": "adaptive", "dualgf-fixed": "fixed", "dualgf-wo-sup": "zero"}[planner]
         return replace(base, rule=rule)
+
+    def with_step_norm(self, planner: str, task: str, params: Any, step_norm: str) -> Any:
+        """DualGF+ takes the settings chosen for the controller (``BALL_DUALGF_PLUS_INF``
+        for ``"inf"``); the rest as every family's."""
+        if planner in PLUS_ABLATIONS:
+            return plus_ablation(
+                BALL_DUALGF_PLUS_INF if step_norm == "inf" else BALL_DUALGF_PLUS, planner
+            )
+        return super().with_step_norm(planner, task, params, step_norm)
 
     def likelihoods(self, result: PlanResult) -> np.ndarray:
         """``(T + 1, B)``: the task's pseudo-likelihood of every state (App. B.1)."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from dataclasses import replace
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
@@ -11,6 +12,7 @@ import numpy as np
 
 from dualgf.errors import InvalidInputError, UnsupportedError
 from dualgf.layout import StateLayout
+from dualgf.planners import DualGFParams, DualGFPlusParams
 from dualgf.tasks import TaskInfo, tasks_of
 
 if TYPE_CHECKING:
@@ -142,6 +144,17 @@ class TaskFamily(ABC):
     @abstractmethod
     def default_params(self, planner: str, task: str) -> Any:
         """The default settings of ``planner`` on ``task``."""
+
+    def with_step_norm(self, planner: str, task: str, params: Any, step_norm: str) -> Any:
+        """``params`` (``planner``'s defaults on ``task``) with the controller ``step_norm``
+        where the planner takes it: DualGF always, DualGF+ without its escape and with a
+        per-object barrier (or none); other settings are returned as they are. A family
+        whose settings were chosen per controller overrides this."""
+        if isinstance(params, DualGFParams) or (
+            isinstance(params, DualGFPlusParams) and params.takes_step_norm_inf
+        ):
+            return replace(params, step_norm=step_norm)
+        return params
 
     @abstractmethod
     def summarize(self, result: PlanResult) -> dict[str, float | None]:

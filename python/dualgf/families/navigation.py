@@ -122,7 +122,8 @@ def stack_scenes(scenes: Sequence[Scene]) -> dict[str, np.ndarray]:
 #: episodes per task chose λ_0 = 16 / c′ = 8, 16 / 2 and 32 / −8 (static / dynamic /
 #: Tracking), each close to its neighbours, so λ_0 ∈ {16, 32} × c′ ∈ {−8, 0, 2, 8} was then
 #: chosen over those and 500 further ones, seeds from 2,000,000, by the same rule on all
-#: 700; the paper gives c′ = 8, λ_0 ≥ 1 only for Clustering, App. D.1). μ_λ = 0.01 is the
+#: 700; the paper gives c′ = 8, λ_0 ≥ 1 only for Clustering, App. D.1). For the
+#: posterior-gated target field the same procedure chose the same pairs. μ_λ = 0.01 is the
 #: paper's (§4.1).
 _DUALGF: dict[str, DualGFParams] = {
     "navigation-static": DualGFParams(lambda0=16.0, c_prime=0.0),
@@ -152,7 +153,13 @@ _DUALGF: dict[str, DualGFParams] = {
 #: unchanged but for its lookahead: with this target field K = 50 cost 5.9 field rows per
 #: step in Tracking (5.6× DualGF's step, above issue "DualGF+"'s 5× bound), and of K ∈ {20,
 #: 30, 40, 50} on the 700 validation episodes the best within the bound is K = 30 (3.9–4.1
-#: rows; K = 40, the best overall by 0.012, costs 4.9–5.2).
+#: rows; K = 40, the best overall by 0.012, costs 4.9–5.2). For the posterior-gated target
+#: field the clearances were chosen again around these (d_safe ∈ {0.9, 1.0, 1.1, 1.2} × d_f
+#: ∈ {1.1, 1.2, 1.3}, Tracking d_safe ∈ {1.0, 1.1, 1.2, 1.3} × d_f ∈ {1.2, 1.3, 1.5}, 200
+#: episodes, the two best per task then on 500 further ones): static kept, dynamic 1.0 /
+#: 1.1 → 0.9 / 1.1 (SR / SR ∧ reached over the 700: 0.953 / 0.847 against 0.961 / 0.831 for
+#: 0.9 / 1.2), Tracking 1.2 / 1.3 → 1.0 / 1.2 (0.977 / 0.871 against 0.997 / 0.847 for 1.3
+#: / 1.5).
 _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
     "navigation-static": DualGFPlusParams(
         safe_clearance=1.0,
@@ -162,7 +169,7 @@ _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
         follow_gain=1.0,
     ),
     "navigation-dynamic": DualGFPlusParams(
-        safe_clearance=1.0,
+        safe_clearance=0.9,
         follow_clearance=1.1,
         lookahead=50,
         circling_window=12,
@@ -170,8 +177,8 @@ _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
         barrier_rate=1.0,
     ),
     "tracking": DualGFPlusParams(
-        safe_clearance=1.2,
-        follow_clearance=1.3,
+        safe_clearance=1.0,
+        follow_clearance=1.2,
         lookahead=30,
         follow_gain=1.2,
         barrier_rate=1.0,
@@ -253,10 +260,11 @@ class NavigationFamily(TaskFamily):
     """Navigation (static / dynamic) and Tracking."""
 
     name = "navigation"
-    #: The shipped target field's network: the plain one with a skip linear in ``g − s_a``
-    #: (it carries the target's pull beyond the examples as the exact field does; README,
-    #: "Fields that ship").
-    network = "navigation-goal-mlp"
+    #: The shipped target field's network: a skip linear in ``g − s_a`` carries the Gaussian
+    #: pull of App. D.8's target score, and the MLP, gated by the free-space clearance of the
+    #: posterior mean of the target given the noisy state, only its truncation term, which
+    #: vanishes away from every box and wall (README, "Fields that ship").
+    network = "navigation-posterior-gated-mlp"
     #: The shipped support field's network: the same with each box's nearest-point offset
     #: (it reads the free space's boundary off box corners as the exact field does, where the
     #: plain network read it too far) and its output gated by the clearance (it falls off in
