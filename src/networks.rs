@@ -22,7 +22,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// `{"spec": {agent_dim, goal_dim, num_obstacles, obstacle_dim, goal_relative,
 /// obstacle_frame, box_half_side (None or (base, slope)), boundary_gate (None or (agent_radius,
 /// free_half_extent, width)), goal_skip, target_variance (None or σ_tar², the posterior
-/// gate), t, sigma, std_eps},
+/// gate), posterior_inputs, t, sigma, std_eps},
 /// "parameters": {name: float32 array}}`. Called on `float32 (B, d)` it returns
 /// `float32 (B, 2·d_a)`, `[g_tar | g_sup]` per row, like a fused field; the planner bindings evaluate it without calling back into Python.
 #[pyclass(name = "NativeFields", module = "dualgf._core", frozen)]
@@ -133,6 +133,7 @@ fn network(which: &str, description: &Bound<'_, PyDict>) -> CoreResult<Navigatio
             .map(|(radius, extent, width)| [radius, extent, width]),
         goal_skip: field(spec_dict, "goal_skip", &bad)?,
         target_variance: field(spec_dict, "target_variance", &bad)?,
+        posterior_inputs: field(spec_dict, "posterior_inputs", &bad)?,
         t: field(spec_dict, "t", &bad)?,
         sigma: field(spec_dict, "sigma", &bad)?,
         std_eps: field(spec_dict, "std_eps", &bad)?,

@@ -358,8 +358,8 @@ fn dual_config(
 pub enum Fields {
     /// Callables, called back once per step.
     Python(PyFields),
-    /// Native networks.
-    Native(CoreNativeFields),
+    /// Native networks (boxed: their scratch buffers make them far larger than callables).
+    Native(Box<CoreNativeFields>),
 }
 
 impl FieldPair for Fields {
@@ -402,7 +402,7 @@ fn py_fields(
                     layout.dim()
                 )));
             }
-            return Ok(Fields::Native(native.core()));
+            return Ok(Fields::Native(Box::new(native.core())));
         }
         return Ok(Fields::Python(PyFields::fused(
             target,

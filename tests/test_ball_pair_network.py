@@ -95,7 +95,7 @@ def test_the_ball_family_trains_its_support_field_with_it() -> None:
     navigation = FAMILIES["navigation"]
     assert (navigation.network_for("support"), navigation.network_for("target")) == (
         "navigation-gated-mlp",
-        "navigation-posterior-gated-mlp",
+        "navigation-posterior-mlp",
     )
     examples = dualgf.sample_support_examples("clustering", 64, seed=0)
     result = train_field_from_examples(

@@ -229,6 +229,51 @@ def test_the_posterior_gated_target_runs_natively_and_gates_its_mlp_at_the_poste
         build_network("navigation-posterior-gated-mlp", NAV_LAYOUT, "target", posterior_gate=0)
 
 
+def test_the_posterior_mean_target_runs_natively_and_reads_the_boxes_from_m_alone(
+    tmp_path,
+) -> None:
+    fields = []
+    for kind in ("target", "support"):
+        torch.manual_seed(5)
+        net = build_network("navigation-posterior-mlp", NAV_LAYOUT, kind, hidden_dim=16).eval()
+        if kind == "target":
+            assert net.posterior_inputs and net.goal_encoder is None
+            with torch.no_grad():
+                net.goal_gain.bias.fill_(3.0)
+        fields.append(_navigation_field(net, tmp_path / f"{kind}.pt", kind))
+    assert network_description(fields[0])["spec"]["posterior_inputs"] is True
+    assert network_description(fields[1])["spec"]["posterior_inputs"] is False
+    native, _ = _native_agreeing_on_probes(fields)
+    free = sample_support_examples(num_layouts=4, per_layout=500, seed=4).states.copy()
+    rng = np.random.default_rng(1)
+    free[:, 2:4] = free[:, :2] + rng.normal(0.0, 0.3, size=(len(free), 2))
+    assert max_relative_difference(native, *fields, states=free) <= NATIVE_TOLERANCE
+    # Moving the agent by δ and the goal by −δ σ_tar² / σ(t)² keeps the posterior mean m:
+    # what the score has beyond the goal skip, σ(t) Φ − k (g − s_a), is the same.
+    net = fields[0].module
+    t = torch.full((len(free),), fields[0].t)
+    with torch.no_grad():
+        std = float(marginal_std_tensor(t[:1], net.sigma)[0])
+        k = float(net.goal_gain(net.time_embed(t[:1]))[0, 0])
+    moved = free.copy()
+    delta = rng.normal(0.0, 0.05, size=(len(free), 2)).astype(np.float32)
+    moved[:, :2] += delta
+    moved[:, 2:4] -= delta * net.target_variance / std**2
+
+    def beyond_skip(states: np.ndarray) -> np.ndarray:
+        score = fields[0](states).astype(np.float64) * (std + net.std_eps)
+        return score - k * (states[:, 2:4] - states[:, :2])
+
+    np.testing.assert_allclose(beyond_skip(moved), beyond_skip(free), atol=2e-4)
+    assert np.abs(fields[0](moved) - fields[0](free)).max() > 1e-2  # the skip did change
+    described = copy.deepcopy(network_description(fields[0]))
+    described["spec"]["target_variance"] = None
+    with pytest.raises(FieldFileError, match="posterior inputs need the posterior gate"):
+        _core.NativeFields(described, network_description(fields[1]))
+    with pytest.raises(InvalidInputError, match="posterior_inputs needs posterior_gate"):
+        build_network("navigation-goal-mlp", NAV_LAYOUT, "target", posterior_inputs=True)
+
+
 def test_a_gated_network_without_its_gate_settings_is_left_to_torchscript() -> None:
     class NavigationScoreNet:  # the known name, as a field file of another make has it
         agent_dim, goal_dim, num_obstacles, obstacle_dim = 2, 2, 4, 5
@@ -246,10 +291,11 @@ def test_a_changed_network_of_the_same_name_is_not_taken_for_the_shipped_one(shi
     description = network_description(target)
     assert description is not None
     described = copy.deepcopy(description)
-    described["spec"]["goal_relative"] = False  # reads the goal differently
-    described["spec"]["goal_skip"] = False  # (the skip needs the relative goal ...
-    described["spec"]["target_variance"] = None  # ... and the posterior gate the skip)
-    with pytest.raises(FieldFileError, match=r"goal_encoder\.0\.weight"):
+    described["spec"]["box_half_side"] = None  # reads the boxes without their offsets
+    described["spec"]["boundary_gate"] = None  # (the gates need them ...
+    described["spec"]["target_variance"] = None  # ... the posterior gate the gate,
+    described["spec"]["posterior_inputs"] = False  # and reading m the posterior gate)
+    with pytest.raises(FieldFileError, match=r"obstacle_encoder\.0\.weight"):
         _core.NativeFields(described, network_description(support))
 
     class Shifted(torch.nn.Module):

@@ -261,10 +261,11 @@ class NavigationFamily(TaskFamily):
 
     name = "navigation"
     #: The shipped target field's network: a skip linear in ``g − s_a`` carries the Gaussian
-    #: pull of App. D.8's target score, and the MLP, gated by the free-space clearance of the
-    #: posterior mean of the target given the noisy state, only its truncation term, which
-    #: vanishes away from every box and wall (README, "Fields that ship").
-    network = "navigation-posterior-gated-mlp"
+    #: pull of App. D.8's target score, and the MLP only its truncation term, which is a
+    #: function of the posterior mean ``m`` of the target given the noisy state (the MLP's
+    #: only input besides t and the boxes) and vanishes where ``m`` is far from every box and
+    #: wall (the gate; README, "Fields that ship").
+    network = "navigation-posterior-mlp"
     #: The shipped support field's network: the same with each box's nearest-point offset
     #: (it reads the free space's boundary off box corners as the exact field does, where the
     #: plain network read it too far) and its output gated by the clearance (it falls off in

@@ -82,6 +82,7 @@ def network_description(field: ScoreField) -> dict[str, Any] | None:
     spec["target_variance"] = (
         float(module.target_variance) if getattr(module, "posterior_gate", False) else None
     )
+    spec["posterior_inputs"] = bool(getattr(module, "posterior_inputs", False))
     spec["t"] = float(field.t)
     parameters = {
         name: np.ascontiguousarray(value.detach().cpu().numpy(), dtype=np.float32)

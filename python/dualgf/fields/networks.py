@@ -150,6 +150,11 @@ class NavigationScoreNet(nn.Module):
             the first term, and the MLP only the second, which vanishes where ``m`` is
             farther than a few τ from every boundary. Needs ``boundary_gate`` and
             ``goal_skip``. ``None`` (default): the gate, if any, reads the agent.
+        posterior_inputs: the MLP reads the posterior mean ``m`` in place of the agent (the
+            agent encoder, the obstacle features) and not the goal (no goal encoder): the
+            truncation term is a function of ``m``, t and the boxes alone, so a network
+            trained where ``m`` is near the goal (every example is) reads it the same way
+            where ``m`` is far from it. Needs ``posterior_gate``. Default off.
     """
 
     agent_dim: Final[int]
@@ -171,6 +176,7 @@ class NavigationScoreNet(nn.Module):
     goal_skip: Final[bool]
     posterior_gate: Final[bool]
     target_variance: Final[float]
+    posterior_inputs: Final[bool]
     sigma: Final[float]
     std_eps: Final[float]
 
@@ -191,6 +197,7 @@ class NavigationScoreNet(nn.Module):
         gate_width: float = 1.0,
         goal_skip: bool = False,
         posterior_gate: float | None = None,
+        posterior_inputs: bool = False,
     ) -> None:
         super().__init__()
         if kind not in KINDS:
@@ -266,6 +273,11 @@ class NavigationScoreNet(nn.Module):
                     f"posterior_gate must be a positive number, got {posterior_gate!r}"
                 )
             self.target_variance = float(posterior_gate) ** 2
+        if not isinstance(posterior_inputs, bool):
+            raise InvalidInputError(f"posterior_inputs must be a bool, got {posterior_inputs!r}")
+        if posterior_inputs and not self.posterior_gate:
+            raise InvalidInputError("posterior_inputs needs posterior_gate")
+        self.posterior_inputs = posterior_inputs
         self.dim = self.obstacle_start + num_obstacles * self.obstacle_dim
         self.hidden_dim = hidden_dim
 
@@ -279,7 +291,7 @@ class NavigationScoreNet(nn.Module):
 
         # None (not an empty module) when absent: TorchScript then drops the branch.
         self.goal_encoder = None
-        if kind == "target" and goal_dim > 0:
+        if kind == "target" and goal_dim > 0 and not posterior_inputs:
             goal_in = goal_dim * 2 if self.goal_relative else goal_dim
             self.goal_encoder = _mlp(goal_in, hidden_dim, hidden_dim)
             fused += hidden_dim
@@ -357,8 +369,18 @@ class NavigationScoreNet(nn.Module):
         batch = states.shape[0]
         agent = states[:, : self.agent_dim]
         f_t = self.time_embed(t)
-        feats = [self.agent_encoder(agent), f_t]
         goal = states[:, self.goal_start : self.goal_start + self.goal_dim]
+        std = marginal_std_tensor(t, self.sigma)
+        # The posterior mean m and its std τ (the posterior gate's), else placeholders.
+        mean, tau = agent, std[:, None]
+        if self.posterior_gate:
+            variance = (std * std)[:, None]
+            total = self.target_variance + variance
+            mean = (variance * goal + self.target_variance * agent) / total
+            tau = torch.sqrt(self.target_variance * variance / total)
+        # The point the MLP reads: the agent, or m.
+        query = mean if self.posterior_inputs else agent
+        feats = [self.agent_encoder(query), f_t]
 
         goal_encoder = self.goal_encoder
         if goal_encoder is not None:
@@ -372,7 +394,7 @@ class NavigationScoreNet(nn.Module):
             obs = states[:, self.obstacle_start : end].reshape(
                 batch, self.num_obstacles, self.obstacle_dim
             )
-            rel = agent[:, None, :] - obs[:, :, : self.agent_dim]
+            rel = query[:, None, :] - obs[:, :, : self.agent_dim]
             parts = [obs, rel, torch.linalg.vector_norm(rel, dim=-1, keepdim=True)]
             if self.obstacle_frame:
                 bx, by = self._in_box_frames(rel, obs)
@@ -389,13 +411,8 @@ class NavigationScoreNet(nn.Module):
             feats.append(h.amax(dim=1))
 
         out = self.fusion(torch.cat(feats, dim=1))
-        std = marginal_std_tensor(t, self.sigma)
         if self.posterior_gate:
             # ∇ log P_free(m) is read at the posterior mean m, over a width τ(t).
-            variance = (std * std)[:, None]
-            total = self.target_variance + variance
-            mean = (variance * goal + self.target_variance * agent) / total
-            tau = torch.sqrt(self.target_variance * variance / total)
             u = self._clearance_at(mean, states) / (self.gate_width * tau)
             out = out * torch.exp(-0.5 * u * u)
         goal_gain = self.goal_gain
@@ -515,6 +532,15 @@ def _navigation_posterior_gated_mlp(
         options.setdefault("goal_skip", True)
         options.setdefault("posterior_gate", navigation_target_std())
     return NavigationScoreNet.from_layout(layout, kind, **options)
+
+
+@register_network("navigation-posterior-mlp")
+def _navigation_posterior_mlp(layout: str | StateLayout, kind: str, **options: object) -> nn.Module:
+    """``navigation-posterior-gated-mlp`` whose MLP reads the posterior mean alone
+    (``posterior_inputs``); a support network is ``navigation-gated-mlp``'s."""
+    if kind == "target":
+        options.setdefault("posterior_inputs", True)
+    return _navigation_posterior_gated_mlp(layout, kind, **options)
 
 
 @register_network("navigation-goal-box-mlp")

@@ -113,6 +113,7 @@ mod tests {
             boundary_gate: None,
             goal_skip: false,
             target_variance: None,
+            posterior_inputs: false,
             t: 0.01,
             sigma: 25.0,
             std_eps: 1e-7,

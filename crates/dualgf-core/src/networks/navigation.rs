@@ -17,7 +17,8 @@
 //!
 //! `d(x)` is the distance of `x` to the agent centre's free space's nearest boundary (the
 //! boxes less the agent radius, the edge of the square it may occupy), 0 outside it. A
-//! posterior-gated target takes `γ_m` in place of `γ`.
+//! posterior-gated target takes `γ_m` in place of `γ`; one that also reads the posterior
+//! mean (`posterior_inputs`) has `m` in place of `s_a` in `f_a` and `h_i`, and no `f_g`.
 //!
 //! Because t is fixed, `f_t` is computed once and its columns of the two layers that read
 //! it are folded into their biases ([`Dense::with_inputs_fixed`]).
@@ -64,6 +65,10 @@ pub struct NavigationMlpSpec {
     /// and multiplies the MLP's output only, before the goal skip (the
     /// `navigation-posterior-gated-mlp` target; needs `boundary_gate` and `goal_skip`).
     pub target_variance: Option<f32>,
+    /// The MLP reads the posterior mean `m` in place of the agent (its encoder and the
+    /// obstacle features; the `navigation-posterior-mlp` target, which has no goal encoder;
+    /// needs `target_variance`).
+    pub posterior_inputs: bool,
     /// The noise level t the field is read at.
     pub t: f32,
     /// σ of the VE-SDE.
@@ -147,6 +152,8 @@ pub struct Scratch {
     feature: Vec<f32>,
     /// Per row, the agent's distance to its nearest box (the boundary gate's).
     nearest_box: Vec<f32>,
+    /// Per row, the point the MLP reads: the agent, or the posterior mean.
+    query: Vec<f32>,
     a: Vec<f32>,
     b: Vec<f32>,
 }
@@ -223,6 +230,9 @@ impl NavigationMlp {
                 return invalid(format!("target_variance must be positive, got {variance}"));
             }
         }
+        if spec.posterior_inputs && spec.target_variance.is_none() {
+            return invalid("posterior inputs need the posterior gate (target_variance)".into());
+        }
         if !(spec.t.is_finite() && spec.t > 0.0 && spec.sigma.is_finite() && spec.sigma > 1.0) {
             return invalid(format!(
                 "need t > 0 and sigma > 1, got t = {}, sigma = {}",
@@ -255,6 +265,9 @@ impl NavigationMlp {
         } else {
             None
         };
+        if spec.posterior_inputs && goal.is_some() {
+            return invalid("a network that reads the posterior mean has no goal encoder".into());
+        }
         let obstacle = if spec.num_obstacles > 0 {
             let features = spec.obstacle_features();
             let mut mlp = Mlp::load(
@@ -355,6 +368,7 @@ impl NavigationMlp {
             fused,
             feature,
             nearest_box,
+            query,
             a,
             b,
         } = sc;
@@ -370,10 +384,17 @@ impl NavigationMlp {
         };
 
         // f_a.
+        query.clear();
+        for s in states.chunks_exact(d) {
+            match self.posterior {
+                Some([w_goal, w_agent, _]) if sp.posterior_inputs => {
+                    query.extend((0..da).map(|j| w_goal * s[da + j] + w_agent * s[j]));
+                }
+                _ => query.extend_from_slice(&s[..da]),
+            }
+        }
         agent_in.clear();
-        states
-            .chunks_exact(d)
-            .for_each(|s| agent_in.extend_from_slice(&s[..da]));
+        agent_in.extend_from_slice(query);
         self.agent.forward(agent_in, rows, feature, a, b);
         place(feature, h, fused);
 
@@ -401,8 +422,11 @@ impl NavigationMlp {
             let (n, w) = (sp.num_obstacles, sp.obstacle_dim);
             let start = da + sp.goal_dim;
             obstacle_in.clear();
-            for (s, nearest) in states.chunks_exact(d).zip(nearest_box.iter_mut()) {
-                let agent = &s[..da];
+            for ((s, agent), nearest) in states
+                .chunks_exact(d)
+                .zip(query.chunks_exact(da))
+                .zip(nearest_box.iter_mut())
+            {
                 for o in s[start..start + n * w].chunks_exact(w) {
                     obstacle_in.extend_from_slice(o);
                     let rel_start = obstacle_in.len();
@@ -576,6 +600,7 @@ mod tests {
             boundary_gate: None,
             goal_skip: false,
             target_variance: None,
+            posterior_inputs: false,
             t: 0.01,
             sigma: 25.0,
             std_eps: 1e-7,
@@ -786,6 +811,58 @@ mod tests {
             let expected = plain_out[j] * gate + k * (state[2 + j] - state[j]) / net.divisor;
             assert!((gated_out[j] - expected).abs() <= 1e-5 * expected.abs().max(1.0));
         }
+        // Reading m: the MLP's part is the same for every (s_a, g) with the same m, and a
+        // network that reads m has no goal encoder.
+        let reads_m = NavigationMlpSpec {
+            posterior_inputs: true,
+            ..gated.clone()
+        };
+        let mut without_goal = Parameters::new();
+        for name in p
+            .names()
+            .into_iter()
+            .filter(|n| !n.starts_with("goal_encoder."))
+        {
+            let mut shape = p.shape(name).unwrap().to_vec();
+            let mut data = p.get(name, &shape).unwrap().to_vec();
+            if name == "fusion.0.weight" {
+                // Its inputs [f_a (16), f_t (8), f_g (16), Σh, max h] lose f_g.
+                let inputs = shape[1];
+                data = data
+                    .chunks_exact(inputs)
+                    .flat_map(|row| row[..24].iter().chain(&row[40..]).copied())
+                    .collect();
+                shape[1] = inputs - 16;
+            }
+            without_goal.insert(name, shape, data).unwrap();
+        }
+        let err = NavigationMlp::new(reads_m.clone(), &p).unwrap_err();
+        assert!(err.to_string().contains("no goal encoder"), "{err}");
+        let m_net = NavigationMlp::new(reads_m, &without_goal).unwrap();
+        let beyond_skip = |s: &[f32]| -> [f32; 2] {
+            let mut o = [0.0; 2];
+            m_net.evaluate(s, 1, &mut o, &mut Scratch::default());
+            [0, 1].map(|j| o[j] * m_net.divisor - k * (s[2 + j] - s[j]))
+        };
+        let mut moved = state.clone();
+        let shift = [0.03f32, -0.02];
+        for j in 0..2 {
+            moved[j] += shift[j];
+            moved[2 + j] -= shift[j] * target / variance;
+        }
+        let (a, b) = (beyond_skip(&state), beyond_skip(&moved));
+        for j in 0..2 {
+            assert!(
+                (a[j] - b[j]).abs() <= 1e-4 * a[j].abs().max(1.0),
+                "{a:?} {b:?}"
+            );
+        }
+        let no_gate = NavigationMlpSpec {
+            target_variance: None,
+            posterior_inputs: true,
+            ..gated.clone()
+        };
+        assert!(NavigationMlp::new(no_gate, &without_goal).is_err());
         // Only with the boundary gate and the goal skip, and a positive variance.
         for bad in [
             NavigationMlpSpec {
