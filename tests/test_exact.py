@@ -96,7 +96,7 @@ def test_field_quality_of_the_exact_fields_is_perfect_and_of_zero_fields_is_not(
     assert "| band |" in exact[1].markdown()
 
 
-def test_the_shipped_support_field_meets_the_support_bounds_on_held_out_layouts() -> None:
+def test_the_shipped_fields_meet_the_issues_bounds_on_held_out_layouts() -> None:
     # Issue "Navigation as hard as the paper's": cosine >= 0.95 at 0.01-0.03 m from an edge,
     # magnitude within 30 % of exact within 3 cm of one, and in the open <= 1 % of its
     # value at a wall (README, "Field quality"; 2200 of the 10,000 held-out states).
@@ -107,7 +107,10 @@ def test_the_shipped_support_field_meets_the_support_bounds_on_held_out_layouts(
     for band in (near, middle):
         assert 0.7 <= band.magnitude_ratio <= 1.3, band
     assert support.open_over_wall_learned <= 0.01, support
-    assert target.bands[2].cosine >= 0.99, target.bands[2]
+    # ... and the target field at cosine >= 0.99 in every band (near boxes, 1–3 cm, open,
+    # near the goal).
+    for band in target.bands:
+        assert band.cosine >= 0.99, band
 
 
 def test_reaching_metrics_count_what_sr_hides() -> None:

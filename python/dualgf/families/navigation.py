@@ -123,7 +123,7 @@ def stack_scenes(scenes: Sequence[Scene]) -> dict[str, np.ndarray]:
 #: Tracking), each close to its neighbours, so λ_0 ∈ {16, 32} × c′ ∈ {−8, 0, 2, 8} was then
 #: chosen over those and 500 further ones, seeds from 2,000,000, by the same rule on all
 #: 700; the paper gives c′ = 8, λ_0 ≥ 1 only for Clustering, App. D.1). For the
-#: posterior-gated target field the same procedure chose the same pairs. μ_λ = 0.01 is the
+#: posterior-mean target field the same procedure chose the same pairs. μ_λ = 0.01 is the
 #: paper's (§4.1).
 _DUALGF: dict[str, DualGFParams] = {
     "navigation-static": DualGFParams(lambda0=16.0, c_prime=0.0),
@@ -153,13 +153,13 @@ _DUALGF: dict[str, DualGFParams] = {
 #: unchanged but for its lookahead: with this target field K = 50 cost 5.9 field rows per
 #: step in Tracking (5.6× DualGF's step, above issue "DualGF+"'s 5× bound), and of K ∈ {20,
 #: 30, 40, 50} on the 700 validation episodes the best within the bound is K = 30 (3.9–4.1
-#: rows; K = 40, the best overall by 0.012, costs 4.9–5.2). For the posterior-gated target
-#: field the clearances were chosen again around these (d_safe ∈ {0.9, 1.0, 1.1, 1.2} × d_f
-#: ∈ {1.1, 1.2, 1.3}, Tracking d_safe ∈ {1.0, 1.1, 1.2, 1.3} × d_f ∈ {1.2, 1.3, 1.5}, 200
-#: episodes, the two best per task then on 500 further ones): static kept, dynamic 1.0 /
-#: 1.1 → 0.9 / 1.1 (SR / SR ∧ reached over the 700: 0.953 / 0.847 against 0.961 / 0.831 for
-#: 0.9 / 1.2), Tracking 1.2 / 1.3 → 1.0 / 1.2 (0.977 / 0.871 against 0.997 / 0.847 for 1.3
-#: / 1.5).
+#: rows; K = 40, the best overall by 0.012, costs 4.9–5.2). For the posterior-mean target
+#: field the clearances were chosen again around these (static d_safe ∈ {0.9, 1.0, 1.1} ×
+#: d_f ∈ {1.1, 1.2, 1.3}, dynamic {0.8, 0.9, 1.0, 1.1} × {1.0, 1.1, 1.2, 1.3}, Tracking
+#: {0.9, 1.0, 1.1, 1.2} × {1.1, 1.2, 1.3, 1.5}; 200 episodes, the two best per task then on
+#: 500 further ones): static kept, dynamic 1.0 / 1.1 → 1.0 / 1.2 (SR / SR ∧ reached over
+#: the 700: 0.971 / 0.837 against 0.951 / 0.839 for 0.9 / 1.2), Tracking 1.2 / 1.3 → 1.0 /
+#: 1.3 (0.981 / 0.880 against 0.979 / 0.881 for 1.0 / 1.2).
 _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
     "navigation-static": DualGFPlusParams(
         safe_clearance=1.0,
@@ -169,8 +169,8 @@ _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
         follow_gain=1.0,
     ),
     "navigation-dynamic": DualGFPlusParams(
-        safe_clearance=0.9,
-        follow_clearance=1.1,
+        safe_clearance=1.0,
+        follow_clearance=1.2,
         lookahead=50,
         circling_window=12,
         follow_gain=1.2,
@@ -178,7 +178,7 @@ _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
     ),
     "tracking": DualGFPlusParams(
         safe_clearance=1.0,
-        follow_clearance=1.2,
+        follow_clearance=1.3,
         lookahead=30,
         follow_gain=1.2,
         barrier_rate=1.0,
