@@ -201,7 +201,7 @@ def test_a_circling_follower_escapes_by_a_heading_and_reaches_the_goal() -> None
     # A validation episode of the dynamic task where the follower comes round in a closed
     # loop: without the circling escape it ends far from the goal, with it a heading
     # chosen by the lookahead takes the agent out, and it reaches the goal safely.
-    task, seed = "navigation-dynamic", 1_000_033
+    task, seed = "navigation-dynamic", 1_000_395
     plus = plan(task, planner="dualgf-plus", seed=seed)
     ablated = plan(task, planner="dualgf-plus-no-circling", seed=seed)
     assert plus.info["params"].circling_window > 0
