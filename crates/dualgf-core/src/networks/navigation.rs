@@ -608,6 +608,14 @@ mod tests {
     }
 
     /// Parameters of the right shapes with deterministic values of ±0.2.
+    /// [`spec`] with boxes of half side 0.2.
+    fn boxed_spec() -> NavigationMlpSpec {
+        NavigationMlpSpec {
+            box_half_side: Some([0.2, 0.0]),
+            ..spec()
+        }
+    }
+
     fn params(spec: &NavigationMlpSpec, hidden: usize, fourier: usize) -> Parameters {
         let mut state = 7u32;
         let mut values = |n: usize| -> Vec<f32> {
@@ -702,10 +710,7 @@ mod tests {
 
     #[test]
     fn the_gate_reads_the_nearest_boundary_and_scales_the_output() {
-        let boxed = NavigationMlpSpec {
-            box_half_side: Some([0.2, 0.0]),
-            ..spec()
-        };
+        let boxed = boxed_spec();
         let gated = NavigationMlpSpec {
             boundary_gate: Some([0.1, 1.0, 1.5]),
             ..boxed.clone()
@@ -754,10 +759,7 @@ mod tests {
 
     #[test]
     fn the_posterior_gate_reads_the_posterior_mean_and_scales_the_mlp_only() {
-        let boxed = NavigationMlpSpec {
-            box_half_side: Some([0.2, 0.0]),
-            ..spec()
-        };
+        let boxed = boxed_spec();
         let skipped = NavigationMlpSpec {
             goal_skip: true,
             ..boxed.clone()
