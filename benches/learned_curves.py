@@ -4,7 +4,8 @@ them together per family (``docs/learned-curves.png`` for Navigation/Tracking,
 validation value of each family's first curve metric (TRS; final log PL).
 
 Run after ``dualgf train-baseline`` for each method and task (default run directories):
-``python benches/learned_curves.py``.
+``python benches/learned_curves.py``. A method and task with no run directory keep the curve
+already in ``docs/learned/`` (so one retrained baseline redraws the picture with the rest).
 """
 
 from __future__ import annotations
@@ -43,10 +44,13 @@ def main() -> None:
         for task in family.tasks:
             for method in LEARNED_PLANNERS:
                 path = Path(args.runs) / f"{method}-{task}-s{args.seed}" / "curve.csv"
-                if method not in family.planners or not path.exists():
-                    continue
                 copy = docs / "learned" / f"{method}-{task}.csv"
-                shutil.copyfile(path, copy)
+                if method not in family.planners:
+                    continue
+                if path.exists():
+                    shutil.copyfile(path, copy)
+                elif not copy.exists():
+                    continue
                 runs.setdefault(task, {})[method] = copy
                 c = read_curve(copy)
                 best = int(np.nanargmax(c[key]))
