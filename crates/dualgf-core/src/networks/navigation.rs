@@ -150,7 +150,8 @@ pub struct Scratch {
     obstacle_out: Vec<f32>,
     fused: Vec<f32>,
     feature: Vec<f32>,
-    /// Per row, the agent's distance to its nearest box (the boundary gate's).
+    /// Per row, the distance of the point the MLP reads (the agent, or m) to its nearest box
+    /// (the gates').
     nearest_box: Vec<f32>,
     /// Per row, the point the MLP reads: the agent, or the posterior mean.
     query: Vec<f32>,
@@ -473,9 +474,19 @@ impl NavigationMlp {
             (self.posterior, sp.boundary_gate)
         {
             // A gate has box features, so a 2-D agent (checked in `new`).
-            for (s, o) in states.chunks_exact(d).zip(out.chunks_exact_mut(da)) {
+            for ((s, o), to_box) in states
+                .chunks_exact(d)
+                .zip(out.chunks_exact_mut(da))
+                .zip(nearest_box.iter())
+            {
                 let mean = [0, 1].map(|j| w_goal * s[da + j] + w_agent * s[j]);
-                let u = self.clearance_of(&mean, s, radius, extent) / (width * tau);
+                // Reading m, the box features were m's: its nearest box is known.
+                let clearance = if sp.posterior_inputs {
+                    free_clearance(&mean, *to_box, radius, extent)
+                } else {
+                    self.clearance_of(&mean, s, radius, extent)
+                };
+                let u = clearance / (width * tau);
                 let gate = (-0.5 * u * u).exp();
                 o.iter_mut().for_each(|v| *v *= gate);
             }
