@@ -122,6 +122,31 @@ def test_reward_is_the_unnormalised_target_density() -> None:
     assert reward == pytest.approx(expected, rel=1e-5)
 
 
+def test_tracking_reward_is_the_distance_closed_plus_a_bonus_per_goal() -> None:
+    env = NavigationEnv("tracking")
+    obs, _ = env.reset(seed=11)
+    config = env.task_info.config
+    goals, total, closed = 0, 0.0, 0.0
+    for _ in range(env.task_info.horizon):
+        goal = obs[2:4].copy()
+        before = np.linalg.norm(obs[:2] - goal)
+        # Straight at the goal at full speed; where a box stops the agent the reward still
+        # follows its position.
+        direction = goal - obs[:2]
+        action = env.task_info.v_max * direction / max(float(np.linalg.norm(direction)), 1e-9)
+        obs, reward, *_ = env.step(action.astype(np.float32))
+        after = np.linalg.norm(obs[:2] - goal)
+        hit = not np.array_equal(obs[2:4], goal)
+        expected = config["tracking_progress_weight"] * (before - after)
+        expected += config["tracking_goal_bonus"] * hit
+        assert reward == pytest.approx(expected, abs=1e-5)
+        goals += hit
+        total += reward
+        closed += before - after
+    assert goals >= 1, "the straight-line agent of seed 11 reaches a goal"
+    assert total == pytest.approx(closed + goals, abs=1e-3)
+
+
 def test_render_returns_an_image() -> None:
     env = NavigationEnv("tracking", render_mode="rgb_array")
     env.reset(seed=0)

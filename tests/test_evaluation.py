@@ -71,6 +71,24 @@ def test_finished_runs_are_kept_and_resumed(tmp_path) -> None:
     assert 0.123 not in [r.sr for r in fresh.runs]
 
 
+def test_a_run_of_another_world_is_run_again(tmp_path, monkeypatch) -> None:
+    """A run made before a constant of the task changed (its reward, say) is not reused."""
+    import dataclasses
+
+    import dualgf.evaluation as evaluation
+
+    evaluate(**SMALL, episodes=2, horizon=5, out=tmp_path, progress=False)
+    run = sorted((tmp_path / "runs").glob("*.json"))[0]
+    data = json.loads(run.read_text())
+    data["run"]["metrics"]["sr"] = 0.123
+    run.write_text(json.dumps(data))
+    info = evaluation.get_task("tracking")
+    changed = dataclasses.replace(info, config={**info.config, "tracking_goal_bonus": 2.0})
+    monkeypatch.setattr(evaluation, "get_task", lambda task: changed)
+    report = evaluate(**SMALL, episodes=2, horizon=5, out=tmp_path, progress=False)
+    assert 0.123 not in [r.sr for r in report.runs], "the stale run was run again"
+
+
 def test_bad_arguments_fail_before_any_work(tmp_path) -> None:
     out = tmp_path / "o"
     with pytest.raises(errors.InvalidInputError, match="planner"):

@@ -144,11 +144,18 @@ def _settings(
     step_norm: str | None = None,
     field_backend: str = "auto",
 ) -> dict[str, Any]:
-    """What a run depends on besides its seed: planner settings, the fields' training and
-    how they are evaluated."""
+    """What a run depends on besides its seed: the task's world (every constant of its
+    physics, samplers and reward), planner settings, the fields' training and how they are
+    evaluated."""
+    world = json.dumps(dict(get_task(task).config), sort_keys=True).encode()
+    settings: dict[str, Any] = {"world": hashlib.sha256(world).hexdigest()}
     if planner in family_of(task).references:
-        return {"reference": planner, **family_of(task).reference_settings(planner, task)}
-    settings: dict[str, Any] = {"params": repr(_params(planner, task, step_norm))}
+        return {
+            "reference": planner,
+            **settings,
+            **family_of(task).reference_settings(planner, task),
+        }
+    settings["params"] = repr(_params(planner, task, step_norm))
     if planner in LEARNED_PLANNERS:
         # The policy file itself: a retrained policy is a new run.
         policy = shipped_policy_path(planner, task).read_bytes()

@@ -119,16 +119,17 @@ def stack_scenes(scenes: Sequence[Scene]) -> dict[str, np.ndarray]:
 
 #: DualGF settings per task (ours: chosen by ``benches/tune_dualgf.py``, which weighs SR and
 #: TRS equally, on validation episodes, seeds disjoint from evaluation: the grid on 200
-#: episodes per task chose λ_0 = 16 / c′ = 8, 16 / 2 and 32 / −8 (static / dynamic /
-#: Tracking), each close to its neighbours, so λ_0 ∈ {16, 32} × c′ ∈ {−8, 0, 2, 8} was then
-#: chosen over those and 500 further ones, seeds from 2,000,000, by the same rule on all
-#: 700; the paper gives c′ = 8, λ_0 ≥ 1 only for Clustering, App. D.1). For the
-#: posterior-mean target field the same procedure chose the same pairs. μ_λ = 0.01 is the
-#: paper's (§4.1).
+#: episodes per task chose λ_0 = 16 / c′ = 2 and 16 / 0 (static / dynamic), each close to its
+#: neighbours, so λ_0 ∈ {16, 32} × c′ ∈ {−8, 0, 2, 8} was then chosen over those and 500
+#: further ones, seeds from 2,000,000, by the same rule on all 700; the paper gives c′ = 8,
+#: λ_0 ≥ 1 only for Clustering, App. D.1). For the posterior-mean target field the same
+#: procedure chose the same pairs. Tracking's pair was chosen again the same way under its
+#: progress reward (grid: 16 / −2; on all 700, λ_0 ∈ {8, 16, 32} × c′ ∈ {−8, −2, 0, 2, 8}:
+#: 16 / 0; under the target-density reward it was 32 / −8). μ_λ = 0.01 is the paper's (§4.1).
 _DUALGF: dict[str, DualGFParams] = {
     "navigation-static": DualGFParams(lambda0=16.0, c_prime=0.0),
     "navigation-dynamic": DualGFParams(lambda0=16.0, c_prime=0.0),
-    "tracking": DualGFParams(lambda0=32.0, c_prime=-8.0),
+    "tracking": DualGFParams(lambda0=16.0, c_prime=0.0),
 }
 
 
@@ -389,8 +390,9 @@ class NavigationFamily(TaskFamily):
         return PotentialFieldParams()
 
     def collision_penalty(self, task: str) -> float:
-        """Ours: 1 per body touched. The task reward is at most 1 per step (a Gaussian of the
-        distance to the goal), so a collision costs a step at the goal."""
+        """Ours: 1 per body touched. Navigation's reward is at most 1 per step (a Gaussian of
+        the distance to the goal), so a collision costs a step at the goal; in Tracking, one
+        goal reached."""
         return COLLISION_PENALTY
 
     def summarize(self, result: PlanResult) -> dict[str, float | None]:

@@ -54,10 +54,23 @@ pub struct NavigationConfig {
     /// Standard deviation of the target distribution `N(g, σ² I)` around the goal, in
     /// normalised units. A.1: 0.1.
     pub target_std: f32,
-    /// Width of the reward `r = exp(-‖x - g‖² / (2 w²))`, normalised units. The paper does
-    /// not define the reward; we read it as the unnormalised target density, so `w` =
-    /// `target_std`.
+    /// Width of Navigation's reward `r = exp(-‖x - g‖² / (2 w²))`, normalised units. The
+    /// paper does not define the reward; we read it as the unnormalised target density, so
+    /// `w` = `target_std`.
     pub reward_width: f32,
+    /// Tracking's reward per normalised unit of distance to the goal closed in a step (ours,
+    /// after Safety Gym's Goal task, whose goal is also re-drawn once reached: its
+    /// `reward_distance` 1). Tracking's reward is `w_p (d_{t-1} - d_t) + b·1[reached]`,
+    /// both distances to the goal held during the step. The target density paid an agent
+    /// for staying just outside the reach radius (0.49 per step there) more than for reaching
+    /// goals, which re-draws them far away: it ranked a planner that reached one goal per
+    /// episode above one that reached 2.6, the reverse of the paper's Table 4, whose
+    /// goal-reaching planners earn 4× DualGF's return. A closed distance telescopes, so no
+    /// path that does not reach a goal earns more than the distance it closed.
+    pub tracking_progress_weight: f32,
+    /// Tracking's reward for a step that reaches the goal, `b` above (ours, after Safety
+    /// Gym's `reward_goal` 1).
+    pub tracking_goal_bonus: f32,
     /// In Tracking, the goal is re-drawn once the agent centre is this close to it, in
     /// metres (ours: one agent radius, so the disc covers the goal point).
     pub goal_reach_radius: f32,
@@ -113,6 +126,8 @@ impl Default for NavigationConfig {
             horizon: 100,
             target_std: 0.1,
             reward_width: 0.1,
+            tracking_progress_weight: 1.0,
+            tracking_goal_bonus: 1.0,
             goal_reach_radius: 0.015,
             contact_tolerance: 5e-4,
             length_unit: 0.01,
@@ -171,6 +186,11 @@ impl NavigationConfig {
             ("horizon", self.horizon as f64),
             ("target_std", self.target_std.into()),
             ("reward_width", self.reward_width.into()),
+            (
+                "tracking_progress_weight",
+                self.tracking_progress_weight.into(),
+            ),
+            ("tracking_goal_bonus", self.tracking_goal_bonus.into()),
             ("goal_reach_radius", self.goal_reach_radius.into()),
             ("contact_tolerance", self.contact_tolerance.into()),
             ("length_unit", self.length_unit.into()),
@@ -212,6 +232,8 @@ impl NavigationConfig {
             ("friction", self.friction),
             ("wall_friction", self.wall_friction),
             ("goal_reach_radius", self.goal_reach_radius),
+            ("tracking_progress_weight", self.tracking_progress_weight),
+            ("tracking_goal_bonus", self.tracking_goal_bonus),
             ("contact_tolerance", self.contact_tolerance),
             (
                 "navigation_min_goal_distance",

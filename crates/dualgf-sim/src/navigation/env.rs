@@ -15,8 +15,9 @@ use crate::{Environment, FamilyEnv, SimError, SimResult, StateLayout, Transition
 ///
 /// A reset draws the obstacles (or takes the fixed layout of `navigation-static`), then a
 /// collision-free agent, then a collision-free goal (A.1). A step moves the agent with the
-/// commanded velocity, counts the bodies it touched, and returns the reward of the state
-/// reached; in Tracking, a reached goal is then re-drawn.
+/// commanded velocity, counts the bodies it touched, and returns the task reward: in
+/// Navigation the target density at the state reached, in Tracking the distance to the goal
+/// closed plus a bonus when the step reaches it, after which the goal is re-drawn.
 pub struct NavigationEnv {
     config: Arc<NavigationConfig>,
     task: NavigationTask,
@@ -80,12 +81,24 @@ impl NavigationEnv {
         self.elapsed = 0;
     }
 
-    /// The task reward `r = exp(-‖x - g‖² / (2 w²))` in normalised coordinates.
-    fn reward(&self, agent: [f32; 2]) -> f32 {
+    /// The task reward of a step from `before` to `after` towards the current goal, in
+    /// normalised coordinates: Navigation `exp(-d_t² / (2 w²))`, Tracking
+    /// `w_p (d_{t-1} - d_t) + b·1[reached]` (see `NavigationConfig::tracking_progress_weight`).
+    fn reward(&self, before: [f32; 2], after: [f32; 2], reached: bool) -> f32 {
         let scale = self.config.position_scale();
-        let d = distance(agent, self.scene.goal) / scale;
-        let w = self.config.reward_width;
-        (-d * d / (2.0 * w * w)).exp()
+        let d = distance(after, self.scene.goal) / scale;
+        if self.task.moves_goal() {
+            let progress = distance(before, self.scene.goal) / scale - d;
+            let bonus = if reached {
+                self.config.tracking_goal_bonus
+            } else {
+                0.0
+            };
+            self.config.tracking_progress_weight * progress + bonus
+        } else {
+            let w = self.config.reward_width;
+            (-d * d / (2.0 * w * w)).exp()
+        }
     }
 }
 
@@ -202,13 +215,14 @@ impl Environment for NavigationEnv {
     }
 
     fn step(&mut self, action: &[f32]) -> Transition {
+        let before = self.world.agent_position();
         let touched = self.world.step([action[0], action[1]]);
         self.elapsed += 1;
         let agent = self.world.agent_position();
-        let reward = self.reward(agent);
-        if self.task.moves_goal()
-            && distance(agent, self.scene.goal) <= self.config.goal_reach_radius
-        {
+        let reached = self.task.moves_goal()
+            && distance(agent, self.scene.goal) <= self.config.goal_reach_radius;
+        let reward = self.reward(before, agent, reached);
+        if reached {
             // A new goal is far enough from the agent and reachable from it; when the
             // agent's pocket of free space holds none, the goal stays.
             let checker = self.world.checker();
@@ -296,7 +310,12 @@ mod tests {
         };
         e.reset_to_scene(scene, None).unwrap();
         let t = e.step(&[0.2, 0.0]);
-        assert!(t.reward > 0.99, "reached: {}", t.reward);
+        let closed = 0.004 / cfg.position_scale();
+        assert!(
+            (t.reward - (cfg.tracking_goal_bonus + closed)).abs() < 1e-3,
+            "reached: {}",
+            t.reward
+        );
         assert_ne!(e.scene().goal, [0.004, 0.0], "goal re-drawn");
         let mut last = t;
         for _ in 1..cfg.horizon {
@@ -304,5 +323,63 @@ mod tests {
         }
         assert!(last.truncated && !last.terminated);
         assert_eq!(e.elapsed(), cfg.horizon);
+    }
+
+    /// Tracking pays the distance closed and the goals reached, nothing for hovering:
+    /// a path that leaves its start and comes back without reaching the goal earns 0.
+    #[test]
+    fn tracking_pays_progress_and_reaching_not_hovering() {
+        let mut e = env(NavigationTask::Tracking, 5);
+        let scene = Scene {
+            obstacles: vec![
+                BoxObstacle {
+                    center: [0.1, 0.1],
+                    yaw: 0.0,
+                    side: 0.02
+                };
+                4
+            ],
+            goal: [0.05, 0.0],
+            agent: [0.0, 0.0],
+        };
+        e.reset_to_scene(scene, None).unwrap();
+        let mut total = 0.0;
+        for k in 0..40 {
+            // Out towards the goal, stop 20 mm short of it (outside the reach radius), back.
+            let v = if k < 5 {
+                0.3
+            } else if k < 20 {
+                0.0
+            } else if k < 25 {
+                -0.3
+            } else {
+                0.0
+            };
+            let t = e.step(&[v, 0.0]);
+            assert!(
+                t.reward.abs() < 0.06,
+                "one step closes at most 6 mm: {}",
+                t.reward
+            );
+            total += t.reward;
+        }
+        assert_eq!(e.scene().goal, [0.05, 0.0], "not reached");
+        assert!(total.abs() < 1e-4, "a closed loop earns nothing: {total}");
+        // Navigation's reward is the target density of the state reached, whatever the path.
+        let mut n = env(NavigationTask::NavigationDynamic, 5);
+        let scene = Scene {
+            obstacles: vec![
+                BoxObstacle {
+                    center: [0.1, 0.1],
+                    yaw: 0.0,
+                    side: 0.02
+                };
+                4
+            ],
+            goal: [0.0, 0.0],
+            agent: [0.0, 0.0],
+        };
+        n.reset_to_scene(scene, None).unwrap();
+        assert!((n.step(&[0.0, 0.0]).reward - 1.0).abs() < 1e-6);
     }
 }
