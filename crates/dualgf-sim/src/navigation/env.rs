@@ -262,6 +262,20 @@ mod tests {
         NavigationEnv::new(Arc::new(NavigationConfig::default()), task, seed).unwrap()
     }
 
+    /// The agent at the origin, `goal`, and four small boxes out of the way in one corner.
+    fn open_scene(goal: [f32; 2]) -> Scene {
+        let corner = BoxObstacle {
+            center: [0.1, 0.1],
+            yaw: 0.0,
+            side: 0.02,
+        };
+        Scene {
+            obstacles: vec![corner; 4],
+            goal,
+            agent: [0.0, 0.0],
+        }
+    }
+
     #[test]
     fn same_seed_same_episode() {
         let run = |seed| {
@@ -296,19 +310,7 @@ mod tests {
     fn tracking_redraws_a_reached_goal_and_horizon_truncates() {
         let cfg = NavigationConfig::default();
         let mut e = env(NavigationTask::Tracking, 5);
-        let scene = Scene {
-            obstacles: vec![
-                BoxObstacle {
-                    center: [0.1, 0.1],
-                    yaw: 0.0,
-                    side: 0.02
-                };
-                4
-            ],
-            goal: [0.004, 0.0],
-            agent: [0.0, 0.0],
-        };
-        e.reset_to_scene(scene, None).unwrap();
+        e.reset_to_scene(open_scene([0.004, 0.0]), None).unwrap();
         let t = e.step(&[0.2, 0.0]);
         let closed = 0.004 / cfg.position_scale();
         assert!(
@@ -330,19 +332,7 @@ mod tests {
     #[test]
     fn tracking_pays_progress_and_reaching_not_hovering() {
         let mut e = env(NavigationTask::Tracking, 5);
-        let scene = Scene {
-            obstacles: vec![
-                BoxObstacle {
-                    center: [0.1, 0.1],
-                    yaw: 0.0,
-                    side: 0.02
-                };
-                4
-            ],
-            goal: [0.05, 0.0],
-            agent: [0.0, 0.0],
-        };
-        e.reset_to_scene(scene, None).unwrap();
+        e.reset_to_scene(open_scene([0.05, 0.0]), None).unwrap();
         let mut total = 0.0;
         for k in 0..40 {
             // Out towards the goal, stop 20 mm short of it (outside the reach radius), back.
@@ -367,19 +357,7 @@ mod tests {
         assert!(total.abs() < 1e-4, "a closed loop earns nothing: {total}");
         // Navigation's reward is the target density of the state reached, whatever the path.
         let mut n = env(NavigationTask::NavigationDynamic, 5);
-        let scene = Scene {
-            obstacles: vec![
-                BoxObstacle {
-                    center: [0.1, 0.1],
-                    yaw: 0.0,
-                    side: 0.02
-                };
-                4
-            ],
-            goal: [0.0, 0.0],
-            agent: [0.0, 0.0],
-        };
-        n.reset_to_scene(scene, None).unwrap();
+        n.reset_to_scene(open_scene([0.0, 0.0]), None).unwrap();
         assert!((n.step(&[0.0, 0.0]).reward - 1.0).abs() < 1e-6);
     }
 }
