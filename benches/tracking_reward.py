@@ -6,7 +6,8 @@ hovering: the goal is re-drawn once the agent centre is within 15 mm of it, and 
 there is still 0.49 per step, so an agent that stays just outside the radius earns more than
 one that reaches goals, each of which sends it at least 0.10 m away. Tracking's reward is
 now Safety Gym's for goals re-drawn on reaching: ``(d_{t−1} − d_t) + 1[reached]`` in
-normalised units (``crates/dualgf-sim/src/navigation/config.rs``).
+normalised units, the bonus paid when the reached goal is re-drawn
+(``crates/dualgf-sim/src/navigation/config.rs``).
 
 For each planner this script plans ``--episodes`` Tracking episodes from ``--seed`` and
 prints, from the same trajectories: SR, goals reached per episode, TRS and TR under the

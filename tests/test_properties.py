@@ -90,6 +90,33 @@ def test_the_sb3_environment_stays_finite_and_in_range(actions, steps, seed) -> 
         assert len(infos) == 4
 
 
+@QUICK
+@given(
+    actions=arrays(np.float32, (30, 2), elements=st.floats(-0.5, 0.5, width=32)),
+    seed=st.integers(0, 2**32),
+)
+def test_tracking_pays_exactly_the_distance_closed_and_the_goals(actions, seed) -> None:
+    """Whatever the agent does, Tracking's return is the distance to each goal closed while
+    it was held plus the goals reached: no path earns anything by hovering."""
+    env = dualgf.DualGFEnv("tracking")
+    env.reset(seed=seed)
+    config, scale = env.task_info.config, env.task_info.position_scale
+    expected, total = 0.0, 0.0
+    for action in actions:
+        # Positions in metres (an agent pressed into a wall may pass the encoding's ±1).
+        scene = env.scene()
+        goal = np.asarray(scene["goal"])
+        before = float(np.linalg.norm(np.asarray(scene["agent"]) - goal))
+        _, reward, *_ = env.step(action)
+        scene = env.scene()
+        reached = not np.array_equal(np.asarray(scene["goal"]), goal)
+        after = float(np.linalg.norm(np.asarray(scene["agent"]) - goal))
+        expected += config["tracking_progress_weight"] * (before - after) / scale
+        expected += config["tracking_goal_bonus"] * reached
+        total += reward
+    assert total == pytest.approx(expected, abs=1e-4)
+
+
 ball_positions = arrays(
     np.float32,
     st.tuples(st.integers(1, 4), st.integers(2, 12), st.just(2)),

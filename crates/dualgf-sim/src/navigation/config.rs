@@ -69,7 +69,8 @@ pub struct NavigationConfig {
     /// path that does not reach a goal earns more than the distance it closed.
     pub tracking_progress_weight: f32,
     /// Tracking's reward for a step that reaches the goal, `b` above (ours, after Safety
-    /// Gym's `reward_goal` 1).
+    /// Gym's `reward_goal` 1). Paid when the goal is re-drawn, so a goal that must stay (no
+    /// goal far enough is reachable from the agent) does not pay at every step on it.
     pub tracking_goal_bonus: f32,
     /// In Tracking, the goal is re-drawn once the agent centre is this close to it, in
     /// metres (ours: one agent radius, so the disc covers the goal point).

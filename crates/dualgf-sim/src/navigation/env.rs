@@ -81,14 +81,14 @@ impl NavigationEnv {
         self.elapsed = 0;
     }
 
-    /// The task reward of a step from `before` to `after` towards the current goal, in
-    /// normalised coordinates: Navigation `exp(-d_t² / (2 w²))`, Tracking
+    /// The task reward of a step from `before` to `after` towards the goal `goal` held during
+    /// it, in normalised coordinates: Navigation `exp(-d_t² / (2 w²))`, Tracking
     /// `w_p (d_{t-1} - d_t) + b·1[reached]` (see `NavigationConfig::tracking_progress_weight`).
-    fn reward(&self, before: [f32; 2], after: [f32; 2], reached: bool) -> f32 {
+    fn reward(&self, before: [f32; 2], after: [f32; 2], goal: [f32; 2], reached: bool) -> f32 {
         let scale = self.config.position_scale();
-        let d = distance(after, self.scene.goal) / scale;
+        let d = distance(after, goal) / scale;
         if self.task.moves_goal() {
-            let progress = distance(before, self.scene.goal) / scale - d;
+            let progress = distance(before, goal) / scale - d;
             let bonus = if reached {
                 self.config.tracking_goal_bonus
             } else {
@@ -219,9 +219,9 @@ impl Environment for NavigationEnv {
         let touched = self.world.step([action[0], action[1]]);
         self.elapsed += 1;
         let agent = self.world.agent_position();
-        let reached = self.task.moves_goal()
-            && distance(agent, self.scene.goal) <= self.config.goal_reach_radius;
-        let reward = self.reward(before, agent, reached);
+        let held = self.scene.goal;
+        let reached =
+            self.task.moves_goal() && distance(agent, held) <= self.config.goal_reach_radius;
         if reached {
             // A new goal is far enough from the agent and reachable from it; when the
             // agent's pocket of free space holds none, the goal stays.
@@ -241,6 +241,10 @@ impl Environment for NavigationEnv {
                 self.scene.goal = goal;
             }
         }
+        // The bonus is paid for a goal reached and re-drawn, so a goal that stays (no goal
+        // far enough is reachable from where the agent is) does not pay at every step on it,
+        // and the goals paid are the goals the state sequence shows re-drawn.
+        let reward = self.reward(before, agent, held, self.scene.goal != held);
         Transition {
             reward,
             collisions: touched.count_ones(),
@@ -264,6 +268,11 @@ mod tests {
 
     /// The agent at the origin, `goal`, and four small boxes out of the way in one corner.
     fn open_scene(goal: [f32; 2]) -> Scene {
+        open_scene_at(goal, [0.0, 0.0])
+    }
+
+    /// `open_scene` with the agent at `agent`.
+    fn open_scene_at(goal: [f32; 2], agent: [f32; 2]) -> Scene {
         let corner = BoxObstacle {
             center: [0.1, 0.1],
             yaw: 0.0,
@@ -272,7 +281,7 @@ mod tests {
         Scene {
             obstacles: vec![corner; 4],
             goal,
-            agent: [0.0, 0.0],
+            agent,
         }
     }
 
@@ -325,6 +334,33 @@ mod tests {
         }
         assert!(last.truncated && !last.terminated);
         assert_eq!(e.elapsed(), cfg.horizon);
+    }
+
+    /// A goal that cannot be re-drawn (here: the agent sealed in a corner pocket by two
+    /// boxes, so no goal far enough is reachable) stays and pays no bonus, however long the
+    /// agent sits on it: the bonus counts goals re-drawn.
+    #[test]
+    fn a_goal_that_stays_pays_no_bonus() {
+        let cfg = NavigationConfig::default();
+        let wall = |center| BoxObstacle {
+            center,
+            yaw: 0.0,
+            side: 0.06,
+        };
+        let mut scene = open_scene_at([-0.108, -0.108], [-0.107, -0.107]);
+        scene.obstacles[0] = wall([-0.06, -0.095]);
+        scene.obstacles[1] = wall([-0.095, -0.06]);
+        let mut e = env(NavigationTask::Tracking, 5);
+        e.reset_to_scene(scene, None).unwrap();
+        let mut total = 0.0;
+        for _ in 0..20 {
+            total += e.step(&[0.0, 0.0]).reward;
+        }
+        assert_eq!(e.scene().goal, [-0.108, -0.108], "the goal stays");
+        let closed = (distance([-0.107, -0.107], [-0.108, -0.108])
+            - distance(e.agent(), [-0.108, -0.108]))
+            / cfg.position_scale();
+        assert!((total - closed).abs() < 1e-4, "no bonus: {total}");
     }
 
     /// Tracking pays the distance closed and the goals reached, nothing for hovering:
