@@ -26,6 +26,7 @@ import argparse
 import numpy as np
 
 from dualgf import plan
+from dualgf.families.navigation import goal_redraws
 from dualgf.tasks import get_task
 
 PLANNERS = ("dualgf", "dualgf-plus", "prm", "potential-field", "dualgf-wo-sup", "targf-sac")
@@ -56,7 +57,7 @@ def main() -> None:
         held = goals[:-1]  # the goal during step t, before any re-draw
         before = np.linalg.norm(positions[:-1] - held, axis=-1)
         after = np.linalg.norm(positions[1:] - held, axis=-1)
-        reached = np.any(goals[1:] != held, axis=-1)
+        reached = goal_redraws(goals)
         progress = weight * (before - after) / scale + bonus * reached
         gap = float(np.abs(progress - result.rewards).max())
         if gap > 1e-4:

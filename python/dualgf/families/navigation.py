@@ -219,6 +219,12 @@ _DUALGF_PLUS_EXACT: dict[str, DualGFPlusParams] = {
 REACH_RADIUS_M = 0.0125
 
 
+def goal_redraws(goals: np.ndarray) -> np.ndarray:
+    """``(T, B)``: whether step ``t`` re-drew the goal (Tracking's reached goals), from the
+    ``(T + 1, B, 2)`` goals of the states."""
+    return np.any(goals[1:] != goals[:-1], axis=-1)
+
+
 def reaching_metrics(
     distances: np.ndarray, success: np.ndarray, tracking: bool, goals_reached: np.ndarray
 ) -> dict[str, float | None]:
@@ -405,7 +411,7 @@ class NavigationFamily(TaskFamily):
         summary["ms_per_step"] = result.ms_per_step()
         goals = self.goals(result)
         distances = np.linalg.norm(self.positions(result) - goals, axis=-1)
-        goals_reached = (np.abs(np.diff(goals, axis=0)).sum(axis=-1) > 0).sum(axis=0)
+        goals_reached = goal_redraws(goals).sum(axis=0)
         summary.update(
             reaching_metrics(distances, result.success, result.task == "tracking", goals_reached)
         )

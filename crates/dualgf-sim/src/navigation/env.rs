@@ -83,13 +83,14 @@ impl NavigationEnv {
 
     /// The task reward of a step from `before` to `after` towards the goal `goal` held during
     /// it, in normalised coordinates: Navigation `exp(-d_t² / (2 w²))`, Tracking
-    /// `w_p (d_{t-1} - d_t) + b·1[reached]` (see `NavigationConfig::tracking_progress_weight`).
-    fn reward(&self, before: [f32; 2], after: [f32; 2], goal: [f32; 2], reached: bool) -> f32 {
+    /// `w_p (d_{t-1} - d_t) + b·1[redrawn]`, `redrawn` when the step reached the goal and it was
+    /// re-drawn (see `NavigationConfig::tracking_progress_weight`).
+    fn reward(&self, before: [f32; 2], after: [f32; 2], goal: [f32; 2], redrawn: bool) -> f32 {
         let scale = self.config.position_scale();
         let d = distance(after, goal) / scale;
         if self.task.moves_goal() {
             let progress = distance(before, goal) / scale - d;
-            let bonus = if reached {
+            let bonus = if redrawn {
                 self.config.tracking_goal_bonus
             } else {
                 0.0
