@@ -1,6 +1,7 @@
-"""Planner timings: the DualGF step with the fields as TorchScript callbacks (the fields on
-the threads ``plan`` gives them, ``dualgf/threads.py``) and with the native evaluator,
-against the bare forwards; per-env-step cost when batched, the physics, and PRM query times.
+"""Planner timings: the DualGF step with the fields evaluated natively (the default) and as
+Python callbacks of the PyTorch modules (``field_backend="python"``, on the threads ``plan``
+gives them, ``dualgf/threads.py``), against the bare forwards; per-env-step cost when batched,
+the physics, and PRM query times.
 
 Run: ``python benches/bench_plan.py`` (after ``pip install .``). Prints a Markdown table.
 """
@@ -22,7 +23,7 @@ from dualgf.threads import field_threads
 
 
 def bare_forwards_ms(target, support, batch: int, repeats: int) -> float:
-    """Median ms of the two TorchScript forwards on one (batch, d) tensor, nothing else."""
+    """Median ms of the two eager PyTorch forwards on one (batch, d) tensor, nothing else."""
     x = torch.from_numpy(dualgf.sample_initial_states("tracking", batch, seed=0).states)
     t = torch.full((batch,), target.t)
     times = []
@@ -31,19 +32,6 @@ def bare_forwards_ms(target, support, batch: int, repeats: int) -> float:
             start = time.perf_counter()
             target.module(x, t)
             support.module(x, t)
-            times.append(time.perf_counter() - start)
-    return float(np.median(times[5:]) * 1e3)
-
-
-def fused_forward_ms(fused, batch: int, repeats: int) -> float:
-    """Median ms of the one fused TorchScript call (both fields) on a (batch, d) array."""
-    x = dualgf.sample_initial_states("tracking", batch, seed=0).states
-    fused.warm_up(batch)
-    times = []
-    with field_threads(batch):
-        for _ in range(repeats + 5):
-            start = time.perf_counter()
-            fused(x)
             times.append(time.perf_counter() - start)
     return float(np.median(times[5:]) * 1e3)
 
@@ -66,7 +54,7 @@ def dualgf_step_ms(
     *,
     task: str = "tracking",
     planner: str = "dualgf",
-    backend: str = "torchscript",
+    backend: str = "python",
 ) -> tuple[float, float]:
     """Median ms per step of a DualGF (or DualGF+) rollout: (planner incl. the fields,
     whole step)."""
@@ -122,10 +110,8 @@ def main() -> None:
         f.warm_up(1)
         f.warm_up(1024)
 
-    from dualgf.fields.fused import FusedFields
     from dualgf.fields.native import native_fields
 
-    fused = FusedFields(target, support)
     native = native_fields(target, support)
     assert native is not None, "the shipped fields have a native evaluator"
     # Wrapped in lambdas, the two fields are called one after the other (two callbacks).
@@ -138,28 +124,20 @@ def main() -> None:
 
     # --- B = 1 -------------------------------------------------------------------
     bare1 = bare_forwards_ms(target, support, 1, args.repeats)
-    row("two bare TorchScript forwards, B = 1", bare1)
-    fused1 = fused_forward_ms(fused, 1, args.repeats)
-    row("one fused TorchScript call (both fields), B = 1", fused1, f"{fused1 / bare1:.2f} × bare")
+    row("two bare PyTorch forwards (eager, inference mode), B = 1", bare1)
     native1 = native_forward_ms(native, 1, args.repeats)
     row("native evaluator (both fields, Rust), B = 1", native1, f"1/{bare1 / native1:.1f} of bare")
     sep1, _ = dualgf_step_ms(separate, 1)
     row("DualGF planner step, two callbacks, B = 1", sep1, f"{sep1 / bare1:.2f} × bare")
     pol1, step1 = dualgf_step_ms(fields, 1)
-    row(
-        "DualGF planner step, one fused TorchScript callback, B = 1",
-        pol1,
-        f"{pol1 / bare1:.2f} × bare",
-    )
+    row("DualGF planner step, Python callbacks (the loaded fields), B = 1", pol1)
     npol1, nstep1 = dualgf_step_ms(fields, 1, backend="native")
-    row(
-        "DualGF planner step, native fields, B = 1", npol1, f"1/{pol1 / npol1:.1f} of TorchScript's"
-    )
-    row("DualGF whole step (+ simulation), TorchScript, B = 1", step1)
+    row("DualGF planner step, native fields, B = 1", npol1, f"1/{pol1 / npol1:.1f} of Python's")
+    row("DualGF whole step (+ simulation), Python callbacks, B = 1", step1)
     row(
         "DualGF whole step (+ simulation), native, B = 1",
         nstep1,
-        f"1/{step1 / nstep1:.1f} of TorchScript's",
+        f"1/{step1 / nstep1:.1f} of Python's",
     )
     plus1, plus_step1 = dualgf_step_ms(fields, 1, planner="dualgf-plus", backend="native")
     row("DualGF+ planner step, native, B = 1", plus1, f"{plus1 / npol1:.2f} × DualGF's")
@@ -191,13 +169,11 @@ def main() -> None:
 
     # --- B = 1024 ----------------------------------------------------------------
     bare1024 = bare_forwards_ms(target, support, 1024, 20)
-    row("two bare TorchScript forwards, B = 1024", bare1024)
-    fused1024 = fused_forward_ms(fused, 1024, 20)
-    row("one fused TorchScript call, B = 1024", fused1024, f"{fused1024 / bare1024:.2f} × bare")
+    row("two bare PyTorch forwards, B = 1024", bare1024)
     native1024 = native_forward_ms(native, 1024, 20)
-    row("native evaluator, B = 1024", native1024, f"1/{fused1024 / native1024:.1f} of fused")
+    row("native evaluator, B = 1024", native1024, f"1/{bare1024 / native1024:.1f} of PyTorch's")
     pol1024, step1024 = dualgf_step_ms(fields, 1024)
-    row("DualGF planner step, TorchScript, B = 1024", pol1024, f"{pol1024 / fused1024:.2f} × fused")
+    row("DualGF planner step, Python, B = 1024", pol1024, f"{pol1024 / bare1024:.2f} × bare")
     npol1024, nstep1024 = dualgf_step_ms(fields, 1024, backend="native")
     row("DualGF planner step, native, B = 1024", npol1024, f"{npol1024 / native1024:.2f} × native")
     plus1024, _ = dualgf_step_ms(fields, 1024, planner="dualgf-plus", backend="native")
@@ -208,16 +184,16 @@ def main() -> None:
         f"{(nstep1 - npol1) * 1e3:.1f} / {(nstep1024 - npol1024) / 1024 * 1e3:.2f} µs",
     )
     row(
-        "DualGF whole step, TorchScript, B = 1024, per env-step",
+        "DualGF whole step, Python, B = 1024, per env-step",
         step1024 / 1024,
-        f"{step1024 / fused1024:.2f} × the fused TorchScript forward alone",
+        f"{step1024 / bare1024:.2f} × the two PyTorch forwards alone",
         unit="us",
     )
     row(
         "DualGF whole step, native, B = 1024, per env-step",
         nstep1024 / 1024,
         f"{nstep1024 / native1024:.2f} × the native forward alone; "
-        f"{nstep1024 / fused1024:.2f} × the fused TorchScript forward alone",
+        f"{nstep1024 / bare1024:.2f} × the two PyTorch forwards alone",
         unit="us",
     )
 

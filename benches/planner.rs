@@ -1,82 +1,97 @@
-//! Per-step latency of DualGF, with the shipped fields called through the same paths as
-//! `dualgf.plan` (one fused TorchScript callback; the native evaluator), against PRM (its planning time per episode, re-planning
-//! in Tracking included, divided by the steps, as the paper's Table 2 counts it).
+//! Per-step latency of DualGF with the shipped fields, evaluated natively (the core reads the
+//! field files itself, as `dualgf.plan` runs them), against PRM (its planning time per
+//! episode, re-planning in Tracking included, divided by the steps, as the paper's Table 2
+//! counts it). Where the Python package is importable, a row with the same networks called
+//! back in PyTorch once per step (the path of any network the core does not implement).
 //!
 //! Both are timed as whole environment steps (planner + physics) over full episodes.
-//! Needs the Python package and torch importable (`pip install .`); without them it says so
-//! and skips the DualGF group.
 //!
 //! `cargo bench --bench planner`
 
 use std::hint::black_box;
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use _core::planning::PyFields;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use dualgf_core::baselines::{PrmConfig, PrmPlanner, PrmPlannerConfig};
-use dualgf_core::networks::NativeFields;
+use dualgf_core::networks::{FieldFile, NativeFields};
 use dualgf_core::{DualGfConfig, LambdaRule, StepNorm, run_dualgf, run_policies};
 use dualgf_sim::navigation::{NavigationConfig, NavigationEnv, NavigationTask};
 use dualgf_sim::{Environment, VecEnv};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyModule};
 
 const TASKS: [NavigationTask; 2] = [NavigationTask::NavigationDynamic, NavigationTask::Tracking];
+
+/// DualGF's λ settings per task: `(task, λ_0, c′)` of `DUALGF_PARAMS` in
+/// python/dualgf/families/navigation.py, μ_λ and the clip of `DualGFParams`'s defaults
+/// (python/dualgf/planners.py); `tests/test_native_fields.py` checks that they agree.
+const DUALGF_SETTINGS: [(&str, f32, f32); 2] =
+    [("navigation-dynamic", 16.0, 0.0), ("tracking", 16.0, 0.0)];
+/// μ_λ (paper §4.1) and the λ gradient's clip (App. D.7), `DualGFParams`'s defaults.
+const MU_LAMBDA: f32 = 0.01;
+const LAMBDA_GRAD_CLIP: f32 = 10.0;
 
 fn env(task: NavigationTask, seed: u64) -> VecEnv<NavigationEnv> {
     let cfg = Arc::new(NavigationConfig::default());
     VecEnv::new(vec![NavigationEnv::new(cfg, task, seed).unwrap()]).unwrap()
 }
 
-/// The shipped fields (as a TorchScript callback and natively) and the task's DualGF
-/// settings, from the Python package.
-fn load_fields(task: NavigationTask) -> PyResult<(PyFields, NativeFields, DualGfConfig)> {
-    Python::initialize();
-    Python::attach(|py| {
-        let planning = py.import("dualgf.planning")?;
-        let planners = py.import("dualgf.planners")?;
-        let fields = planning.call_method0("load_shipped_fields")?;
-        let (target, support): (Bound<PyAny>, Bound<PyAny>) = fields.extract()?;
-        // As `plan` runs them: one fused call per step, on one torch thread (B = 1).
-        let fused = py
-            .import("dualgf.fields.fused")?
-            .getattr("FusedFields")?
-            .call1((&target, &support))?;
-        py.import("torch")?.call_method1("set_num_threads", (1,))?;
-        fused.call_method1("warm_up", (1,))?;
-        // Built here from the networks' descriptions: this binary links its own copy of the
-        // bindings, whose classes are not the imported module's.
-        let native_module = py.import("dualgf.fields.native")?;
-        let target_net = describe(&native_module, &target)?;
-        let support_net = describe(&native_module, &support)?;
-        let native = _core::networks::NativeFields::from_descriptions(&target_net, &support_net)
-            .map_err(PyErr::from)?
-            .core();
-        let params = planners.call_method1("default_params", ("dualgf", task.name()))?;
-        let nav = NavigationConfig::default();
-        let config = DualGfConfig {
-            v_max: nav.v_max,
-            lambda0: params.getattr("lambda0")?.extract()?,
-            mu_lambda: params.getattr("mu_lambda")?.extract()?,
-            c_prime: params.getattr("c_prime")?.extract()?,
-            lambda_grad_clip: params.getattr("lambda_grad_clip")?.extract()?,
-            rule: LambdaRule::Adaptive,
-            step_norm: StepNorm::Euclidean,
-            settle: None,
-        };
-        Ok((PyFields::fused(fused.unbind(), 24, 2), native, config))
-    })
+/// The shipped Navigation field file of `kind`.
+fn shipped(kind: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("python/dualgf/data/fields")
+        .join(format!("navigation-{kind}.safetensors"))
 }
 
-/// `dualgf.fields.native.network_description(field)`.
-fn describe<'py>(
-    module: &Bound<'py, PyModule>,
-    field: &Bound<'py, PyAny>,
-) -> PyResult<Bound<'py, PyDict>> {
-    Ok(module
-        .call_method1("network_description", (field,))?
-        .cast_into::<PyDict>()?)
+/// The shipped fields, natively, read by the core from the package's files.
+fn native_fields() -> NativeFields {
+    let read = |kind| FieldFile::read(shipped(kind)).unwrap_or_else(|e| panic!("{e}"));
+    NativeFields::from_files(&read("target"), &read("support")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn config(task: NavigationTask) -> DualGfConfig {
+    let (_, lambda0, c_prime) = DUALGF_SETTINGS
+        .iter()
+        .copied()
+        .find(|(name, ..)| *name == task.name())
+        .expect("a setting per benchmarked task");
+    DualGfConfig {
+        v_max: NavigationConfig::default().v_max,
+        lambda0,
+        mu_lambda: MU_LAMBDA,
+        c_prime,
+        lambda_grad_clip: LAMBDA_GRAD_CLIP,
+        rule: LambdaRule::Adaptive,
+        step_norm: StepNorm::Euclidean,
+        settle: None,
+    }
+}
+
+/// The shipped fields as two PyTorch callbacks (`dualgf.plan(..., field_backend="python")`),
+/// or `None` when the Python package is not importable.
+fn python_fields() -> Option<PyFields> {
+    Python::initialize();
+    let loaded = Python::attach(|py| -> PyResult<PyFields> {
+        py.import("torch")?.call_method1("set_num_threads", (1,))?;
+        let fields = py
+            .import("dualgf.planning")?
+            .call_method0("load_shipped_fields")?;
+        let (target, support): (Bound<PyAny>, Bound<PyAny>) = fields.extract()?;
+        for field in [&target, &support] {
+            field.call_method1("warm_up", (1,))?;
+        }
+        Ok(PyFields::new(target.unbind(), support.unbind(), 24, 2))
+    });
+    loaded
+        .map_err(|err| {
+            eprintln!(
+                "skipping the Python-callback rows: the Python package is not importable \
+                 ({err}); `pip install .` adds them"
+            )
+        })
+        .ok()
 }
 
 /// Runs `iters` steps in whole episodes (fresh seeded episode each time) and returns the
@@ -93,37 +108,31 @@ fn dualgf_step(c: &mut Criterion) {
         .sample_size(10)
         .measurement_time(Duration::from_secs(10));
     let horizon = NavigationConfig::default().horizon;
+    let mut python = python_fields();
     for task in TASKS {
-        match load_fields(task) {
-            Err(err) => {
-                eprintln!(
-                    "skipping DualGF on {}: the Python package or torch is not importable \
-                     ({err}); run `pip install .` first",
-                    task.name()
-                );
-            }
-            Ok((mut fields, mut native, config)) => {
-                group.bench_function(BenchmarkId::new("dualgf", task.name()), |b| {
-                    b.iter_custom(|iters| {
-                        per_step(iters, horizon, |seed| {
-                            let mut e = env(task, seed);
-                            let start = Instant::now();
-                            black_box(run_dualgf(&mut e, &mut fields, &config, horizon).unwrap());
-                            start.elapsed()
-                        })
+        let config = config(task);
+        let mut native = native_fields();
+        group.bench_function(BenchmarkId::new("dualgf-native", task.name()), |b| {
+            b.iter_custom(|iters| {
+                per_step(iters, horizon, |seed| {
+                    let mut e = env(task, seed);
+                    let start = Instant::now();
+                    black_box(run_dualgf(&mut e, &mut native, &config, horizon).unwrap());
+                    start.elapsed()
+                })
+            })
+        });
+        if let Some(fields) = python.as_mut() {
+            group.bench_function(BenchmarkId::new("dualgf-python", task.name()), |b| {
+                b.iter_custom(|iters| {
+                    per_step(iters, horizon, |seed| {
+                        let mut e = env(task, seed);
+                        let start = Instant::now();
+                        black_box(run_dualgf(&mut e, fields, &config, horizon).unwrap());
+                        start.elapsed()
                     })
-                });
-                group.bench_function(BenchmarkId::new("dualgf-native", task.name()), |b| {
-                    b.iter_custom(|iters| {
-                        per_step(iters, horizon, |seed| {
-                            let mut e = env(task, seed);
-                            let start = Instant::now();
-                            black_box(run_dualgf(&mut e, &mut native, &config, horizon).unwrap());
-                            start.elapsed()
-                        })
-                    })
-                });
-            }
+                })
+            });
         }
         for samples in [500, 2000] {
             let nav = NavigationConfig::default();

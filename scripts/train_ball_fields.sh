@@ -10,7 +10,7 @@ cd "$(dirname "$0")/.."  # the repository root
 train() {  # name examples steps extra-options...
   local name=$1 examples=$2 steps=$3
   shift 3
-  nice -n 10 python3 -m dualgf train --examples "$examples" --out "data/fields/$name.pt" \
+  nice -n 10 python3 -m dualgf train --examples "$examples" --out "data/fields/$name.safetensors" \
     --steps "$steps" --batch-size 256 --hidden 64 --seed 0 --threads 1 \
     --checkpoint "data/ckpt/$name.ckpt" --resume --quiet "$@"
 }

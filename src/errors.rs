@@ -69,7 +69,16 @@ impl From<ConfigError> for CoreError {
 
 impl From<NetworkError> for CoreError {
     fn from(e: NetworkError) -> Self {
-        CoreError(FieldFileError::new_err(e.to_string()))
+        let message = e.to_string();
+        CoreError(match e {
+            NetworkError::Missing(_)
+            | NetworkError::Shape { .. }
+            | NetworkError::File(_)
+            | NetworkError::Invalid(_) => FieldFileError::new_err(message),
+            NetworkError::Unknown(_) => UnsupportedError::new_err(message),
+            // A state the network cannot read (a ball class out of range).
+            NetworkError::State(_) => InvalidInputError::new_err(message),
+        })
     }
 }
 

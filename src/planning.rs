@@ -19,7 +19,7 @@ use pyo3::types::PyDict;
 
 use crate::arrays::{f32_array, to_numpy};
 use crate::env::VecEnv;
-use crate::errors::{CoreResult, FieldOutputError, invalid_input, unsupported};
+use crate::errors::{CoreError, CoreResult, FieldOutputError, invalid_input, unsupported};
 use crate::networks::NativeFields;
 
 /// Registers this module's functions.
@@ -374,10 +374,9 @@ impl FieldPair for Fields {
     ) -> PyResult<()> {
         match self {
             Fields::Python(fields) => fields.evaluate(states, batch, target, support),
-            Fields::Native(fields) => {
-                let Ok(()) = fields.evaluate(states, batch, target, support);
-                Ok(())
-            }
+            Fields::Native(fields) => fields
+                .evaluate(states, batch, target, support)
+                .map_err(|e| CoreError::from(e).into()),
         }
     }
 }
@@ -394,15 +393,17 @@ fn py_fields(
     let layout = env.inner.layout();
     if fused {
         if let Ok(native) = target.bind(py).cast::<NativeFields>() {
-            let native = native.get();
-            if native.target.dim() != layout.dim() {
+            let native = native.get().core();
+            if !native.reads(layout.dim()) || native.agent_dim(layout.dim()) != layout.agent_dim() {
                 return Err(invalid_input(format!(
-                    "the native fields read states of width {}, the environment's are {}",
-                    native.target.dim(),
-                    layout.dim()
+                    "the native fields read states of width {:?}, the environment's are {} \
+                     (agent part {})",
+                    native.dim(),
+                    layout.dim(),
+                    layout.agent_dim()
                 )));
             }
-            return Ok(Fields::Native(Box::new(native.core())));
+            return Ok(Fields::Native(Box::new(native)));
         }
         return Ok(Fields::Python(PyFields::fused(
             target,

@@ -6,7 +6,6 @@ import pytest
 import torch
 
 from dualgf.errors import InvalidInputError
-from dualgf.fields._torchscript import quiet_torchscript
 from dualgf.fields.ball_network import (
     BallScoreNet,
     DenseEdgeConv,
@@ -162,24 +161,26 @@ def test_target_net_reads_classes_support_net_ignores_them() -> None:
         assert torch.equal(support(states, t), support(changed, t))
 
 
-# --- TorchScript --------------------------------------------------------------------
+# --- field files ---------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("kind", ["target", "support"])
-def test_torchscript_round_trip(kind: str, tmp_path) -> None:
+def test_field_file_round_trip_for_any_ball_count(kind: str, tmp_path) -> None:
+    from dualgf.fields import export_field, load_field
+
     net = _net(kind, seed=12)
-    path = tmp_path / f"ball-{kind}.pt"
-    with quiet_torchscript():
-        scripted = torch.jit.script(net)
-        torch.jit.save(scripted, str(path))
-        loaded = torch.jit.load(str(path))
+    path = export_field(
+        net, tmp_path / f"ball-{kind}.safetensors", task="clustering", kind=kind,
+        layout=ball_layout(21), agent_dim=42, dim=63, any_count=True,
+    )
+    loaded = load_field(path).module
     assert loaded.sigma == net.sigma
     assert loaded.use_classes == (kind == "target")
     for n in (1, 21, 30):
         states = _states(3, n, seed=n)
         t = _times(3, seed=n)
         with torch.no_grad():
-            torch.testing.assert_close(loaded(states, t), net(states, t), atol=1e-6, rtol=1e-6)
+            torch.testing.assert_close(loaded(states, t), net(states, t), atol=0, rtol=0)
 
 
 # --- layouts and arguments ----------------------------------------------------------

@@ -10,7 +10,6 @@ import dualgf
 from dualgf.errors import InvalidInputError
 from dualgf.families import FAMILIES
 from dualgf.fields import BallPairNet, build_network, train_field_from_examples
-from dualgf.fields._torchscript import quiet_torchscript
 from dualgf.fields.ball_network import ball_layout
 from dualgf.fields.loss import dsm_loss
 
@@ -24,18 +23,21 @@ def _states(batch: int, n: int, seed: int) -> torch.Tensor:
     return balls.reshape(batch, 3 * n)
 
 
-def test_torchscript_round_trip_for_any_ball_count(tmp_path) -> None:
+def test_field_file_round_trip_for_any_ball_count(tmp_path) -> None:
+    from dualgf.fields import export_field, load_field
+
     torch.manual_seed(0)
     net = BallPairNet(hidden_dim=16).eval()
-    path = tmp_path / "pair.pt"
-    with quiet_torchscript():
-        torch.jit.save(torch.jit.script(net), str(path))
-        loaded = torch.jit.load(str(path))
+    path = export_field(
+        net, tmp_path / "pair.safetensors", task="balls", kind="support",
+        layout=ball_layout(30), agent_dim=60, dim=90, any_count=True,
+    )
+    loaded = load_field(path).module
     for n in (1, 2, 21, 30):
         states, t = _states(3, n, seed=n), torch.full((3,), 0.01)
         with torch.no_grad():
             out = loaded(states, t)
-            torch.testing.assert_close(out, net(states, t), atol=1e-6, rtol=1e-6)
+            torch.testing.assert_close(out, net(states, t), atol=0, rtol=0)
         assert out.shape == (3, 2 * n) and bool(torch.isfinite(out).all())
 
 

@@ -109,7 +109,7 @@ def _ball_field(tmp_path, kind: str, balls: int, task: str) -> str:
     from dualgf.fields.ball_network import ball_layout
 
     net = BallScoreNet(kind, hidden_dim=8, embed_dim=4)
-    path = tmp_path / f"{task}-{kind}-{balls}.pt"
+    path = tmp_path / f"{task}-{kind}-{balls}.safetensors"
     export_field(
         net,
         path,

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import types
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +36,6 @@ from dualgf.fields import (
     train_field,
     train_field_from_examples,
 )
-from dualgf.fields._torchscript import quiet_torchscript
 from dualgf.fields.constants import T_EPS
 from dualgf.fields.networks import box_offset, navigation_box_half_side, navigation_free_space
 
@@ -91,7 +90,7 @@ def _tiny_run(states: np.ndarray | None = None, **overrides):
 def nav_field_file(tmp_path_factory) -> tuple[Path, NavigationScoreNet]:
     torch.manual_seed(0)
     model = NavigationScoreNet.from_layout(NAV_LAYOUT, "target").eval()
-    path = tmp_path_factory.mktemp("fields") / "target.pt"
+    path = tmp_path_factory.mktemp("fields") / "target.safetensors"
     export_field(
         model,
         path,
@@ -159,7 +158,7 @@ def test_dsm_loss_perturbs_only_the_agent_part():
 # --- network ---------------------------------------------------------------------
 
 
-def test_network_shapes_invariances_and_torchscript():
+def test_network_shapes_and_invariances():
     torch.manual_seed(0)
     states = torch.from_numpy(_random_states(16, 24))
     t = torch.rand(16) * 0.5 + 0.01
@@ -167,9 +166,6 @@ def test_network_shapes_invariances_and_torchscript():
         net = NavigationScoreNet.from_layout(NAV_LAYOUT, kind).eval()
         out = net(states, t)
         assert out.shape == (16, 2)
-        with quiet_torchscript():
-            scripted = torch.jit.script(net)  # must be TorchScript-able
-        torch.testing.assert_close(scripted(states, t), out)
         # Permuting the obstacles leaves the score unchanged.
         blocks = states[:, 4:].reshape(16, 4, 5)[:, [2, 0, 3, 1]].reshape(16, 20)
         permuted = torch.cat([states[:, :4], blocks], dim=1)
@@ -207,11 +203,6 @@ def test_the_box_network_reads_the_sides_and_refuses_layouts_without_them():
     assert (net.half_side_base, net.half_side_slope) == (base, slope)
     # The side encoding maps [0.02, 0.06] m onto [-1, 1] (config.rs), in units of 0.11 m.
     assert base - slope == pytest.approx(0.01 / 0.11) and base + slope == pytest.approx(0.03 / 0.11)
-    states = torch.from_numpy(_random_states(8, 24))
-    t = torch.full((8,), 0.01)
-    with quiet_torchscript():
-        scripted = torch.jit.script(net)
-    torch.testing.assert_close(scripted(states, t), net(states, t))
     plain = NavigationScoreNet.from_layout(NAV_LAYOUT, "support", hidden_dim=16)
     assert not plain.box_offsets
     widths = [m.obstacle_encoder[0].in_features for m in (net, plain)]
@@ -249,9 +240,6 @@ def test_the_gated_network_reads_the_clearance_and_vanishes_in_the_open():
         net.boundary_gate = True
     u = torch.from_numpy(got / scale)[:, None] / (net.gate_width * marginal_std(0.01))
     torch.testing.assert_close(gated, plain * torch.exp(-0.5 * u * u), rtol=1e-5, atol=1e-7)
-    with quiet_torchscript():
-        scripted = torch.jit.script(net)
-    torch.testing.assert_close(scripted(torch.from_numpy(states), t), gated)
 
 
 def test_the_gate_is_checked():
@@ -270,27 +258,30 @@ def test_the_gate_is_checked():
             )
 
 
-def test_fields_work_after_autograd_calls_of_the_same_scripted_type(tmp_path):
-    """TorchScript shares plans per type; an autograd-profiled plan must not break
-    ``export_field``'s probe nor ``ScoreField``'s ``inference_mode`` calls."""
-    states = torch.from_numpy(_random_states(8, 14))
-    with quiet_torchscript():
-        scripted = torch.jit.script(NavigationScoreNet.from_layout(SMALL_LAYOUT, "support"))
-    for _ in range(4):
-        scripted(states, torch.rand(8)).sum().backward()
-    fresh = NavigationScoreNet.from_layout(SMALL_LAYOUT, "support")
+@pytest.mark.parametrize(
+    "name", ["navigation-mlp", "navigation-gated-mlp", "navigation-posterior-mlp"]
+)
+def test_a_field_file_rebuilds_the_network_from_its_name_and_options(tmp_path, name):
+    """Format 2 stores weights and the registry name with every constructor option
+    resolved: the loaded network gives the very same outputs, in a process whose task
+    configuration could have other defaults."""
+    torch.manual_seed(3)
+    layout = "*" + NAV_LAYOUT
+    net = build_network(name, layout, "target", hidden_dim=16).eval()
     path = export_field(
-        fresh,
-        tmp_path / "f.pt",
-        task="navigation",
-        kind="support",
-        layout=SMALL_LAYOUT,
-        agent_dim=2,
-        dim=14,
+        net, tmp_path / "f.safetensors", task="navigation", kind="target", layout=layout,
+        agent_dim=2, dim=24,
     )
+    meta = read_field_metadata(path)
+    assert meta["network"] == {"name": name, "options": net.options()}
+    assert meta["format_version"] == 2
     field = load_field(path)
-    for _ in range(4):
-        assert field(states.numpy()).shape == (8, 2)
+    states = _random_states(32, 24)
+    with torch.inference_mode():
+        expected = net(torch.from_numpy(states), torch.full((32,), FIELD_T)).numpy()
+    np.testing.assert_array_equal(field(states), expected)
+    # Training after loading does not touch the loaded copy (frozen parameters).
+    assert not any(p.requires_grad for p in field.module.parameters())
 
 
 # --- (b) learning a known score ----------------------------------------------------
@@ -367,7 +358,7 @@ def test_export_load_round_trip(nav_field_file):
     assert (field.task, field.kind, field.layout) == ("navigation", "target", NAV_LAYOUT)
     assert (field.t, field.agent_dim, field.dim, field.sigma) == (FIELD_T, 2, 24, SIGMA)
     assert field.metadata["extra"] == {"note": "test"}
-    assert field.metadata["format_version"] == 1
+    assert field.metadata["format_version"] == 2
     assert read_field_metadata(path)["kind"] == "target"
 
     states = _random_states(257, 24)
@@ -382,23 +373,6 @@ def test_export_load_round_trip(nav_field_file):
     with torch.inference_mode():
         at_half = model(torch.from_numpy(states), torch.full((257,), 0.5)).numpy()
     np.testing.assert_allclose(field.evaluate(states, 0.5), at_half, rtol=0, atol=1e-6)
-
-
-def test_torchscript_deprecation_warnings_are_silenced(tmp_path):
-    model = NavigationScoreNet.from_layout(SMALL_LAYOUT, "support")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        path = export_field(
-            model,
-            tmp_path / "s.pt",
-            task="navigation",
-            kind="support",
-            layout=SMALL_LAYOUT,
-            agent_dim=2,
-            dim=14,
-        )
-        load_field(path)
-    assert not [w for w in caught if "torch.jit" in str(w.message)]
 
 
 def test_training_result_export_records_training_info(tmp_path):
@@ -429,29 +403,117 @@ def test_load_field_refuses_another_task_kind_or_layout(nav_field_file, kwargs, 
         assert repr(value) in str(info.value)
 
 
-def test_load_field_refuses_non_field_files(tmp_path):
-    pickle_file = tmp_path / "state.pt"
-    torch.save({"w": torch.zeros(2)}, pickle_file)
-    garbage = tmp_path / "garbage.pt"
-    garbage.write_bytes(b"not a zip archive")
+def _safetensors_file(path: Path, metadata: dict | None, tensors: dict | None = None) -> Path:
+    from safetensors.numpy import save_file
 
-    class Plain(torch.nn.Module):
-        def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-            return x[:, :2]
+    tensors = {"w": np.zeros(2, np.float32)} if tensors is None else tensors
+    save_file(tensors, str(path), metadata=metadata)
+    return path
 
-    plain = tmp_path / "plain.pt"
-    other_json = tmp_path / "other.pt"
-    with quiet_torchscript():
-        torch.jit.save(torch.jit.script(Plain()), plain)
-        torch.jit.save(
-            torch.jit.script(Plain()), other_json, _extra_files={"dualgf.json": '{"format": "x"}'}
-        )
-    for path in (pickle_file, garbage, plain, other_json, tmp_path):
+
+def test_load_field_refuses_non_field_files(tmp_path, nav_field_file):
+    import pickle
+    import zipfile
+
+    marker = tmp_path / "ran"
+    pickle_file = tmp_path / "state.safetensors"
+    torch.save({"w": torch.zeros(2)}, pickle_file)  # a torch pickle (zip) renamed
+    planted = tmp_path / "planted.safetensors"
+
+    class Payload:
+        def __reduce__(self):
+            return (os.system, (f"touch {marker}",))
+
+    planted.write_bytes(pickle.dumps(Payload()))
+    garbage = tmp_path / "garbage.safetensors"
+    garbage.write_bytes(b"not a field file at all")
+    truncated = tmp_path / "truncated.safetensors"
+    truncated.write_bytes(nav_field_file[0].read_bytes()[:300])
+    huge_header = tmp_path / "huge.safetensors"
+    huge_header.write_bytes((2**62).to_bytes(8, "little") + b"{}")
+    foreign = _safetensors_file(tmp_path / "foreign.safetensors", {"other": "x"})
+    no_meta = _safetensors_file(tmp_path / "nometa.safetensors", None)
+    zipped = tmp_path / "archive.safetensors"
+    with zipfile.ZipFile(zipped, "w") as archive:
+        archive.writestr("data.pkl", b"x")
+    bad = (pickle_file, planted, garbage, truncated, huge_header, foreign, no_meta, zipped)
+    for path in (*bad, tmp_path):
         with pytest.raises(FieldFileError, match="not a dualgf field file") as info:
             load_field(path)
         assert str(path) in str(info.value)
+    assert not marker.exists()
     with pytest.raises(FileNotFoundError):
-        load_field(tmp_path / "missing.pt")
+        load_field(tmp_path / "missing.safetensors")
+
+
+def _rewritten(source: Path, path: Path, edit) -> Path:
+    """``source`` with its metadata edited by ``edit(meta)`` (weights unchanged)."""
+    from dualgf.fields.field_file import read_field_file
+
+    meta, tensors = read_field_file(source)
+    edit(meta)
+    return _safetensors_file(path, {"dualgf": json.dumps(meta)}, tensors)
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda m: m.update(t=0.0), "'t'"),
+        (lambda m: m.update(t=5), "'t'"),
+        (lambda m: m.update(t="x"), "'t'"),
+        (lambda m: m.update(sigma=1.0), "'sigma'"),
+        (lambda m: m.update(dim="abc"), "'dim'"),
+        (lambda m: m.update(agent_dim=0), "'agent_dim'"),
+        (lambda m: m.update(kind="other"), "'kind'"),
+        (lambda m: m.update(layout="agent"), "'layout'"),
+        (lambda m: m.update(format_version=1), "format_version"),
+        (lambda m: m.pop("network"), "'network'"),
+        (lambda m: m["network"].update(name="no-such-net"), "no-such-net"),
+        (lambda m: m["network"]["options"].update(hidden_dim=7), "hidden_dim|shape"),
+        (lambda m: m["network"]["options"].update(bogus=1), "bogus"),
+    ],
+)
+def test_malformed_metadata_is_a_field_file_error_naming_the_file(
+    tmp_path, nav_field_file, edit, message
+):
+    path = _rewritten(nav_field_file[0], tmp_path / "bad.safetensors", edit)
+    with pytest.raises(FieldFileError, match=message) as info:
+        load_field(path)
+    assert str(path) in str(info.value)
+
+
+def test_wrong_weights_are_refused_by_name(tmp_path, nav_field_file):
+    from dualgf.fields.field_file import read_field_file
+
+    meta, tensors = read_field_file(nav_field_file[0])
+    name = next(iter(tensors))
+    for label, edited in (
+        ("missing", {k: v for k, v in tensors.items() if k != name}),
+        ("shape", {**tensors, name: np.zeros((3, 3), np.float32)}),
+        ("unexpected", {**tensors, "extra.weight": np.zeros(2, np.float32)}),
+    ):
+        path = tmp_path / f"{label}.safetensors"
+        _safetensors_file(path, {"dualgf": json.dumps(meta)}, edited)
+        with pytest.raises(FieldFileError, match=label) as info:
+            load_field(path)
+        assert str(path) in str(info.value)
+    path = _safetensors_file(
+        tmp_path / "f64.safetensors",
+        {"dualgf": json.dumps(meta)},
+        {k: v.astype(np.float64) for k, v in tensors.items()},
+    )
+    with pytest.raises(FieldFileError, match="dtype"):
+        load_field(path)
+    nan = {**tensors, name: np.full_like(tensors[name], np.nan)}
+    path = _safetensors_file(tmp_path / "nan.safetensors", {"dualgf": json.dumps(meta)}, nan)
+    with pytest.raises(FieldFileError, match="non-finite"):
+        load_field(path)
+
+
+def test_a_format_1_file_is_refused_with_the_command_that_converts_it():
+    legacy = Path(__file__).parent / "data" / "legacy" / "navigation-target.pt"
+    with pytest.raises(FieldFileError, match="convert-field"):
+        load_field(legacy)
 
 
 # --- (e) checkpoint / resume -------------------------------------------------------
@@ -580,6 +642,10 @@ def test_score_field_rejects_bad_batches(nav_field_file):
 
 
 def test_export_field_rejects_bad_arguments(tmp_path):
+    class Unregistered(torch.nn.Module):
+        def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+            return x[:, :2]
+
     model = NavigationScoreNet.from_layout(SMALL_LAYOUT, "target")
     kwargs = dict(task="navigation", kind="target", layout=SMALL_LAYOUT, agent_dim=2, dim=14)
     with pytest.raises(InvalidInputError, match="kind"):
@@ -590,28 +656,23 @@ def test_export_field_rejects_bad_arguments(tmp_path):
         export_field(model, tmp_path / "c.pt", **kwargs, sigma=10.0)
     with pytest.raises(InvalidInputError, match="JSON"):
         export_field(model, tmp_path / "d.pt", **kwargs, extra={"x": object()})
+    with pytest.raises(InvalidInputError, match="registered network"):
+        export_field(Unregistered(), tmp_path / "e.safetensors", **kwargs)
     assert not list(tmp_path.iterdir())
 
 
-def test_fused_fields_agree_with_the_separate_ones_and_plan_the_same() -> None:
+def test_the_python_backend_plans_as_plain_callbacks_do() -> None:
     import dualgf
-    from dualgf.fields.fused import FusedFields
 
     target, support = dualgf.load_shipped_fields("navigation-dynamic")
-    fused = FusedFields(target, support)
-    states = dualgf.sample_support_examples(num_layouts=50, per_layout=200, seed=3).states
-    both = fused(states)
-    assert both.shape == (len(states), 4) and both.dtype == np.float32
-    assert np.abs(both[:, :2] - target(states)).max() <= 1e-5
-    assert np.abs(both[:, 2:] - support(states)).max() <= 1e-5
-    a = dualgf.plan("navigation-static", num_episodes=8, seed=0, field_backend="torchscript")
+    a = dualgf.plan("navigation-static", num_episodes=8, seed=0, field_backend="python")
     b = dualgf.plan(
         "navigation-static", fields=(lambda s: target(s), lambda s: support(s)), num_episodes=8
     )
-    assert a.info["field_backend"] == "torchscript" and b.info["field_backend"] == "callbacks"
+    assert a.info["field_backend"] == "callbacks" and b.info["field_backend"] == "callbacks"
     assert np.array_equal(a.states, b.states)
-    with pytest.raises(DTypeError):
-        fused(states.astype(np.float64))
+    with pytest.raises(InvalidInputError, match="'python'"):
+        dualgf.plan("navigation-static", num_episodes=1, field_backend="torchscript")
 
 
 def test_the_weight_average_is_exported_resumes_and_is_recorded(tmp_path):

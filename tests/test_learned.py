@@ -301,7 +301,9 @@ def test_setup_draws_the_shipped_fields_example_sets() -> None:
 
 
 #: A committed target field other than the shipped one (README, "Fields that ship").
-OTHER_TARGET = Path(__file__).parents[1] / "training" / "navigation-target128" / "target.pt"
+OTHER_TARGET = (
+    Path(__file__).parents[1] / "training" / "navigation-target128" / "target.safetensors"
+)
 
 
 def test_targf_sac_carries_the_target_field_it_was_trained_with(tmp_path) -> None:
@@ -311,7 +313,7 @@ def test_targf_sac_carries_the_target_field_it_was_trained_with(tmp_path) -> Non
     )
     digest = hashlib.sha256(OTHER_TARGET.read_bytes()).hexdigest()
     policy = load_policy(result.policy, method="targf-sac", task="navigation-static")
-    assert policy.metadata["target_field"] == {"sha256": digest, "source": "target.pt"}
+    assert policy.metadata["target_field"] == {"sha256": digest, "source": "target.safetensors"}
     # Its base action reads that field, not the shipped one.
     states = dualgf.sample_target_examples(
         "navigation-static", 8, VALIDATION_SEED
@@ -340,7 +342,7 @@ def test_targf_sac_carries_the_target_field_it_was_trained_with(tmp_path) -> Non
             "navigation-static",
             steps=10,
             out=tmp_path / "x",
-            target=tmp_path / "absent.pt",
+            target=tmp_path / "absent.safetensors",
             **kwargs,
         )
     # A policy whose field does not match its record is refused.
@@ -348,7 +350,7 @@ def test_targf_sac_carries_the_target_field_it_was_trained_with(tmp_path) -> Non
     with zipfile.ZipFile(result.policy) as src, zipfile.ZipFile(tampered, "w") as dst:
         for name in src.namelist():
             data = src.read(name)
-            dst.writestr(name, data + b"\0" if name == "target.pt" else data)
+            dst.writestr(name, data + b"\0" if name == "target.safetensors" else data)
     with pytest.raises(FieldFileError, match="does not match the SHA-256"):
         load_policy(tampered, method="targf-sac", task="navigation-static")
 
@@ -357,10 +359,10 @@ def test_every_shipped_targf_sac_policy_carries_its_target_field() -> None:
     for task in ("navigation-static", "navigation-dynamic", "tracking", "circling"):
         path = shipped_policy_path("targf-sac", task)
         with zipfile.ZipFile(path) as archive:
-            digest = hashlib.sha256(archive.read("target.pt")).hexdigest()
+            digest = hashlib.sha256(archive.read("target.safetensors")).hexdigest()
         assert (
             load_policy(path, method="targf-sac", task=task).metadata["target_field"]["sha256"]
             == digest
         )
     with zipfile.ZipFile(shipped_policy_path("sac", "tracking")) as archive:
-        assert "target.pt" not in archive.namelist()
+        assert "target.safetensors" not in archive.namelist()

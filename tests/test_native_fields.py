@@ -1,9 +1,10 @@
-"""The native evaluator of the shipped Navigation networks (dualgf.fields.native)."""
+"""The native evaluator of the Navigation networks (dualgf.fields.native); the ball networks' in
+tests/test_native_balls.py."""
 
 from __future__ import annotations
 
 import copy
-import types
+import json
 
 import numpy as np
 import pytest
@@ -24,7 +25,7 @@ from dualgf.fields.native import (
     NATIVE_TOLERANCE,
     max_relative_difference,
     native_fields,
-    network_description,
+    network_parameters,
     probe_states,
 )
 from dualgf.fields.networks import (
@@ -37,6 +38,25 @@ from dualgf.fields.sde import marginal_std_tensor
 from dualgf.planning import load_shipped_fields
 
 NAV_LAYOUT = "*agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
+
+
+def network_description(field) -> dict:
+    """What the core builds a native network from: the field's metadata and weights."""
+    return {"metadata": field.metadata, "parameters": network_parameters(field)}
+
+
+def options(description: dict) -> dict:
+    """The network options of a description (to edit)."""
+    return description["metadata"]["network"]["options"]
+
+
+def native_pair(target: dict, support: dict) -> _core.NativeFields:
+    return _core.NativeFields(
+        json.dumps(target["metadata"]),
+        target["parameters"],
+        json.dumps(support["metadata"]),
+        support["parameters"],
+    )
 
 
 @pytest.fixture(scope="module")
@@ -52,13 +72,13 @@ def _float64_reference(field, states: np.ndarray) -> np.ndarray:
         return module(torch.from_numpy(states).double(), t).numpy()
 
 
-def test_shipped_fields_agree_with_torchscript_on_10000_states(shipped) -> None:
+def test_shipped_fields_agree_with_pytorch_on_10000_states(shipped) -> None:
     target, support, native = shipped
     assert isinstance(native, _core.NativeFields)
     states = probe_states(target.dim, 10_000, seed=123)
     assert max_relative_difference(native, target, support, states=states) <= NATIVE_TOLERANCE
     # Against a float64 evaluation of the same networks the native error is no larger than
-    # TorchScript's own float32 error (the absolute floor of both, see the module doc).
+    # PyTorch's own float32 error (the absolute floor of both, see the module doc).
     exact = np.concatenate([_float64_reference(f, states) for f in (target, support)], axis=1)
     with torch.inference_mode():
         scripted = np.concatenate([target(states), support(states)], axis=1)
@@ -76,14 +96,30 @@ def test_a_row_gives_the_same_bits_in_any_batch(shipped) -> None:
         np.testing.assert_array_equal(native(states[i : i + 1]), whole[i : i + 1])
 
 
-def test_unknown_networks_fall_back_to_torchscript() -> None:
-    ball_target, ball_support = load_shipped_fields("clustering")
-    assert network_description(ball_target) is None
-    assert native_fields(ball_target, ball_support) is None
-    result = dualgf.plan("clustering", num_episodes=2, horizon=3, seed=0)
-    assert result.info["field_backend"] in ("torchscript", "callbacks")
+def test_networks_the_core_does_not_implement_stay_python_callbacks(tmp_path) -> None:
+    from dualgf.fields import register_network
+    from dualgf.fields.networks import NavigationScoreNet
+
+    class Scaled(NavigationScoreNet):
+        NETWORK_NAME = "test-scaled-navigation"
+
+        def forward(self, states: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+            return super().forward(states, t) * 0.5
+
+    register_network("test-scaled-navigation")(
+        lambda layout, kind, **o: Scaled.from_layout(layout, kind, **o)
+    )
+    torch.manual_seed(0)
+    fields = [
+        _navigation_field(Scaled.from_layout(NAV_LAYOUT, kind, hidden_dim=8), tmp_path / k, kind)
+        for kind, k in (("target", "t.safetensors"), ("support", "s.safetensors"))
+    ]
+    assert native_fields(*fields) is None
+    result = dualgf.plan("navigation-static", fields=fields, num_episodes=2, horizon=3, seed=0)
+    assert result.info["field_backend"] == "callbacks"
     with pytest.raises(UnsupportedError, match="no native evaluator"):
-        dualgf.plan("clustering", num_episodes=1, horizon=2, field_backend="native")
+        dualgf.plan("navigation-static", fields=fields, num_episodes=1, horizon=2,
+                    field_backend="native")
 
 
 def _navigation_field(net: torch.nn.Module, path, kind: str):
@@ -96,7 +132,7 @@ def _navigation_field(net: torch.nn.Module, path, kind: str):
 
 
 def _native_agreeing_on_probes(fields: list) -> tuple[_core.NativeFields, np.ndarray]:
-    """The native pair of ``fields``, checked against TorchScript on 4000 probe states."""
+    """The native pair of ``fields``, checked against PyTorch on 4000 probe states."""
     native = native_fields(*fields)
     assert isinstance(native, _core.NativeFields)
     states = probe_states(24, 4000, seed=9)
@@ -104,36 +140,34 @@ def _native_agreeing_on_probes(fields: list) -> tuple[_core.NativeFields, np.nda
     return native, states
 
 
-def test_the_box_network_runs_natively_and_agrees_with_torchscript(tmp_path) -> None:
+def test_the_box_network_runs_natively_and_agrees_with_pytorch(tmp_path) -> None:
     layout = NAV_LAYOUT
     fields = []
     for kind in ("target", "support"):
         torch.manual_seed(1)
         net = build_network("navigation-box-mlp", layout, kind, hidden_dim=32).eval()
-        fields.append(_navigation_field(net, tmp_path / f"{kind}.pt", kind))
+        fields.append(_navigation_field(net, tmp_path / f"{kind}.safetensors", kind))
     description = network_description(fields[1])
-    assert description is not None
-    assert description["spec"]["box_half_side"] == pytest.approx(navigation_box_half_side())
+    assert options(description)["box_half_side"] == pytest.approx(navigation_box_half_side())
     _native_agreeing_on_probes(fields)
     # Without the box features the same parameters do not fit the network.
     plain = copy.deepcopy(description)
-    plain["spec"]["box_half_side"] = None
+    options(plain)["box_half_side"] = None
     with pytest.raises(FieldFileError, match=r"obstacle_encoder\.0\.weight"):
-        _core.NativeFields(network_description(fields[0]), plain)
+        native_pair(network_description(fields[0]), plain)
 
 
-def test_the_gated_network_runs_natively_and_agrees_with_torchscript(tmp_path) -> None:
+def test_the_gated_network_runs_natively_and_agrees_with_pytorch(tmp_path) -> None:
     fields = []
     for kind, name in (("target", "navigation-box-mlp"), ("support", "navigation-gated-mlp")):
         torch.manual_seed(2)
         net = build_network(name, NAV_LAYOUT, kind, hidden_dim=16).eval()
-        fields.append(_navigation_field(net, tmp_path / f"{kind}.pt", kind))
+        fields.append(_navigation_field(net, tmp_path / f"{kind}.safetensors", kind))
     description = network_description(fields[1])
-    assert description is not None
-    radius, extent, width = description["spec"]["boundary_gate"]
+    radius, extent = options(description)["boundary_gate"]
     assert (radius, extent) == pytest.approx(navigation_free_space())
-    assert width == pytest.approx(NAVIGATION_GATE_WIDTH)
-    assert network_description(fields[0])["spec"]["boundary_gate"] is None
+    assert options(description)["gate_width"] == pytest.approx(NAVIGATION_GATE_WIDTH)
+    assert options(network_description(fields[0]))["boundary_gate"] is None
     native = native_fields(*fields)
     assert isinstance(native, _core.NativeFields)
     # Free states (where the gate is at work) and probes (mostly outside the free space).
@@ -142,16 +176,20 @@ def test_the_gated_network_runs_natively_and_agrees_with_torchscript(tmp_path) -
         assert max_relative_difference(native, *fields, states=states) <= NATIVE_TOLERANCE
     # The gate is part of the arithmetic: without it the same parameters give other scores.
     ungated = copy.deepcopy(description)
-    ungated["spec"]["boundary_gate"] = None
-    plain = _core.NativeFields(network_description(fields[0]), ungated)
+    options(ungated)["boundary_gate"] = None
+    plain = native_pair(network_description(fields[0]), ungated)
     assert np.abs(plain(free) - native(free)).max() > 1e-3
     bad = copy.deepcopy(description)
-    bad["spec"]["boundary_gate"] = (radius, extent, 0.0)
+    options(bad)["gate_width"] = 0.0
     with pytest.raises(FieldFileError, match="boundary_gate"):
-        _core.NativeFields(network_description(fields[0]), bad)
+        native_pair(network_description(fields[0]), bad)
+    missing = copy.deepcopy(description)
+    del options(missing)["gate_width"]
+    with pytest.raises(FieldFileError, match="gate_width"):
+        native_pair(network_description(fields[0]), missing)
 
 
-def test_the_goal_skip_network_runs_natively_and_agrees_with_torchscript(tmp_path) -> None:
+def test_the_goal_skip_network_runs_natively_and_agrees_with_pytorch(tmp_path) -> None:
     fields = []
     for kind, name in (("target", "navigation-goal-mlp"), ("support", "navigation-gated-mlp")):
         torch.manual_seed(3)
@@ -159,20 +197,21 @@ def test_the_goal_skip_network_runs_natively_and_agrees_with_torchscript(tmp_pat
         if kind == "target":
             with torch.no_grad():  # an untrained gain is small: make the skip count
                 net.goal_gain.bias.fill_(3.0)
-        fields.append(_navigation_field(net, tmp_path / f"{kind}.pt", kind))
+        fields.append(_navigation_field(net, tmp_path / f"{kind}.safetensors", kind))
     description = network_description(fields[0])
-    assert description is not None and description["spec"]["goal_skip"] is True
-    assert network_description(fields[1])["spec"]["goal_skip"] is False
+    assert options(description)["goal_skip"] is True
+    assert options(network_description(fields[1]))["goal_skip"] is False
     native, states = _native_agreeing_on_probes(fields)
     # The skip is part of the arithmetic; without its flag its parameters are not read.
     skipless = copy.deepcopy(description)
-    skipless["spec"]["goal_skip"] = False
-    plain = _core.NativeFields(skipless, network_description(fields[1]))
+    options(skipless)["goal_skip"] = False
+    plain = native_pair(skipless, network_description(fields[1]))
     assert np.abs(plain(states) - native(states)).max() > 1e-2
-    absolute = copy.deepcopy(description)
-    absolute["spec"]["goal_relative"] = False
-    with pytest.raises(FieldFileError, match="goal skip needs a relative goal"):
-        _core.NativeFields(absolute, network_description(fields[1]))
+    # A support network has no goal gain to read.
+    support = copy.deepcopy(network_description(fields[1]))
+    options(support)["goal_skip"] = True
+    with pytest.raises(FieldFileError, match="goal_gain"):
+        native_pair(description, support)
     with pytest.raises(InvalidInputError, match="goal_skip needs a target network"):
         build_network("navigation-mlp", NAV_LAYOUT, "support", goal_skip=True)
 
@@ -189,10 +228,10 @@ def test_the_posterior_gated_target_runs_natively_and_gates_its_mlp_at_the_poste
             with torch.no_grad():  # an untrained gain is small: make the skip count
                 net.goal_gain.bias.fill_(3.0)
         nets.append(net)
-        fields.append(_navigation_field(net, tmp_path / f"{kind}.pt", kind))
+        fields.append(_navigation_field(net, tmp_path / f"{kind}.safetensors", kind))
     description = network_description(fields[0])
-    assert description["spec"]["target_variance"] == pytest.approx(navigation_target_std() ** 2)
-    assert network_description(fields[1])["spec"]["target_variance"] is None
+    assert options(description)["posterior_gate"] == pytest.approx(navigation_target_std())
+    assert options(network_description(fields[1]))["posterior_gate"] is None
     native, _ = _native_agreeing_on_probes(fields)
     free = sample_support_examples(num_layouts=4, per_layout=500, seed=4).states.copy()
     rng = np.random.default_rng(0)
@@ -220,8 +259,8 @@ def test_the_posterior_gated_target_runs_natively_and_gates_its_mlp_at_the_poste
     np.testing.assert_allclose(fields[0](free), expected, rtol=1e-4, atol=1e-4)
     # The flag is part of the arithmetic.
     ungated = copy.deepcopy(description)
-    ungated["spec"]["target_variance"] = None
-    plain = _core.NativeFields(ungated, network_description(fields[1]))
+    options(ungated)["posterior_gate"] = None
+    plain = native_pair(ungated, network_description(fields[1]))
     assert np.abs(plain(free) - native(free)).max() > 1e-3
     with pytest.raises(InvalidInputError, match="posterior_gate needs"):
         build_network("navigation-gated-mlp", NAV_LAYOUT, "target", posterior_gate=0.1)
@@ -240,9 +279,9 @@ def test_the_posterior_mean_target_runs_natively_and_reads_the_boxes_from_m_alon
             assert net.posterior_inputs and net.goal_encoder is None
             with torch.no_grad():
                 net.goal_gain.bias.fill_(3.0)
-        fields.append(_navigation_field(net, tmp_path / f"{kind}.pt", kind))
-    assert network_description(fields[0])["spec"]["posterior_inputs"] is True
-    assert network_description(fields[1])["spec"]["posterior_inputs"] is False
+        fields.append(_navigation_field(net, tmp_path / f"{kind}.safetensors", kind))
+    assert options(network_description(fields[0]))["posterior_inputs"] is True
+    assert options(network_description(fields[1]))["posterior_inputs"] is False
     native, _ = _native_agreeing_on_probes(fields)
     free = sample_support_examples(num_layouts=4, per_layout=500, seed=4).states.copy()
     rng = np.random.default_rng(1)
@@ -267,36 +306,24 @@ def test_the_posterior_mean_target_runs_natively_and_reads_the_boxes_from_m_alon
     np.testing.assert_allclose(beyond_skip(moved), beyond_skip(free), atol=2e-4)
     assert np.abs(fields[0](moved) - fields[0](free)).max() > 1e-2  # the skip did change
     described = copy.deepcopy(network_description(fields[0]))
-    described["spec"]["target_variance"] = None
+    options(described)["posterior_gate"] = None
     with pytest.raises(FieldFileError, match="posterior inputs need the posterior gate"):
-        _core.NativeFields(described, network_description(fields[1]))
+        native_pair(described, network_description(fields[1]))
     with pytest.raises(InvalidInputError, match="posterior_inputs needs posterior_gate"):
         build_network("navigation-goal-mlp", NAV_LAYOUT, "target", posterior_inputs=True)
 
 
-def test_a_gated_network_without_its_gate_settings_is_left_to_torchscript() -> None:
-    class NavigationScoreNet:  # the known name, as a field file of another make has it
-        agent_dim, goal_dim, num_obstacles, obstacle_dim = 2, 2, 4, 5
-        goal_relative, obstacle_frame, sigma, std_eps = True, True, 25.0, 1e-7
-        box_offsets, half_side_base, half_side_slope = True, 0.18, 0.09
-        boundary_gate, agent_radius, free_half_extent = True, 0.14, 1.0  # no gate_width
-
-    field = types.SimpleNamespace(module=NavigationScoreNet(), t=0.01)
-    assert network_description(field) is None
-
-
 def test_a_changed_network_of_the_same_name_is_not_taken_for_the_shipped_one(shipped) -> None:
     target, support, _ = shipped
-    # Same class name and parameters, other arithmetic: TorchScript of an edited module.
+    # Same name and parameters, other options: other arithmetic.
     description = network_description(target)
-    assert description is not None
     described = copy.deepcopy(description)
-    described["spec"]["box_half_side"] = None  # reads the boxes without their offsets
-    described["spec"]["boundary_gate"] = None  # (the gates need them ...
-    described["spec"]["target_variance"] = None  # ... the posterior gate the gate,
-    described["spec"]["posterior_inputs"] = False  # and reading m the posterior gate)
+    options(described)["box_half_side"] = None  # reads the boxes without their offsets
+    options(described)["boundary_gate"] = None  # (the gates need them ...
+    options(described)["posterior_gate"] = None  # ... the posterior gate the gate,
+    options(described)["posterior_inputs"] = False  # and reading m the posterior gate)
     with pytest.raises(FieldFileError, match=r"obstacle_encoder\.0\.weight"):
-        _core.NativeFields(described, network_description(support))
+        native_pair(described, network_description(support))
 
     class Shifted(torch.nn.Module):
         def __init__(self, inner: torch.nn.Module) -> None:
@@ -308,8 +335,8 @@ def test_a_changed_network_of_the_same_name_is_not_taken_for_the_shipped_one(shi
 
     edited = copy.copy(target)
     object.__setattr__(edited, "_module", Shifted(target.module))
-    assert native_fields(edited, support) is None  # not a NavigationScoreNet at all
-    native = _core.NativeFields(network_description(target), network_description(support))
+    assert native_fields(edited, support) is None  # not the registered network at all
+    native = native_pair(network_description(target), network_description(support))
     assert max_relative_difference(native, edited, support) > NATIVE_TOLERANCE
 
 
@@ -319,10 +346,10 @@ def test_plan_uses_the_native_path_by_default_and_reruns_bit_identically() -> No
     again = dualgf.plan("navigation-static", **kwargs)
     assert first.info["field_backend"] == "native"
     np.testing.assert_array_equal(first.states, again.states)
-    scripted = dualgf.plan("navigation-static", field_backend="torchscript", **kwargs)
-    assert scripted.info["field_backend"] == "torchscript"
+    python = dualgf.plan("navigation-static", field_backend="python", **kwargs)
+    assert python.info["field_backend"] == "callbacks"
     # The same fields to float32 rounding: the first steps coincide to rounding.
-    np.testing.assert_allclose(first.states[:5], scripted.states[:5], atol=1e-4)
+    np.testing.assert_allclose(first.states[:5], python.states[:5], atol=1e-4)
 
 
 def test_dualgf_plus_runs_on_the_native_path() -> None:
@@ -346,24 +373,29 @@ def test_bad_input_is_named(shipped) -> None:
             field_backend="native",
         )
     description = network_description(target)
-    assert description is not None
+    other = network_description(support)
     broken = copy.deepcopy(description)
     del broken["parameters"]["fusion.2.bias"]
     with pytest.raises(FieldFileError, match=r"fusion\.2\.bias"):
-        _core.NativeFields(broken, network_description(support))
+        native_pair(broken, other)
     broken = copy.deepcopy(description)
-    broken["parameters"]["fusion.0.weight"] = broken["parameters"]["fusion.0.weight"][:, :-1]
+    broken["parameters"]["fusion.0.weight"] = broken["parameters"]["fusion.0.weight"][:, :-1].copy()
     with pytest.raises(FieldFileError, match=r"fusion\.0\.weight"):
-        _core.NativeFields(broken, network_description(support))
+        native_pair(broken, other)
     broken = copy.deepcopy(description)
     broken["parameters"]["fusion.2.bias"] = np.full(
         broken["parameters"]["fusion.2.bias"].shape, np.nan, np.float32
     )
     with pytest.raises(FieldFileError, match="non-finite"):
-        _core.NativeFields(broken, network_description(support))
-    with pytest.raises(FieldFileError, match="spec"):
-        _core.NativeFields({"parameters": {}}, network_description(support))
+        native_pair(broken, other)
+    for key, value in (("agent_dim", "two"), ("t", 5.0), ("sigma", 1.0), ("network", None)):
+        broken = copy.deepcopy(description)
+        broken["metadata"][key] = value
+        with pytest.raises(FieldFileError, match=key):
+            native_pair(broken, other)
+    with pytest.raises(FieldFileError, match="JSON"):
+        _core.NativeFields("{", {}, json.dumps(other["metadata"]), other["parameters"])
     broken = copy.deepcopy(description)
-    broken["spec"]["agent_dim"] = "two"
-    with pytest.raises(FieldFileError, match="agent_dim"):
-        _core.NativeFields(broken, network_description(support))
+    broken["parameters"]["fusion.2.bias"] = broken["parameters"]["fusion.2.bias"].astype(np.float64)
+    with pytest.raises(FieldFileError, match="float32"):
+        native_pair(broken, other)

@@ -33,7 +33,7 @@ states = arrays(
 
 @QUICK
 @given(batch=states)
-def test_native_fields_agree_with_torchscript_on_any_states(pair, batch: np.ndarray) -> None:
+def test_native_fields_agree_with_pytorch_on_any_states(pair, batch: np.ndarray) -> None:
     target, support, native = pair
     reference = np.concatenate([target(batch), support(batch)], axis=1)
     got = native(batch)
@@ -56,7 +56,9 @@ def test_a_native_row_does_not_depend_on_its_batch(pair, batch: np.ndarray, orde
         st.integers(-3, 3), st.booleans(), st.floats(-1, 3), st.text(max_size=3)
     ),
     seed=st.one_of(st.integers(-5, 2**65), st.none(), st.floats(0, 5)),
-    backend=st.one_of(st.sampled_from(["auto", "native", "torchscript"]), st.text(max_size=6)),
+    backend=st.one_of(
+        st.sampled_from(["auto", "native", "python", "torchscript"]), st.text(max_size=6)
+    ),
     horizon=st.one_of(st.none(), st.integers(-2, 3)),
 )
 def test_plan_either_plans_or_raises_a_named_error(num_episodes, seed, backend, horizon) -> None:

@@ -18,14 +18,19 @@ from dualgf.layout import StateLayout
 _MAX_SEED = 2**64 - 1
 
 #: How the planner evaluates a pair of loaded fields (``plan(..., field_backend=...)``):
-#: ``"auto"`` natively when the core knows both networks (the shipped Navigation and
-#: Tracking fields), else one fused TorchScript call; ``"native"`` natively or an error;
-#: ``"torchscript"`` always the fused TorchScript call.
-FIELD_BACKENDS: tuple[str, ...] = ("auto", "native", "torchscript")
+#: ``"auto"`` natively in Rust for the networks the core implements (every shipped field),
+#: else as Python callbacks; ``"native"`` natively or an error; ``"python"`` always the
+#: callbacks (the PyTorch modules, called once per step on the whole batch).
+FIELD_BACKENDS: tuple[str, ...] = ("auto", "native", "python")
 
 
 def check_field_backend(backend: object) -> str:
     """One of :data:`FIELD_BACKENDS`."""
+    if backend == "torchscript":
+        raise InvalidInputError(
+            "field_backend 'torchscript' is gone with TorchScript (torch >= 2.16 has none); "
+            "'python' calls the PyTorch modules back once per step"
+        )
     if not isinstance(backend, str) or backend not in FIELD_BACKENDS:
         choices = ", ".join(map(repr, FIELD_BACKENDS))
         raise InvalidInputError(f"field_backend must be one of {choices}, got {backend!r}")

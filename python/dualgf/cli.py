@@ -55,6 +55,27 @@ def _field_quality(args: argparse.Namespace) -> None:
         print(quality.markdown(), end="\n\n")
 
 
+def _convert_field(args: argparse.Namespace) -> None:
+    import zipfile
+    from pathlib import Path
+
+    from dualgf.errors import FieldFileError
+    from dualgf.fields.legacy import check_output, convert_field
+    from dualgf.learned.policy import POLICY_ENTRY, convert_policy
+
+    try:
+        old = Path(args.old)
+        is_policy = zipfile.is_zipfile(old) and POLICY_ENTRY in zipfile.ZipFile(old).namelist()
+        if is_policy:  # a policy zip whose target field is of format 1
+            check_output(old, Path(args.new))
+            path = convert_policy(old, args.new)
+        else:
+            path = convert_field(args.old, args.new)
+    except FileNotFoundError as exc:  # a missing input is a one-line error like the others
+        raise FieldFileError(str(exc)) from None
+    print(f"wrote {path}")
+
+
 def _train(args: argparse.Namespace) -> None:
     from dualgf.examples import load_examples
     from dualgf.families import family_of
@@ -191,8 +212,8 @@ _BACKEND_FLAG = ("--field-backend",)
 _BACKEND_OPTIONS: dict[str, object] = {
     "choices": list(FIELD_BACKENDS),
     "default": "auto",
-    "help": "how loaded fields are evaluated: natively in Rust where the core knows the "
-    "network (auto), or as one TorchScript call per step",
+    "help": "how loaded fields are evaluated: natively in Rust where the core implements the "
+    "network (auto, every shipped field), or as Python callbacks once per step (python)",
 }
 
 
@@ -300,9 +321,19 @@ def build_parser() -> argparse.ArgumentParser:
     quality.add_argument("--near-goal", type=int, default=2000, help="states near their goal")
     quality.set_defaults(run=_field_quality)
 
+    convert = sub.add_parser(
+        "convert-field",
+        help="convert a field file of format 1 (TorchScript) to format 2 (safetensors), or a "
+        "policy zip whose target field is of format 1, "
+        "without running code from it",
+    )
+    convert.add_argument("old", help="field file of format 1 (.pt) to read")
+    convert.add_argument("new", help="field file of format 2 (.safetensors) to write")
+    convert.set_defaults(run=_convert_field)
+
     train = sub.add_parser("train", help="train a target or support field on an examples file")
     train.add_argument("--examples", required=True, help=".npz written by `dualgf sample`")
-    train.add_argument("--out", required=True, help="TorchScript field file to write")
+    train.add_argument("--out", required=True, help="field file to write (.safetensors)")
     train.add_argument("--steps", type=int, required=True)
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--batch-size", type=int, default=BATCH_SIZE)

@@ -8,7 +8,7 @@ median relative error ``‖learned − exact‖ / ‖exact‖`` and the median m
 ``‖learned‖ / ‖exact‖``; and, per field, its median magnitude in the open as a fraction of
 its median magnitude at a wall (the exact support field's is about 0.1 %).
 
-Run: ``dualgf field-quality [--target T.pt] [--support S.pt]``.
+Run: ``dualgf field-quality [--target T.safetensors] [--support S.safetensors]``.
 """
 
 from __future__ import annotations

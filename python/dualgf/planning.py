@@ -197,13 +197,14 @@ _LAST_FUSED: list[tuple[Any, Any, str, Any]] = []
 
 
 def _fused(target: Any, support: Any, backend: str = "auto") -> Any:
-    """Both loaded fields as one evaluator when both are :class:`dualgf.fields.ScoreField`
-    of one layout: the core's native networks (``backend`` ``"auto"`` or ``"native"``, for
-    networks it knows) or one TorchScript call; else ``None`` (two callbacks)."""
+    """Both loaded fields as one native evaluator when both are
+    :class:`dualgf.fields.ScoreField` of networks the core implements and ``backend`` is
+    ``"auto"`` or ``"native"``; else ``None`` (two Python callbacks)."""
     from dualgf.fields import ScoreField
-    from dualgf.fields.fused import FusedFields
     from dualgf.fields.native import native_fields
 
+    if backend == "python":
+        return None
     if not (isinstance(target, ScoreField) and isinstance(support, ScoreField)):
         if backend == "native":
             raise UnsupportedError(
@@ -213,18 +214,21 @@ def _fused(target: Any, support: Any, backend: str = "auto") -> Any:
         return None
     if _LAST_FUSED and _LAST_FUSED[0][:3] == (target, support, backend):
         return _LAST_FUSED[0][3]
-    fused = native_fields(target, support) if backend != "torchscript" else None
+    try:
+        fused = native_fields(target, support)
+    except FieldFileError:
+        # The core refuses a description PyTorch could build: with "auto", PyTorch evaluates.
+        if backend == "native":
+            raise
+        fused = None
     if fused is None and backend == "native":
+        names = [f.metadata.get("network", {}).get("name", "?") for f in (target, support)]
         raise UnsupportedError(
-            "the core has no native evaluator for these networks ("
-            + " / ".join(repr(getattr(f.module, "original_name", "?")) for f in (target, support))
-            + "); use field_backend='auto' or 'torchscript'"
+            f"the core has no native evaluator for these networks ({' / '.join(names)}) or it "
+            "disagrees with PyTorch on them; use field_backend='auto' or 'python'"
         )
     if fused is None:
-        try:
-            fused = FusedFields(target, support)
-        except FieldFileError:
-            return None
+        return None
     _LAST_FUSED[:] = [(target, support, backend, fused)]
     return fused
 
@@ -261,7 +265,7 @@ def _prepared_fields(
     support_t: float | None = None,
 ) -> tuple[Any, Any, Any]:
     """``(target, support, fused)``: the fields resolved (the support at noise level
-    ``support_t`` if given), fused into one evaluator (native or TorchScript, see
+    ``support_t`` if given), fused into one native evaluator (see
     :data:`FIELD_BACKENDS`) when ``fuse`` and they can be (else ``fused`` is ``None``),
     warmed up, and described in ``details``."""
     target, support = _fields(fields, info)
@@ -280,13 +284,7 @@ def _prepared_fields(
         k: getattr(f, "metadata", repr(f)) for k, f in (("target", target), ("support", support))
     }
     details["fused_fields"] = fused is not None
-    details["field_backend"] = (
-        "callbacks"
-        if fused is None
-        else "native"
-        if isinstance(fused, _core.NativeFields)
-        else "torchscript"
-    )
+    details["field_backend"] = "callbacks" if fused is None else "native"
     return target, support, fused
 
 
@@ -488,10 +486,10 @@ def plan(
         num_episodes: episodes when ``scene`` is a task name or a single scene.
         seed: base seed of the episodes.
         field_backend: how loaded fields are evaluated (:data:`FIELD_BACKENDS`): ``"auto"``
-            runs networks the core knows (the shipped Navigation and Tracking fields) in
-            Rust inside the loop and any other in one TorchScript call per step;
-            ``"native"`` insists on the former, ``"torchscript"`` on the latter. The two
-            agree to float32 rounding (:mod:`dualgf.fields.native`).
+            runs networks the core implements (every field that ships) natively in Rust
+            inside the loop and calls any other PyTorch module back once per step;
+            ``"native"`` insists on the former, ``"python"`` on the latter. The two agree to
+            float32 rounding (:mod:`dualgf.fields.native`).
 
     Returns:
         A :class:`PlanResult`.

@@ -189,7 +189,7 @@ class BallFamily(TaskFamily):
 
     def shipped_field(self, task: str, kind: str) -> str:
         """A target field per task; one support field for the family."""
-        return f"{task}-target.pt" if kind == "target" else "balls-support.pt"
+        return f"{task}-target.safetensors" if kind == "target" else "balls-support.safetensors"
 
     def observation_bounds(self, info: TaskInfo) -> tuple[np.ndarray, np.ndarray]:
         """Positions in ``[-1, 1]``, class labels in ``[0, num_classes - 1]``."""

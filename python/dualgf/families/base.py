@@ -78,7 +78,7 @@ class TaskFamily(ABC):
 
     def shipped_field(self, task: str, kind: str) -> str:
         """File name of the field of ``kind`` that ships for ``task``."""
-        return f"{self.name}-{kind}.pt"
+        return f"{self.name}-{kind}.safetensors"
 
     def observation_bounds(self, info: TaskInfo) -> tuple[np.ndarray, np.ndarray]:
         """Per-entry bounds of a state: ``[-1, 1]`` (normalised units) by default."""

@@ -6,8 +6,8 @@ Public API::
 
     result = train_field(states, agent_dim=2, task="navigation", kind="target",
                          layout="*agent:2,goal:2,obstacle0:5,...", seed=0, steps=20_000)
-    result.export("target.pt")                      # or export_field(result.model, ...)
-    field = load_field("target.pt", task="navigation", kind="target")
+    result.export("target.safetensors")             # or export_field(result.model, ...)
+    field = load_field("target.safetensors", task="navigation", kind="target")
     scores = field(states_batch)                    # float32 (B, d) -> (B, d_a)
 """
 

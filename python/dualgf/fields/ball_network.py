@@ -1,4 +1,4 @@
-"""Graph score network for Ball Rearrangement (paper App. C.1), TorchScript-able.
+"""Graph score network for Ball Rearrangement (paper App. C.1).
 
 App. C.1 says the Ball Rearrangement score networks are "exactly the same as the score
 network of Wu et al. (2022)" (TarGF's ``ScoreModelGNN``, reference notes §2): the target
@@ -23,7 +23,7 @@ building the ``[B, N, N, 2F]`` concatenation.  The parameters are stored exactly
 by adding −inf on the diagonal together with the second layer's bias.
 """
 
-from typing import Final
+from typing import Any, ClassVar, Final
 
 import torch
 from torch import Tensor, nn
@@ -143,6 +143,8 @@ class BallScoreNet(nn.Module):
     embed_dim: Final[int]
     sigma: Final[float]
     std_eps: Final[float]
+    #: The registry name a field file records when the network was not built by name.
+    NETWORK_NAME: ClassVar[str] = "ball-gnn"
 
     def __init__(
         self,
@@ -180,13 +182,14 @@ class BallScoreNet(nn.Module):
         self.num_classes = num_classes
         self.hidden_dim = hidden_dim
         self.embed_dim = embed_dim
+        self.fourier_scale = float(fourier_scale)
         self.sigma = float(sigma)
         self.std_eps = STD_EPS
 
         self.pos_encoder = nn.Sequential(
             nn.Linear(2, hidden_dim), _activation(activation), nn.Linear(hidden_dim, hidden_dim)
         )
-        # None (not an empty module) when absent: TorchScript then drops the branch.
+        # None (not an empty module) when absent: no parameters in the state dict.
         self.class_encoder = None
         node_dim = hidden_dim
         if use_classes:
@@ -205,6 +208,18 @@ class BallScoreNet(nn.Module):
         self.conv1 = DenseEdgeConv(node_dim, hidden_dim, hidden_dim, activation)
         self.conv2 = DenseEdgeConv(hidden_dim + embed_dim, hidden_dim, hidden_dim, activation)
         self.conv3 = DenseEdgeConv(hidden_dim + embed_dim, hidden_dim, 2, activation)
+
+    def options(self) -> dict[str, Any]:
+        """Every keyword argument of the constructor, resolved (a field file records them)."""
+        return {
+            "use_classes": self.use_classes,
+            "num_classes": self.num_classes,
+            "hidden_dim": self.hidden_dim,
+            "embed_dim": self.embed_dim,
+            "fourier_scale": self.fourier_scale,
+            "sigma": self.sigma,
+            "activation": self.activation,
+        }
 
     @classmethod
     def from_layout(cls, layout: str | StateLayout, kind: str, **kwargs: object) -> "BallScoreNet":

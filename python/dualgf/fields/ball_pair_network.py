@@ -1,4 +1,4 @@
-"""Pairwise score network for the ball support field (ours), TorchScript-able.
+"""Pairwise score network for the ball support field (ours).
 
 The support density of Ball Rearrangement is uniform over collision-free scenes: balls
 inside the walls and apart from each other (App. A.2, §3). At the support examples'
@@ -21,7 +21,7 @@ position encodings and a max over neighbours, which cannot sum signed pushes; he
 the input.
 """
 
-from typing import Final
+from typing import Any, ClassVar, Final
 
 import torch
 from torch import Tensor, nn
@@ -65,6 +65,8 @@ class BallPairNet(nn.Module):
     std_eps: Final[float]
     distance_eps: Final[float]
     inverse_distance_offset: Final[float]
+    #: The registry name a field file records when the network was not built by name.
+    NETWORK_NAME: ClassVar[str] = "ball-pair"
 
     def __init__(
         self,
@@ -82,6 +84,7 @@ class BallPairNet(nn.Module):
         self.kind = kind
         self.hidden_dim = hidden_dim
         self.embed_dim = embed_dim
+        self.fourier_scale = float(fourier_scale)
         self.sigma = float(sigma)
         self.std_eps = STD_EPS
         self.distance_eps = _DISTANCE_EPS
@@ -105,6 +108,15 @@ class BallPairNet(nn.Module):
             nn.ReLU(),
             nn.Linear(hidden_dim, 2),
         )
+
+    def options(self) -> dict[str, Any]:
+        """Every keyword argument of the constructor, resolved (a field file records them)."""
+        return {
+            "hidden_dim": self.hidden_dim,
+            "embed_dim": self.embed_dim,
+            "fourier_scale": self.fourier_scale,
+            "sigma": self.sigma,
+        }
 
     @classmethod
     def from_layout(cls, layout: str | StateLayout, kind: str, **kwargs: object) -> "BallPairNet":

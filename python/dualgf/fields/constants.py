@@ -49,12 +49,17 @@ EVAL_EVERY: int = 500
 EVAL_CHUNK: int = 8192
 
 # --- Field file format ------------------------------------------------------
-#: Name of the JSON metadata entry inside the TorchScript archive.  Ours.
+#: Key of the JSON metadata in a field file's safetensors ``__metadata__``.  Ours.
+FIELD_METADATA_KEY: str = "dualgf"
+#: Name of the JSON metadata entry inside a format-1 (TorchScript) archive.  Ours.
 FIELD_EXTRA_FILE: str = "dualgf.json"
 #: Value of the ``format`` key in that JSON.  Ours.
 FIELD_FORMAT: str = "dualgf-field"
-#: Version of the field-file format; bump on incompatible changes.  Ours.
-FIELD_FORMAT_VERSION: int = 1
+#: Version of the field-file format; bump on incompatible changes.  Ours: 1 was a
+#: TorchScript archive, 2 is safetensors weights plus the network's registry name (issue 28).
+FIELD_FORMAT_VERSION: int = 2
+#: The file suffix of a field file of format 2.
+FIELD_SUFFIX: str = ".safetensors"
 #: Value of the ``format`` key of a training checkpoint.  Ours.
 CHECKPOINT_FORMAT: str = "dualgf-train-checkpoint"
 #: Version of the training-checkpoint format.  Ours.

@@ -1,33 +1,44 @@
-"""Field files: a TorchScript score network plus ``dualgf.json`` metadata.
+"""Writing and loading field files: a registered score network's weights and metadata.
 
-A field file is what ``torch.jit.save`` writes, with one extra archive entry
-``dualgf.json``::
-
-    {"format": "dualgf-field", "format_version": 1, "task": "navigation",
-     "kind": "target", "t": 0.01, "sigma": 25.0,
-     "layout": "*agent:2,goal:2,obstacle0:5,...", "agent_dim": 2, "dim": 24,
-     "torch_version": "...", "extra": {...training info...}}
+The format is :mod:`dualgf.fields.field_file`'s (format 2: safetensors). Loading rebuilds
+the network from the registry by the recorded name and options, loads the weights into it
+(every tensor, each of the right shape) and runs it eagerly: no code from the file runs.
 """
 
 from __future__ import annotations
 
-import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from dualgf import _validation as v
 from dualgf.errors import FieldFileError, InvalidInputError
 from dualgf.layout import StateLayout
 
-from ._torchscript import quiet_torchscript
-from .constants import FIELD_EXTRA_FILE, FIELD_FORMAT, FIELD_FORMAT_VERSION, FIELD_T, SIGMA
+from .constants import FIELD_FORMAT, FIELD_FORMAT_VERSION, FIELD_T, SIGMA
 from .field import ScoreField
+from .field_file import read_field_file, write_field_file
+from .registry import NETWORKS, build_network
 
-__all__ = ["export_field", "load_field", "read_field_metadata"]
+__all__ = ["export_field", "load_field", "network_of", "read_field_metadata"]
+
+
+def network_of(model: torch.nn.Module) -> dict[str, Any]:
+    """``{"name", "options"}`` of a registered network: what a field file records so that
+    the registry can build the same architecture again. Raises ``InvalidInputError`` for a
+    module that is no registered network (register a builder with ``register_network`` and
+    give the module an ``options()`` method returning its constructor's keyword arguments)."""
+    name = getattr(model, "network_name", None) or getattr(type(model), "NETWORK_NAME", None)
+    options = getattr(model, "options", None)
+    if not isinstance(name, str) or name not in NETWORKS or not callable(options):
+        raise InvalidInputError(
+            f"export_field needs a registered network (a builder in dualgf.fields.NETWORKS and "
+            f"an options() method), got {type(model).__name__}"
+        )
+    return {"name": name, "options": options()}
 
 
 def export_field(
@@ -44,16 +55,15 @@ def export_field(
     extra: dict[str, Any] | None = None,
     any_count: bool = False,
 ) -> Path:
-    """Script ``model`` and save it with its metadata to ``path``; return the path.
+    """Save ``model``'s weights with its metadata to ``path`` (format 2); return the path.
 
-    ``any_count`` declares that the network reads states with any number of objects of
-    ``layout``'s kind (the ball support field is trained on 30 balls and used on 21);
-    the file then records it and :class:`ScoreField` accepts any state width.
-
-    ``model`` maps ``(states [B, dim], t [B])`` to ``[B, agent_dim]``; it is run once on
-    a zero batch to check that.  ``extra`` (JSON-serialisable) is stored under
-    ``"extra"``, e.g. training information.  Raises ``InvalidInputError`` on bad
-    arguments.
+    ``model`` is a registered network (:func:`network_of`) mapping ``(states [B, dim],
+    t [B])`` to ``[B, agent_dim]``; it is run once on a zero batch to check that, and the
+    file is read back and checked to rebuild the same outputs. ``any_count`` declares that
+    the network reads states with any number of objects of ``layout``'s kind (the ball
+    support field is trained on 30 balls and used on 21); :class:`ScoreField` then accepts
+    any state width. ``extra`` (JSON-serialisable) is stored under ``"extra"``, e.g.
+    training information. Raises ``InvalidInputError`` on bad arguments.
     """
     task = v.check_task(task)
     kind = v.check_kind(kind)
@@ -76,101 +86,83 @@ def export_field(
         "agent_dim": agent_dim,
         "dim": dim,
         "any_count": bool(any_count),
+        "network": network_of(model),
         "torch_version": torch.__version__,
         "extra": extra if extra is not None else {},
     }
-    try:
-        meta_json = json.dumps(meta, allow_nan=False, sort_keys=True)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"extra metadata is not JSON-serialisable: {exc}") from exc
-
     was_training = model.training
     model.eval()
     try:
-        with quiet_torchscript():
-            scripted = (
-                model if isinstance(model, torch.jit.ScriptModule) else torch.jit.script(model)
-            )
-        # no_grad, not inference_mode: TorchScript shares execution plans between
-        # modules of one scripted type, and a plan profiled with autograd on fails on
-        # inference tensors ("Inference tensors cannot be saved for backward").
-        with torch.no_grad():
-            probe = scripted(torch.zeros(1, dim), torch.full((1,), t))
+        with torch.inference_mode():
+            probe_states = torch.zeros(1, dim)
+            probe = model(probe_states, torch.full((1,), t))
         if tuple(probe.shape) != (1, agent_dim):
             raise InvalidInputError(
                 f"model maps (1, {dim}) states to shape {tuple(probe.shape)}, "
                 f"expected (1, {agent_dim})"
             )
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-        os.close(fd)
+        tensors = {name: value.detach().cpu().numpy() for name, value in model.state_dict().items()}
         try:
-            with quiet_torchscript():
-                torch.jit.save(scripted, tmp, _extra_files={FIELD_EXTRA_FILE: meta_json})
-            # mkstemp creates the file private (0600); a field file is ordinary data.
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+            path = write_field_file(path, meta, tensors)
+        except FieldFileError as exc:  # the metadata: one of the arguments above
+            raise InvalidInputError(str(exc)) from exc
+        except ValueError as exc:
+            raise InvalidInputError(f"extra metadata is not JSON-serialisable: {exc}") from exc
+        except TypeError as exc:
+            raise InvalidInputError(f"extra metadata is not JSON-serialisable: {exc}") from exc
     finally:
         model.train(was_training)
-    return path
-
-
-def _load(path: Path) -> tuple[torch.jit.ScriptModule, dict[str, Any]]:
-    if not path.exists():
-        # As for example files: a missing file is the built-in error, not a dualgf one.
-        raise FileNotFoundError(f"field file {str(path)!r} does not exist")
-    if not path.is_file():
-        raise FieldFileError(f"{str(path)!r} is not a dualgf field file (not a regular file)")
-    extra = {FIELD_EXTRA_FILE: ""}
-    try:
-        with quiet_torchscript():
-            module = torch.jit.load(str(path), map_location="cpu", _extra_files=extra)
-    except (RuntimeError, ValueError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise FieldFileError(
-            f"{str(path)!r} is not a dualgf field file (not a TorchScript archive: {first})"
-        ) from exc
-    raw = extra[FIELD_EXTRA_FILE]
-    if not raw:
-        raise FieldFileError(
-            f"{str(path)!r} is not a dualgf field file (TorchScript archive without "
-            f"{FIELD_EXTRA_FILE!r})"
+    rebuilt = load_field(path)
+    with torch.inference_mode():
+        again = rebuilt.module(probe_states, torch.full((1,), t))
+    if not torch.equal(again, probe):
+        Path(path).unlink(missing_ok=True)
+        raise InvalidInputError(
+            f"{type(model).__name__} rebuilt from its name {meta['network']['name']!r} and "
+            "options gives other outputs: its options() do not describe it"
         )
-    try:
-        meta = json.loads(raw)
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise FieldFileError(
-            f"{str(path)!r}: {FIELD_EXTRA_FILE!r} is not valid JSON: {exc}"
-        ) from exc
-    if not isinstance(meta, dict) or meta.get("format") != FIELD_FORMAT:
-        raise FieldFileError(
-            f"{str(path)!r} is not a dualgf field file (format "
-            f"{meta.get('format') if isinstance(meta, dict) else None!r}, "
-            f"expected {FIELD_FORMAT!r})"
-        )
-    version = meta.get("format_version")
-    if not isinstance(version, int) or not 1 <= version <= FIELD_FORMAT_VERSION:
-        raise FieldFileError(
-            f"{str(path)!r} has field format version {version!r}; this dualgf reads "
-            f"versions 1..{FIELD_FORMAT_VERSION}"
-        )
-    missing = [
-        k for k in ("task", "kind", "t", "sigma", "layout", "agent_dim", "dim") if k not in meta
-    ]
-    if missing:
-        raise FieldFileError(f"{str(path)!r}: metadata lacks {missing}")
-    return module, meta
+    return Path(path)
 
 
 def read_field_metadata(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The metadata of a field file (loads the archive; errors as for ``load_field``)."""
-    return _load(Path(path))[1]
+    """The metadata of a field file (checked; errors as for ``load_field``)."""
+    return read_field_file(path)[0]
+
+
+def _rebuild(path: Path, meta: dict[str, Any], tensors: dict[str, np.ndarray]) -> torch.nn.Module:
+    """The registered network ``meta["network"]`` with the file's weights, eval mode, frozen."""
+    name, options = meta["network"]["name"], meta["network"]["options"]
+    if name not in NETWORKS:
+        raise FieldFileError(
+            f"{str(path)!r} holds a network {name!r} this dualgf does not know "
+            f"(known: {', '.join(sorted(NETWORKS))})"
+        )
+    try:
+        with torch.random.fork_rng(devices=[]):  # construction draws; the caller's stream stays
+            module = build_network(name, meta["layout"], meta["kind"], **options)
+    except (InvalidInputError, TypeError, ValueError) as exc:
+        raise FieldFileError(
+            f"{str(path)!r}: network {name!r} cannot be built from its options {options!r}: {exc}"
+        ) from exc
+    expected = module.state_dict()
+    missing = sorted(set(expected) - set(tensors))
+    unexpected = sorted(set(tensors) - set(expected))
+    if missing or unexpected:
+        raise FieldFileError(
+            f"{str(path)!r}: the weights do not fit network {name!r}: missing {missing}, "
+            f"unexpected {unexpected}"
+        )
+    for key, array in tensors.items():
+        if tuple(expected[key].shape) != array.shape:
+            raise FieldFileError(
+                f"{str(path)!r}: tensor {key!r} has shape {array.shape}, network {name!r} "
+                f"needs {tuple(expected[key].shape)}"
+            )
+    module.load_state_dict({k: torch.from_numpy(a) for k, a in tensors.items()}, strict=True)
+    module.eval()
+    for param in module.parameters():
+        param.requires_grad_(False)
+    return module
 
 
 def load_field(
@@ -182,13 +174,13 @@ def load_field(
 ) -> ScoreField:
     """Load a field file as a ``ScoreField``, checking what it was made for.
 
-    Raises ``FileNotFoundError`` if ``path`` does not exist, and ``FieldFileError`` if it
-    is not a dualgf field file (or of a newer format version), or if
-    ``task``, ``kind`` or ``layout`` is given and differs from the recorded one (the
-    message names both values).
+    Raises ``FileNotFoundError`` if ``path`` does not exist, and ``FieldFileError`` if it is
+    not a dualgf field file of format 2 (a format-1 TorchScript file gets the command that
+    converts it), if its weights do not fit its network, or if ``task``, ``kind`` or
+    ``layout`` is given and differs from the recorded one (the message names both values).
     """
     path = Path(path)
-    module, meta = _load(path)
+    meta, tensors = read_field_file(path)
     for name, expected in (("task", task), ("kind", kind), ("layout", layout)):
         if expected is None:
             continue
@@ -202,9 +194,4 @@ def load_field(
                 f"field file {str(path)!r} was made for {name} {meta[name]!r}, "
                 f"but {name} {expected!r} was requested"
             )
-    module.eval()
-    # Frozen weights: TorchScript then never builds autograd graphs for this module, so
-    # calls under ``torch.inference_mode()`` (as in ``ScoreField``) are always valid.
-    for param in module.parameters():
-        param.requires_grad_(False)
-    return ScoreField(module, meta)
+    return ScoreField(_rebuild(path, meta, tensors), meta)

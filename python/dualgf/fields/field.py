@@ -19,20 +19,18 @@ class ScoreField:
 
     Calling it maps a batch of states to the agent part of the score::
 
-        field = load_field("target.pt", task="navigation", kind="target")
+        field = load_field("target.safetensors", task="navigation", kind="target")
         grads = field(states)          # float32 (B, d) -> float32 (B, d_a)
 
     The planner calls this once per step on the whole batch, so ``__call__`` does only
     cheap type/shape checks (no finiteness check) and no copies of the input.
 
-    Evaluation runs under ``torch.inference_mode()``.  ``load_field`` freezes the
-    module's parameters (``requires_grad=False``) so that this is always valid; if you
-    build a ``ScoreField`` yourself from a scripted module whose type has been run with
-    autograd on in this process, freeze its parameters too (TorchScript shares execution
-    plans between modules of one scripted type).
+    Evaluation runs eagerly under ``torch.inference_mode()``; ``load_field`` freezes the
+    module's parameters (``requires_grad=False``). The planner evaluates the networks the
+    core implements natively instead (:mod:`dualgf.fields.native`).
 
     Args:
-        module: a TorchScript (or eager) module ``(states [B, d], t [B]) -> [B, d_a]``.
+        module: a module ``(states [B, d], t [B]) -> [B, d_a]``.
         metadata: the field's metadata (see ``export_field``); must contain ``task``,
             ``kind``, ``t``, ``agent_dim``, ``dim`` and ``layout``.
     """
@@ -79,11 +77,8 @@ class ScoreField:
             raise InvalidInputError("states must be C-contiguous (use np.ascontiguousarray)")
 
     def warm_up(self, batch_size: int = 1, calls: int = 3) -> None:
-        """Run a few calls on a zero batch of ``batch_size`` states.
-
-        TorchScript's profiling executor profiles and optimises a module on its first
-        calls (tens to hundreds of ms each); do this before timing-sensitive loops.
-        """
+        """Run a few calls on a zero batch of ``batch_size`` states (the first calls of an
+        eager module allocate its buffers); do this before timing-sensitive loops."""
         states = np.zeros((batch_size, self._dim), dtype=np.float32)
         for _ in range(calls):
             self(states)
@@ -91,7 +86,7 @@ class ScoreField:
     # -- metadata -------------------------------------------------------------------
     @property
     def module(self) -> torch.nn.Module:
-        """The underlying (TorchScript) module."""
+        """The underlying PyTorch module (rebuilt from the registry by ``load_field``)."""
         return self._module
 
     @property

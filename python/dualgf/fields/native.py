@@ -1,110 +1,95 @@
-"""The shipped score networks evaluated in Rust: an optional fast path.
+"""Fields evaluated in Rust: the planner's path for every network the core implements.
 
-``native_fields(target, support)`` hands the parameters of two
-:class:`~dualgf.fields.NavigationScoreNet` fields to the Rust core, which then evaluates
-them inside the planner loop with no Python callback per step (``dualgf._core``'s
-``NativeFields``). It returns ``None`` for any network it does not know, and the planner
-keeps the TorchScript callback; a network is known when its module is a
-``NavigationScoreNet`` *and* the native evaluation agrees with TorchScript on a seeded
-probe batch, so an edited network of the same name falls back too.
+``native_fields(target, support)`` hands two :class:`~dualgf.fields.ScoreField` fields --
+their metadata (the network's registry name and options) and their weights -- to the Rust
+core (``dualgf._core.NativeFields``), which evaluates both inside the planner loop with no
+Python callback per step. The core implements the networks that ship: ``NavigationScoreNet``
+(every ``navigation-*`` name), ``BallScoreNet`` (``ball-gnn``) and ``BallPairNet``
+(``ball-pair``). ``native_fields`` returns ``None`` for any other network, and the planner
+calls the PyTorch modules back instead; it also returns ``None`` when the native evaluation
+disagrees with PyTorch on a seeded probe batch, so a module edited after loading falls back
+too.
 
-Agreement: the native code computes the same layers in float32 with a different order of
+Agreement: the native code computes the same layers in float32 with another order of
 summation (and the constant noise-level features folded into the biases), so it differs
-from TorchScript by rounding. Measured on 10,000 probe states of the shipped Navigation
-fields (scores up to 85), against a float64 evaluation of the same network: native max
-4.9e-5, rms 5.4e-6; TorchScript max 4.4e-5, rms 6.0e-6; and TorchScript differs from itself
-by 3.5e-5 between batch sizes 1 and 10,000. An absolute bound of 1e-5 is below float32's
-floor at these magnitudes, so the test and the probe bound ``|Δ| ≤ tol · max(1, |g|)``
-and the test also checks that the native error against float64 is no larger than
-TorchScript's own.
+from PyTorch by rounding. Measured on 10,000 probe states of the Navigation fields (scores
+up to 85) against a float64 evaluation of the same network: native max 4.9e-5, rms 5.4e-6;
+PyTorch max 4.4e-5, rms 6.0e-6. An absolute bound of 1e-5 is below float32's floor at these
+magnitudes, so the test and the probe bound ``|Δ| ≤ tol · max(1, |g|)``.
 """
 
 from __future__ import annotations
 
-from typing import Any
+import json
 
 import numpy as np
 import torch
 
 from dualgf import _core
+from dualgf.errors import UnsupportedError
 
 from .field import ScoreField
 
-__all__ = ["NATIVE_TOLERANCE", "native_fields", "network_description"]
+__all__ = ["NATIVE_TOLERANCE", "native_fields", "network_parameters", "probe_states"]
 
-#: Bound on ``|native − TorchScript| / max(1, |g|)`` for a network to count as known.
+#: Bound on ``|native − PyTorch| / max(1, |g|)`` for a network to count as known.
 #: Ours: the two float32 evaluations differ by up to 3.3e-5 on that scale (module docstring);
 #: 1e-4 leaves room and still rejects any real change of the network (percent, not 1e-4).
 NATIVE_TOLERANCE: float = 1e-4
 #: Rows of the probe batch checked when the pair is built.
 _PROBE_ROWS: int = 256
-#: The TorchScript class the native code implements.
-_KNOWN_NETWORK: str = "NavigationScoreNet"
-#: The module constants that describe its architecture.
-_SPEC_KEYS: tuple[str, ...] = (
-    "agent_dim",
-    "goal_dim",
-    "num_obstacles",
-    "obstacle_dim",
-    "goal_relative",
-    "obstacle_frame",
-    "sigma",
-    "std_eps",
-)
 
 
-def network_description(field: ScoreField) -> dict[str, Any] | None:
-    """The ``{"spec", "parameters"}`` dict the core builds a native network from, or
-    ``None`` when the field's module is not a network the core knows."""
-    module = field.module
-    if getattr(module, "original_name", type(module).__name__) != _KNOWN_NETWORK:
-        return None
-    try:
-        spec = {key: getattr(module, key) for key in _SPEC_KEYS}
-    except AttributeError:
-        return None
-    # Field files written before the box features have no such constant.
-    spec["box_half_side"] = (
-        (float(module.half_side_base), float(module.half_side_slope))
-        if getattr(module, "box_offsets", False)
-        else None
-    )
-    spec["boundary_gate"] = None
-    if getattr(module, "boundary_gate", False):
-        try:
-            gate = (module.agent_radius, module.free_half_extent, module.gate_width)
-        except AttributeError:
-            return None  # a gated network of another make: TorchScript evaluates it
-        spec["boundary_gate"] = tuple(float(v) for v in gate)
-    # Field files written before the goal skip have no such constant.
-    spec["goal_skip"] = bool(getattr(module, "goal_skip", False))
-    # ... and before the posterior gate.
-    spec["target_variance"] = (
-        float(module.target_variance) if getattr(module, "posterior_gate", False) else None
-    )
-    spec["posterior_inputs"] = bool(getattr(module, "posterior_inputs", False))
-    spec["t"] = float(field.t)
-    parameters = {
+def network_parameters(field: ScoreField) -> dict[str, np.ndarray]:
+    """The field's weights by ``state_dict`` name, float32 C-contiguous arrays."""
+    return {
         name: np.ascontiguousarray(value.detach().cpu().numpy(), dtype=np.float32)
-        for name, value in module.state_dict().items()
+        for name, value in field.module.state_dict().items()
     }
-    return {"spec": spec, "parameters": parameters}
+
+
+def _is_registered(field: ScoreField) -> bool:
+    """Whether the field's module is the registered network its metadata names (not a
+    module swapped in or wrapped after loading)."""
+    network = field.metadata.get("network")
+    module = field.module
+    name = getattr(module, "network_name", None) or getattr(type(module), "NETWORK_NAME", None)
+    return isinstance(network, dict) and network.get("name") == name
+
+
+def _native(target: ScoreField, support: ScoreField) -> _core.NativeFields | None:
+    if not (_is_registered(target) and _is_registered(support)):
+        return None  # a ScoreField built by hand around some module
+    try:
+        return _core.NativeFields(
+            json.dumps(target.metadata),
+            network_parameters(target),
+            json.dumps(support.metadata),
+            network_parameters(support),
+        )
+    except UnsupportedError:
+        return None
 
 
 def native_fields(
     target: ScoreField, support: ScoreField, *, probe_seed: int = 0
 ) -> _core.NativeFields | None:
-    """Both fields as one native evaluator, or ``None`` (keep TorchScript) when either
-    network is unknown or the native result disagrees with TorchScript on the probe."""
-    if target.dim != support.dim or target.agent_dim != support.agent_dim:
+    """Both fields as one native evaluator, or ``None`` (keep the Python callbacks) when
+    either network is unknown to the core or the native result disagrees with PyTorch on the
+    probe. A malformed description raises ``FieldFileError``."""
+    native = _native(target, support)
+    if native is None:
         return None
-    described = [network_description(f) for f in (target, support)]
-    if described[0] is None or described[1] is None:
-        return None
-    native = _core.NativeFields(described[0], described[1])
-    if max_relative_difference(native, target, support, probe_seed=probe_seed) > NATIVE_TOLERANCE:
+    states = probe_states(_probe_dim(target, support), _PROBE_ROWS, probe_seed)
+    if max_relative_difference(native, target, support, states=states) > NATIVE_TOLERANCE:
         return None
     return native
+
+
+def _probe_dim(target: ScoreField, support: ScoreField) -> int:
+    """The width of the probe states: the fixed one of the pair (a field that reads any
+    count reads the other's)."""
+    return target.dim if not target.any_count or support.any_count else support.dim
 
 
 def probe_states(dim: int, rows: int, seed: int) -> np.ndarray:
@@ -121,11 +106,30 @@ def max_relative_difference(
     states: np.ndarray | None = None,
     probe_seed: int = 0,
 ) -> float:
-    """``max |native − TorchScript| / max(1, |g_TorchScript|)`` over ``states`` (default: a
-    seeded probe batch), both fields."""
+    """``max |native − PyTorch| / max(1, |g_PyTorch|)`` over ``states`` (default: a seeded
+    probe batch), both fields."""
     if states is None:
-        states = probe_states(target.dim, _PROBE_ROWS, probe_seed)
+        states = probe_states(_probe_dim(target, support), _PROBE_ROWS, probe_seed)
+    states = _ball_classes(target, support, states)
     with torch.inference_mode():
         reference = np.concatenate([target(states), support(states)], axis=1)
     difference = np.abs(native(states) - reference) / np.maximum(1.0, np.abs(reference))
     return float(difference.max())
+
+
+def _ball_classes(target: ScoreField, support: ScoreField, states: np.ndarray) -> np.ndarray:
+    """The probe states with valid ball classes in the class entries where the layout has
+    them (``class<i>`` segments, every third entry): a uniform draw in [-1, 1] would put
+    classes out of the networks' range."""
+    if not target.layout.startswith("*ball0:2,class0:1"):
+        return states
+    counts = [
+        f.metadata["network"]["options"].get("num_classes", 1)
+        for f in (target, support)
+        if "network" in f.metadata
+    ]
+    num_classes = int(min(counts, default=1))
+    states = states.copy()
+    uniform = (states[:, 2::3] + 1.0) / 2.0
+    states[:, 2::3] = np.floor(uniform * num_classes).clip(0, num_classes - 1)
+    return states

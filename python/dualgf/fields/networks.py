@@ -1,4 +1,4 @@
-"""Score network for Navigation and Tracking (paper App. C.1), TorchScript-able.
+"""Score network for Navigation and Tracking (paper App. C.1).
 
 Our reading of App. C.1
 -----------------------
@@ -42,7 +42,7 @@ rather than the reference's ReLU so that the field the planner follows is smooth
 
 import math
 import re
-from typing import Final
+from typing import Any, ClassVar, Final
 
 import torch
 from torch import Tensor, nn
@@ -179,6 +179,8 @@ class NavigationScoreNet(nn.Module):
     posterior_inputs: Final[bool]
     sigma: Final[float]
     std_eps: Final[float]
+    #: The registry name a field file records when the network was not built by name.
+    NETWORK_NAME: ClassVar[str] = "navigation-mlp"
 
     def __init__(
         self,
@@ -273,6 +275,7 @@ class NavigationScoreNet(nn.Module):
                     f"posterior_gate must be a positive number, got {posterior_gate!r}"
                 )
             self.target_variance = float(posterior_gate) ** 2
+        self.posterior_std = None if posterior_gate is None else float(posterior_gate)
         if not isinstance(posterior_inputs, bool):
             raise InvalidInputError(f"posterior_inputs must be a bool, got {posterior_inputs!r}")
         if posterior_inputs and not self.posterior_gate:
@@ -280,6 +283,8 @@ class NavigationScoreNet(nn.Module):
         self.posterior_inputs = posterior_inputs
         self.dim = self.obstacle_start + num_obstacles * self.obstacle_dim
         self.hidden_dim = hidden_dim
+        self.fourier_dim = fourier_dim
+        self.fourier_scale = float(fourier_scale)
 
         self.time_embed = nn.Sequential(
             GaussianFourierProjection(fourier_dim, fourier_scale),
@@ -289,7 +294,7 @@ class NavigationScoreNet(nn.Module):
         self.agent_encoder = _mlp(agent_dim, hidden_dim, hidden_dim)
         fused = hidden_dim + fourier_dim
 
-        # None (not an empty module) when absent: TorchScript then drops the branch.
+        # None (not an empty module) when absent: no parameters in the state dict.
         self.goal_encoder = None
         if kind == "target" and goal_dim > 0 and not posterior_inputs:
             goal_in = goal_dim * 2 if self.goal_relative else goal_dim
@@ -326,6 +331,26 @@ class NavigationScoreNet(nn.Module):
         )
         # None when off, as the encoders: k(t) of the goal skip.
         self.goal_gain = nn.Linear(fourier_dim, 1) if goal_skip else None
+
+    def options(self) -> dict[str, Any]:
+        """Every keyword argument of the constructor, resolved: with the layout and the kind
+        they rebuild this architecture (a field file records them; the core reads them)."""
+        return {
+            "hidden_dim": self.hidden_dim,
+            "fourier_dim": self.fourier_dim,
+            "fourier_scale": self.fourier_scale,
+            "sigma": self.sigma,
+            "box_half_side": (
+                [self.half_side_base, self.half_side_slope] if self.box_offsets else None
+            ),
+            "boundary_gate": (
+                [self.agent_radius, self.free_half_extent] if self.boundary_gate else None
+            ),
+            "gate_width": self.gate_width,
+            "goal_skip": self.goal_skip,
+            "posterior_gate": self.posterior_std,
+            "posterior_inputs": self.posterior_inputs,
+        }
 
     @classmethod
     def from_layout(
@@ -457,6 +482,13 @@ class NavigationScoreNet(nn.Module):
         return self._gate_clearance(agent, bx, by, half)
 
 
+def _default(options: dict[str, object], key: str, value: Any) -> None:
+    """``options[key] = value()`` where the caller gave none: a field file gives every option,
+    and its network is then built without reading the task's configuration."""
+    if key not in options:
+        options[key] = value()
+
+
 @register_network("navigation-mlp")
 def _navigation_mlp(layout: str | StateLayout, kind: str, **options: object) -> nn.Module:
     return NavigationScoreNet.from_layout(layout, kind, **options)
@@ -475,7 +507,7 @@ def navigation_box_half_side() -> tuple[float, float]:
 
 @register_network("navigation-box-mlp")
 def _navigation_box_mlp(layout: str | StateLayout, kind: str, **options: object) -> nn.Module:
-    options.setdefault("box_half_side", navigation_box_half_side())
+    _default(options, "box_half_side", navigation_box_half_side)
     return NavigationScoreNet.from_layout(layout, kind, **options)
 
 
@@ -505,8 +537,8 @@ NAVIGATION_GATE_WIDTH: float = 1.5
 
 @register_network("navigation-gated-mlp")
 def _navigation_gated_mlp(layout: str | StateLayout, kind: str, **options: object) -> nn.Module:
-    options.setdefault("box_half_side", navigation_box_half_side())
-    options.setdefault("boundary_gate", navigation_free_space())
+    _default(options, "box_half_side", navigation_box_half_side)
+    _default(options, "boundary_gate", navigation_free_space)
     options.setdefault("gate_width", NAVIGATION_GATE_WIDTH)
     return NavigationScoreNet.from_layout(layout, kind, **options)
 
@@ -525,12 +557,12 @@ def _navigation_posterior_gated_mlp(
 ) -> nn.Module:
     """The target network with the goal skip and the boundary gate read at the posterior
     mean (``posterior_gate``); a support network is ``navigation-gated-mlp``'s."""
-    options.setdefault("box_half_side", navigation_box_half_side())
-    options.setdefault("boundary_gate", navigation_free_space())
+    _default(options, "box_half_side", navigation_box_half_side)
+    _default(options, "boundary_gate", navigation_free_space)
     options.setdefault("gate_width", NAVIGATION_GATE_WIDTH)
     if kind == "target":
         options.setdefault("goal_skip", True)
-        options.setdefault("posterior_gate", navigation_target_std())
+        _default(options, "posterior_gate", navigation_target_std)
     return NavigationScoreNet.from_layout(layout, kind, **options)
 
 
@@ -546,5 +578,5 @@ def _navigation_posterior_mlp(layout: str | StateLayout, kind: str, **options: o
 @register_network("navigation-goal-box-mlp")
 def _navigation_goal_box_mlp(layout: str | StateLayout, kind: str, **options: object) -> nn.Module:
     options.setdefault("goal_skip", kind == "target")
-    options.setdefault("box_half_side", navigation_box_half_side())
+    _default(options, "box_half_side", navigation_box_half_side)
     return NavigationScoreNet.from_layout(layout, kind, **options)

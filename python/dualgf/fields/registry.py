@@ -43,4 +43,7 @@ def build_network(name: str, layout: str | StateLayout, kind: str, **options: An
         raise InvalidInputError(
             f"unknown score network {name!r}; known: {', '.join(sorted(NETWORKS))}"
         ) from None
-    return builder(layout, kind, **options)
+    network = builder(layout, kind, **options)
+    # The name a field file records (with ``network.options()``, the resolved arguments).
+    network.network_name = name
+    return network

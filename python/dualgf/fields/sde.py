@@ -24,7 +24,7 @@ __all__ = [
 
 
 def marginal_std_tensor(t: Tensor, sigma: float = SIGMA) -> Tensor:
-    """Standard deviation of ``p_0t`` at times ``t`` (TorchScript-able).
+    """Standard deviation of ``p_0t`` at times ``t``.
 
     Computes ``sqrt((σ^{2t} − 1) / (2 ln σ))`` with ``expm1`` so that it stays
     accurate for small t.

@@ -4,7 +4,7 @@ A policy file is a zip of two entries: ``dualgf.json`` (the format, the method, 
 its state layout, the training steps and seed) and ``actor.pth`` (the state dict of the SB3
 actor, the only part planning needs; the critics, optimisers and replay buffer stay in the
 run's checkpoint); a method that reads the target field (TarGF(SAC): its reward and base
-action) adds a third, ``target.pt``, the field file it was trained with, so the policy acts
+action) adds a third, ``target.safetensors``, the field file it was trained with, so the policy acts
 with its own field whatever field the package ships later (``dualgf.json`` then names its
 SHA-256 and where it came from; a file without it acts with the shipped field).
 :func:`load_policy` reads the metadata first and refuses a file made for another task,
@@ -32,7 +32,14 @@ from dualgf.tasks import TaskInfo, get_task
 
 from .methods import Setup, get_method
 
-__all__ = ["POLICY_ENTRY", "POLICY_FORMAT", "LoadedPolicy", "load_policy", "save_policy"]
+__all__ = [
+    "POLICY_ENTRY",
+    "POLICY_FORMAT",
+    "LoadedPolicy",
+    "convert_policy",
+    "load_policy",
+    "save_policy",
+]
 
 #: The metadata entry inside a policy zip.
 POLICY_ENTRY: str = "dualgf.json"
@@ -44,7 +51,10 @@ POLICY_FORMAT_VERSION: int = 1
 #: The actor's entry inside a policy zip.
 ACTOR_ENTRY: str = "actor.pth"
 #: The entry of the target field a method was trained with, where it reads one.
-TARGET_ENTRY: str = "target.pt"
+TARGET_ENTRY: str = "target.safetensors"
+#: That entry in policies written before field files of format 2 (a TorchScript field file);
+#: ``dualgf convert-field`` converts such a policy.
+LEGACY_TARGET_ENTRY: str = "target.pt"
 
 
 def save_policy(
@@ -98,6 +108,39 @@ def read_policy_metadata(path: str | os.PathLike[str]) -> dict[str, Any]:
     return record
 
 
+def convert_policy(old: str | os.PathLike[str], new: str | os.PathLike[str]) -> Path:
+    """A policy file whose target field is of format 1 (``target.pt``, TorchScript) with that
+    field converted to format 2 (:func:`dualgf.fields.legacy.convert_field`: its weights read
+    without running code), every other entry copied as it is and the record's SHA-256 updated
+    (the old one kept as ``converted_from_sha256``). Returns the path written."""
+    from dualgf.fields.legacy import convert_field
+
+    old, new = Path(old), Path(new)
+    record = read_policy_metadata(old)
+    with zipfile.ZipFile(old) as archive:
+        entries = {name: archive.read(name) for name in archive.namelist()}
+    if LEGACY_TARGET_ENTRY not in entries:
+        raise FieldFileError(f"{old} carries no target field of format 1: nothing to convert")
+    with tempfile.TemporaryDirectory() as folder:
+        legacy = Path(folder) / LEGACY_TARGET_ENTRY
+        legacy.write_bytes(entries.pop(LEGACY_TARGET_ENTRY))
+        converted = convert_field(legacy, Path(folder) / TARGET_ENTRY).read_bytes()
+    record["target_field"] = {
+        **record.get("target_field", {}),
+        "sha256": hashlib.sha256(converted).hexdigest(),
+        "converted_from_sha256": record.get("target_field", {}).get("sha256"),
+    }
+    entries[POLICY_ENTRY] = json.dumps(record, indent=1, sort_keys=True).encode()
+    entries[TARGET_ENTRY] = converted
+    new.parent.mkdir(parents=True, exist_ok=True)
+    tmp = new.with_name(new.name + ".partial")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, data in entries.items():
+            archive.writestr(name, data)
+    os.replace(tmp, new)
+    return new
+
+
 @dataclass
 class LoadedPolicy:
     """A policy ready to act: ``act(states)`` gives the commands (m/s), the method's base
@@ -145,9 +188,18 @@ def load_policy(path: str | os.PathLike[str], *, method: str, task: str) -> Load
     policy = build_policy(info)
     try:
         with zipfile.ZipFile(path) as archive:
+            names = archive.namelist()
+            if LEGACY_TARGET_ENTRY in names:
+                raise FieldFileError(
+                    f"{path} carries a target field of format 1 (TorchScript), which this dualgf "
+                    f"no longer loads: convert the policy with `dualgf convert-field {path} "
+                    "NEW.zip`"
+                )
             state = torch.load(io.BytesIO(archive.read(ACTOR_ENTRY)), weights_only=True)
-            target = archive.read(TARGET_ENTRY) if TARGET_ENTRY in archive.namelist() else None
+            target = archive.read(TARGET_ENTRY) if TARGET_ENTRY in names else None
         policy.actor.load_state_dict(state, strict=True)
+    except FieldFileError:
+        raise
     except Exception as err:  # a damaged archive or weights of another architecture
         raise FieldFileError(f"{path}: the actor could not be loaded ({err})") from err
     policy.set_training_mode(False)

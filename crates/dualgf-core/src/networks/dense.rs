@@ -123,6 +123,14 @@ pub fn silu_in_place(v: &mut [f32]) {
     silu_kernel(v);
 }
 
+/// `v ← max(v, 0)` (ReLU, PyTorch's `nn.ReLU`), element-wise; a NaN stays NaN.
+pub fn relu_in_place(v: &mut [f32]) {
+    // A select rather than `f32::max`, which would turn NaN into 0; it vectorises as is.
+    for x in v.iter_mut() {
+        *x = if *x < 0.0 { 0.0 } else { *x };
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 fn simd_available() -> bool {
     // The standard library caches the detection; this is two relaxed loads.

@@ -1,12 +1,12 @@
 //! A [`FieldPair`] of two native networks.
 
-use std::convert::Infallible;
 use std::sync::Arc;
 
 use rayon::prelude::*;
 
 use super::NetworkError;
-use super::navigation::{NavigationMlp, Scratch};
+use super::file::FieldFile;
+use super::native::{NativeNetwork, NetworkScratch};
 use crate::field::FieldPair;
 
 /// Batches up to this size run on the calling thread; larger ones are split over rayon's
@@ -19,66 +19,87 @@ const TASK_ROWS: usize = 64;
 /// shared, the scratch is per instance.
 #[derive(Debug, Clone)]
 pub struct NativeFields {
-    target: Arc<NavigationMlp>,
-    support: Arc<NavigationMlp>,
-    scratch: Scratch,
+    target: Arc<NativeNetwork>,
+    support: Arc<NativeNetwork>,
+    scratch: NetworkScratch,
 }
 
 impl NativeFields {
-    /// The pair; both must read the same state width and return the same agent part.
+    /// The pair; where both read a fixed state width, it must be the same, and so must
+    /// their outputs.
     pub fn new(
-        target: Arc<NavigationMlp>,
-        support: Arc<NavigationMlp>,
+        target: Arc<NativeNetwork>,
+        support: Arc<NativeNetwork>,
     ) -> Result<Self, NetworkError> {
-        if target.dim() != support.dim() || target.agent_dim() != support.agent_dim() {
+        let fits = match (target.dim(), support.dim()) {
+            (Some(a), Some(b)) => a == b && target.output_dim(a) == support.output_dim(b),
+            (Some(d), None) => support.reads(d) && target.output_dim(d) == support.output_dim(d),
+            (None, Some(d)) => target.reads(d) && target.output_dim(d) == support.output_dim(d),
+            (None, None) => true,
+        };
+        if !fits {
             return Err(NetworkError::Invalid(format!(
-                "the target and support networks read different states: d = {} / {}, d_a = {} / {}",
+                "the target and support networks read different states: d = {:?} / {:?}",
                 target.dim(),
                 support.dim(),
-                target.agent_dim(),
-                support.agent_dim()
             )));
         }
         Ok(NativeFields {
             target,
             support,
-            scratch: Scratch::default(),
+            scratch: NetworkScratch::default(),
         })
     }
 
-    /// The state width d.
-    pub fn dim(&self) -> usize {
-        self.target.dim()
+    /// The pair of two field files.
+    pub fn from_files(target: &FieldFile, support: &FieldFile) -> Result<Self, NetworkError> {
+        Self::new(
+            Arc::new(NativeNetwork::from_file(target)?),
+            Arc::new(NativeNetwork::from_file(support)?),
+        )
     }
 
-    /// The agent part's width d_a.
-    pub fn agent_dim(&self) -> usize {
-        self.target.agent_dim()
+    /// The state width d both read, or `None` when both read any number of objects.
+    pub fn dim(&self) -> Option<usize> {
+        self.target.dim().or(self.support.dim())
+    }
+
+    /// Whether both read states of width `dim`.
+    pub fn reads(&self, dim: usize) -> bool {
+        self.target.reads(dim) && self.support.reads(dim)
+    }
+
+    /// The agent part's width for states of width `dim`.
+    pub fn agent_dim(&self, dim: usize) -> usize {
+        self.target.output_dim(dim)
     }
 
     fn run(
-        net: &NavigationMlp,
+        net: &NativeNetwork,
         states: &[f32],
         batch: usize,
         out: &mut [f32],
-        scratch: &mut Scratch,
-    ) {
-        if batch <= SERIAL_ROWS {
-            net.evaluate(states, batch, out, scratch);
-            return;
+        scratch: &mut NetworkScratch,
+    ) -> Result<(), NetworkError> {
+        if batch == 0 {
+            return Ok(());
         }
-        let (d, da) = (net.dim(), net.agent_dim());
+        let d = states.len() / batch;
+        if batch <= SERIAL_ROWS {
+            return net.evaluate(states, batch, d, out, scratch);
+        }
+        let da = net.output_dim(d);
         states[..batch * d]
             .par_chunks(TASK_ROWS * d)
             .zip(out[..batch * da].par_chunks_mut(TASK_ROWS * da))
-            .for_each_init(Scratch::default, |scratch, (s, o)| {
-                net.evaluate(s, s.len() / d, o, scratch);
-            });
+            .try_for_each_init(NetworkScratch::default, |scratch, (s, o)| {
+                net.evaluate(s, s.len() / d, d, o, scratch)
+            })
     }
 }
 
 impl FieldPair for NativeFields {
-    type Error = Infallible;
+    type Error = NetworkError;
 
     fn evaluate(
         &mut self,
@@ -86,10 +107,10 @@ impl FieldPair for NativeFields {
         batch: usize,
         target: &mut [f32],
         support: Option<&mut [f32]>,
-    ) -> Result<(), Infallible> {
-        Self::run(&self.target, states, batch, target, &mut self.scratch);
+    ) -> Result<(), NetworkError> {
+        Self::run(&self.target, states, batch, target, &mut self.scratch)?;
         if let Some(support) = support {
-            Self::run(&self.support, states, batch, support, &mut self.scratch);
+            Self::run(&self.support, states, batch, support, &mut self.scratch)?;
         }
         Ok(())
     }
@@ -98,10 +119,10 @@ impl FieldPair for NativeFields {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::networks::{NavigationMlpSpec, Parameters};
+    use crate::networks::{NavigationMlp, NavigationMlpSpec, Parameters};
 
     /// An agent-only network (no goal, no obstacles) of width `hidden` on `da` entries.
-    fn net(hidden: usize, da: usize) -> Arc<NavigationMlp> {
+    fn net(hidden: usize, da: usize) -> Arc<NativeNetwork> {
         let spec = NavigationMlpSpec {
             agent_dim: da,
             goal_dim: 0,
@@ -137,7 +158,9 @@ mod tests {
         add("fusion.2.bias", vec![hidden]);
         add("fusion.4.weight", vec![da, hidden]);
         add("fusion.4.bias", vec![da]);
-        Arc::new(NavigationMlp::new(spec, &p).unwrap())
+        Arc::new(NativeNetwork::Navigation(Box::new(
+            NavigationMlp::new(spec, &p).unwrap(),
+        )))
     }
 
     #[test]
@@ -166,6 +189,6 @@ mod tests {
         let err = NativeFields::new(net(16, 2), net(16, 3)).unwrap_err();
         assert!(err.to_string().contains("different states"), "{err}");
         let pair = NativeFields::new(net(16, 3), net(8, 3)).unwrap();
-        assert_eq!((pair.dim(), pair.agent_dim()), (3, 3));
+        assert_eq!((pair.dim(), pair.agent_dim(3)), (Some(3), 3));
     }
 }

@@ -1,18 +1,26 @@
-//! Native evaluation of the shipped score networks, an optional fast path.
+//! Native evaluation of the score networks that ship, read from their field files.
 //!
-//! The fields stay TorchScript files trained in Python; for a network this module knows
-//! (today `NavigationScoreNet`, the Navigation and Tracking fields), the bindings can hand
-//! its parameters over and the planner evaluates it here, without a Python callback per
-//! step. Agreement with TorchScript is tested on the shipped fields; any other network
-//! keeps its TorchScript callback.
+//! Networks are trained in PyTorch and saved as field files (safetensors weights with a JSON
+//! description, [`file`]); for every network this module implements (`NavigationScoreNet`,
+//! `BallScoreNet`, `BallPairNet`: every field that ships) the planner evaluates it here,
+//! without a Python callback per step. Agreement with PyTorch is tested on the shipped
+//! fields; any other network stays a Python callback.
 
+mod ball_gnn;
+mod ball_pair;
 mod dense;
 mod fields;
+pub mod file;
+mod native;
 mod navigation;
 mod parameters;
 
+pub use ball_gnn::{BallActivation, BallGnn, BallGnnSpec, BallScratch};
+pub use ball_pair::{BallPair, BallPairSpec};
 pub use dense::{Dense, silu_in_place};
 pub use fields::NativeFields;
+pub use file::{FieldFile, FieldMetadata};
+pub use native::{NativeNetwork, NetworkScratch, STD_EPS};
 pub use navigation::{NavigationMlp, NavigationMlpSpec, Scratch};
 pub use parameters::{Parameters, Tensor};
 
@@ -37,4 +45,13 @@ pub enum NetworkError {
     /// The settings or the parameters are inconsistent.
     #[error("{0}")]
     Invalid(String),
+    /// A field file is malformed (the message names the problem).
+    #[error("{0}")]
+    File(String),
+    /// A state the network cannot read (a ball class out of range, a wrong width).
+    #[error("{0}")]
+    State(String),
+    /// The file's network is not one the core evaluates natively.
+    #[error("the core has no native evaluator for network {0:?}")]
+    Unknown(String),
 }
