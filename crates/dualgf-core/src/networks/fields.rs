@@ -9,12 +9,6 @@ use super::file::FieldFile;
 use super::native::{NativeNetwork, NetworkScratch};
 use crate::field::FieldPair;
 
-/// Batches up to this size run on the calling thread; larger ones are split over rayon's
-/// pool (the rows are independent, and each is computed the same way in either case).
-const SERIAL_ROWS: usize = 64;
-/// Rows per parallel task.
-const TASK_ROWS: usize = 64;
-
 /// The target and support networks, evaluated natively. Cheap to clone: the weights are
 /// shared, the scratch is per instance.
 #[derive(Debug, Clone)]
@@ -84,14 +78,17 @@ impl NativeFields {
         if batch == 0 {
             return Ok(());
         }
+        // Batches up to one task run on the calling thread; larger ones are split over
+        // rayon's pool (the rows are independent, each computed the same way either way).
         let d = states.len() / batch;
-        if batch <= SERIAL_ROWS {
+        let task = net.rows_per_task();
+        if batch <= task {
             return net.evaluate(states, batch, d, out, scratch);
         }
         let da = net.output_dim(d);
         states[..batch * d]
-            .par_chunks(TASK_ROWS * d)
-            .zip(out[..batch * da].par_chunks_mut(TASK_ROWS * da))
+            .par_chunks(task * d)
+            .zip(out[..batch * da].par_chunks_mut(task * da))
             .try_for_each_init(NetworkScratch::default, |scratch, (s, o)| {
                 net.evaluate(s, s.len() / d, d, o, scratch)
             })
@@ -166,7 +163,7 @@ mod tests {
     #[test]
     fn the_parallel_path_gives_the_serial_bits() {
         let mut fields = NativeFields::new(net(16, 2), net(32, 2)).unwrap();
-        let batch = 3 * TASK_ROWS + 5;
+        let batch = 3 * 64 + 5;
         let states: Vec<f32> = (0..batch * 2)
             .map(|k| (k % 17) as f32 * 0.1 - 0.8)
             .collect();
@@ -174,7 +171,7 @@ mod tests {
         fields
             .evaluate(&states, batch, &mut t, Some(&mut s))
             .unwrap();
-        for row in [0, TASK_ROWS, batch - 1] {
+        for row in [0, 64, batch - 1] {
             let (mut t1, mut s1) = ([0.0; 2], [0.0; 2]);
             fields
                 .evaluate(&states[2 * row..2 * row + 2], 1, &mut t1, Some(&mut s1))

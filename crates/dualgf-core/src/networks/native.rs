@@ -126,6 +126,15 @@ impl NativeNetwork {
         }
     }
 
+    /// Rows per parallel task when a batch is split over rayon's threads: a Navigation row
+    /// costs microseconds (tasks of 64 amortise the split), a ball row a hundred.
+    pub fn rows_per_task(&self) -> usize {
+        match self {
+            Self::Navigation(_) => 64,
+            Self::BallGnn(_) | Self::BallPair(_) => 1,
+        }
+    }
+
     /// Whether it reads states of width `dim`.
     pub fn reads(&self, dim: usize) -> bool {
         match self.dim() {
@@ -162,6 +171,8 @@ impl NativeNetwork {
                 net.evaluate(states, batch, out, &mut scratch.navigation);
                 Ok(())
             }
+            // One row runs on one thread: spreading a row's nodes over rayon's threads was
+            // slower at B = 1 (waking the pool for each layer costs more than it saves).
             Self::BallGnn(net) => {
                 net.evaluate(states, batch, dim / BALL_WIDTH, out, &mut scratch.balls)
             }
