@@ -170,8 +170,14 @@ def test_field_file_round_trip_for_any_ball_count(kind: str, tmp_path) -> None:
 
     net = _net(kind, seed=12)
     path = export_field(
-        net, tmp_path / f"ball-{kind}.safetensors", task="clustering", kind=kind,
-        layout=ball_layout(21), agent_dim=42, dim=63, any_count=True,
+        net,
+        tmp_path / f"ball-{kind}.safetensors",
+        task="clustering",
+        kind=kind,
+        layout=ball_layout(21),
+        agent_dim=42,
+        dim=63,
+        any_count=True,
     )
     loaded = load_field(path).module
     assert loaded.sigma == net.sigma

@@ -29,8 +29,14 @@ def test_field_file_round_trip_for_any_ball_count(tmp_path) -> None:
     torch.manual_seed(0)
     net = BallPairNet(hidden_dim=16).eval()
     path = export_field(
-        net, tmp_path / "pair.safetensors", task="balls", kind="support",
-        layout=ball_layout(30), agent_dim=60, dim=90, any_count=True,
+        net,
+        tmp_path / "pair.safetensors",
+        task="balls",
+        kind="support",
+        layout=ball_layout(30),
+        agent_dim=60,
+        dim=90,
+        any_count=True,
     )
     loaded = load_field(path).module
     for n in (1, 2, 21, 30):

@@ -269,8 +269,13 @@ def test_a_field_file_rebuilds_the_network_from_its_name_and_options(tmp_path, n
     layout = "*" + NAV_LAYOUT
     net = build_network(name, layout, "target", hidden_dim=16).eval()
     path = export_field(
-        net, tmp_path / "f.safetensors", task="navigation", kind="target", layout=layout,
-        agent_dim=2, dim=24,
+        net,
+        tmp_path / "f.safetensors",
+        task="navigation",
+        kind="target",
+        layout=layout,
+        agent_dim=2,
+        dim=24,
     )
     meta = read_field_metadata(path)
     assert meta["network"] == {"name": name, "options": net.options()}

@@ -118,8 +118,9 @@ def test_networks_the_core_does_not_implement_stay_python_callbacks(tmp_path) ->
     result = dualgf.plan("navigation-static", fields=fields, num_episodes=2, horizon=3, seed=0)
     assert result.info["field_backend"] == "callbacks"
     with pytest.raises(UnsupportedError, match="no native evaluator"):
-        dualgf.plan("navigation-static", fields=fields, num_episodes=1, horizon=2,
-                    field_backend="native")
+        dualgf.plan(
+            "navigation-static", fields=fields, num_episodes=1, horizon=2, field_backend="native"
+        )
 
 
 def _navigation_field(net: torch.nn.Module, path, kind: str):
