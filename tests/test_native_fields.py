@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 
 import numpy as np
 import pytest
@@ -400,3 +401,31 @@ def test_bad_input_is_named(shipped) -> None:
     broken["parameters"]["fusion.2.bias"] = broken["parameters"]["fusion.2.bias"].astype(np.float64)
     with pytest.raises(FieldFileError, match="float32"):
         native_pair(broken, other)
+
+
+def _resident_mb() -> float:
+    with open("/proc/self/statm") as statm:
+        return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="needs Linux's /proc")
+@pytest.mark.parametrize(("backend", "loads"), [("auto", 60), ("python", 200)])
+def test_memory_stays_flat_however_many_fields_are_loaded_by_path(backend, loads) -> None:
+    """Loading fields by path in a loop keeps nothing per call (the TorchScript path froze a
+    fused module per construction: +3.4 MB a call). Fewer loads on the native path, whose
+    agreement probe makes each call dearer."""
+    from dualgf.planning import shipped_field_path
+
+    paths = tuple(str(shipped_field_path("navigation-static", k)) for k in ("target", "support"))
+
+    def once() -> None:
+        dualgf.plan(
+            "navigation-static", fields=paths, num_episodes=1, horizon=2, field_backend=backend
+        )
+
+    for _ in range(10):  # warm-up: allocator pools, lazy imports
+        once()
+    before = _resident_mb()
+    for _ in range(loads):
+        once()
+    assert _resident_mb() - before < 20.0
