@@ -511,8 +511,9 @@ impl BallGnn {
     /// result does not depend on the batch.
     ///
     /// # Errors
-    /// [`NetworkError::Invalid`] for N = 0, slices too short, or (with classes) a class
-    /// entry outside `[0, num_classes)` after rounding; `out` is then untouched.
+    /// [`NetworkError::Invalid`] for N = 0 or slices too short, [`NetworkError::State`] (with
+    /// classes) for a class entry outside `[0, num_classes)` after rounding; `out` is then
+    /// untouched.
     pub fn evaluate(
         &self,
         states: &[f32],
@@ -529,10 +530,9 @@ impl BallGnn {
                 .chunks_exact(3)
                 .position(|ball| class_index(ball[2], self.spec.num_classes).is_none())
         {
-            return Err(NetworkError::Invalid(format!(
-                "ball {} of row {} has class {}, outside [0, {}) after rounding",
+            return Err(NetworkError::State(format!(
+                "ball {} of a state has class {}, outside [0, {}) after rounding",
                 k % n,
-                k / n,
                 states[3 * k + 2],
                 self.spec.num_classes
             )));
@@ -967,7 +967,7 @@ mod tests {
                 .evaluate(&two, 2, 3, &mut out, &mut BallScratch::default())
                 .unwrap_err();
             assert!(
-                matches!(&err, NetworkError::Invalid(m) if m.contains("ball 1 of row 1")),
+                matches!(&err, NetworkError::State(m) if m.contains("ball 1 of a state")),
                 "{err}"
             );
             assert_eq!(out, vec![7.0; 12], "out is untouched");
