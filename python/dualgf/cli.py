@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 from dualgf._validation import FIELD_BACKENDS
-from dualgf.errors import DualGFError
+from dualgf.errors import DualGFError, InvalidInputError
 from dualgf.examples import SUPPORT_PROCEDURES
 from dualgf.tasks import TASKS, tasks_of
 
@@ -217,9 +220,80 @@ _BACKEND_OPTIONS: dict[str, object] = {
 }
 
 
+#: The files each subcommand writes, checked before it works: ``(argument, suffix)``, the
+#: suffix added where the name has none (what numpy and matplotlib would add), ``None`` for
+#: a folder. ``eval`` and ``convert-field`` check their own.
+_OUTPUTS: dict[str, tuple[tuple[str, str | None], ...]] = {
+    "demo": (("out", ".png"),),
+    "sample": (("out", ".npz"),),
+    "plan": (("out", ".png"),),
+    "figures": (("out", None),),
+    "train": (("out", ".safetensors"), ("checkpoint", "")),
+    "train-baseline": (("out", None),),
+}
+#: The files each subcommand reads, checked to exist before it works.
+_INPUTS: dict[str, tuple[str, ...]] = {
+    "plan": ("target", "support"),
+    "train": ("examples",),
+    "train-baseline": ("target",),
+    "field-quality": ("target", "support"),
+}
+
+
+def _creatable_in(path: Path) -> None:
+    """Fail unless a file can be created where ``path`` will be (its first existing folder,
+    probed: ``os.access`` says yes to root in ``/proc``)."""
+    folder = path.absolute().parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent  # the commands create the missing folders
+    if not folder.is_dir():
+        raise InvalidInputError(f"cannot write {str(path)!r}: {str(folder)!r} is not a folder")
+    try:
+        with tempfile.TemporaryFile(dir=folder, prefix=".dualgf-probe-"):
+            pass
+    except OSError as exc:
+        raise InvalidInputError(
+            f"cannot write {str(path)!r}: no file can be created in {str(folder)!r} "
+            f"({exc.strerror or exc})"
+        ) from None
+
+
+def check_paths(args: argparse.Namespace) -> None:
+    """Check a subcommand's inputs exist and its outputs can be written, before it works;
+    an output's suffix is added to ``args`` where its name has none, so that the command
+    writes, and says it wrote, that path. Raises ``InvalidInputError`` naming the path."""
+    for name in _INPUTS.get(args.command, ()):
+        value = getattr(args, name, None)
+        if value is not None and not Path(value).is_file():
+            what = "does not exist" if not Path(value).exists() else "is not a file"
+            raise InvalidInputError(f"--{name.replace('_', '-')} {value!r} {what}")
+    for name, suffix in _OUTPUTS.get(args.command, ()):
+        value = getattr(args, name, None)
+        if value is None:
+            continue
+        path = Path(value)
+        if suffix is None:  # a folder: it may exist, as a folder
+            if path.exists() and not path.is_dir():
+                raise InvalidInputError(f"--{name} {value!r} is not a folder")
+            if not path.exists():
+                _creatable_in(path / "file")
+            elif not os.access(path, os.W_OK):
+                raise InvalidInputError(f"cannot write into --{name} {value!r}")
+            continue
+        if path.is_dir():
+            raise InvalidInputError(f"--{name} {str(path)!r} is a folder, not a file")
+        if suffix and not path.suffix:
+            path = path.with_suffix(suffix)
+            if path.is_dir():
+                raise InvalidInputError(f"--{name} {str(path)!r} is a folder, not a file")
+            setattr(args, name, str(path))
+        _creatable_in(path)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``dualgf`` command."""
     parser = argparse.ArgumentParser(prog="dualgf", description=__doc__)
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = parser.add_subparsers(dest="command", required=True)
 
     demo = sub.add_parser("demo", help="sample examples, roll out a policy, write a PNG")
@@ -376,10 +450,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Runs the command line; returns the exit status."""
     args = build_parser().parse_args(argv)
     try:
+        check_paths(args)
         args.run(args)
-    except DualGFError as err:
+    except (DualGFError, OSError) as err:
+        # One line, as argparse's own usage errors (exit status 2); --debug for the rest.
+        if args.debug:
+            raise
         print(f"dualgf: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        print("dualgf: interrupted", file=sys.stderr)
+        return 130
     return 0
 
 

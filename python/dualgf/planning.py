@@ -185,8 +185,19 @@ def _fields(fields: Sequence[FieldLike] | None, info: TaskInfo) -> tuple[Any, An
     elif isinstance(fields, str) and fields == "exact":
         return get_family(info.family).exact_fields(info.name)
     else:
-        if isinstance(fields, str | os.PathLike) or len(fields) != 2:
-            raise InvalidInputError("fields must be a pair (target, support) or 'exact'")
+        if isinstance(fields, str | os.PathLike | bytes):
+            raise InvalidInputError(
+                f"fields must be a pair (target, support) or 'exact', got {fields!r:.80}"
+            )
+        if not isinstance(fields, Sequence):
+            raise DTypeError(
+                "fields must be a pair (target, support) or 'exact', got "
+                f"{type(fields).__name__} {fields!r:.60}"
+            )
+        if len(fields) != 2:
+            raise InvalidInputError(
+                f"fields must be a pair (target, support) or 'exact', got {len(fields)} items"
+            )
         target, support = fields
     return _resolve_field(target, "target", info), _resolve_field(support, "support", info)
 

@@ -1,9 +1,9 @@
 """Field files of format 1 (TorchScript archives): read without TorchScript, convert to format 2.
 
-A format-1 field file is what ``torch.jit.save`` wrote: a zip archive ``<root>/...`` holding
+A format-1 field file is what TorchScript's ``save`` wrote: a zip archive ``<root>/...`` holding
 the module's pickled object tree (``data.pkl``), the raw bytes of each tensor storage
 (``data/<key>``), the module's TorchScript source (``code/__torch__/...``) and our metadata
-(``extra/dualgf.json``). torch 2.16 has no ``torch.jit.load`` any more, and loading such an
+(``extra/dualgf.json``). torch 2.16 has no TorchScript ``load`` any more, and loading such an
 archive runs code from it anyway, so this module reads one with :mod:`zipfile` and a
 restricted unpickler instead:
 
