@@ -10,11 +10,13 @@ from __future__ import annotations
 __all__ = [
     "DTypeError",
     "DualGFError",
+    "ExamplesFileError",
     "FieldFileError",
     "FieldOutputError",
     "InvalidInputError",
     "InvalidSceneError",
     "NonFiniteError",
+    "PolicyFileError",
     "SamplingError",
     "ShapeError",
     "UnknownTaskError",
@@ -56,6 +58,15 @@ class SamplingError(DualGFError, RuntimeError):
 
 class FieldFileError(DualGFError, ValueError):
     """A score-field file that is not a dualgf field, or was made for another task/layout."""
+
+
+class PolicyFileError(FieldFileError):
+    """A policy file that is not a dualgf policy, is damaged, or was made for another
+    task, layout or method."""
+
+
+class ExamplesFileError(InvalidInputError):
+    """An examples file (``.npz``) that is not a dualgf examples file or is damaged."""
 
 
 class FieldOutputError(DualGFError, ValueError):

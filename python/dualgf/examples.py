@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -15,7 +16,7 @@ import numpy as np
 
 from dualgf import _core
 from dualgf._validation import check_count, check_seed
-from dualgf.errors import InvalidInputError
+from dualgf.errors import ExamplesFileError, InvalidInputError
 from dualgf.layout import StateLayout
 from dualgf.tasks import get_task
 
@@ -32,6 +33,8 @@ ExampleKind = Literal["target", "support", "initial"]
 SupportProcedure = Literal["uniform", "paper"]
 SUPPORT_PROCEDURES: tuple[str, ...] = ("uniform", "paper")
 _FORMAT = "dualgf-examples"
+#: The example kinds a file may hold.
+_KINDS: tuple[str, ...] = ("target", "support", "initial")
 _FORMAT_VERSION = 1
 
 # Paper defaults (App. A.1): 100,000 target examples; 200 layouts (× 1000 agents, the
@@ -90,24 +93,19 @@ class Examples:
 
 
 def load_examples(path: str | os.PathLike[str]) -> Examples:
-    """Loads a set written by :meth:`Examples.save`."""
+    """Loads a set written by :meth:`Examples.save` (read without unpickling). Raises
+    ``FileNotFoundError`` for a missing file and ``ExamplesFileError`` naming the file and the
+    key for anything else (a foreign, empty or damaged file, metadata of the wrong shape)."""
     path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"examples file {str(path)!r} does not exist")
     try:
         with np.load(path, allow_pickle=False) as data:
             states = np.ascontiguousarray(data["states"], dtype=np.float32)
             meta = json.loads(str(data["metadata"]))
-    except (KeyError, ValueError, OSError) as err:
-        if isinstance(err, FileNotFoundError):
-            raise
-        raise InvalidInputError(f"{path} is not a dualgf examples file: {err}") from err
-    if meta.get("format") != _FORMAT:
-        raise InvalidInputError(
-            f"{path} is not a dualgf examples file (format {meta.get('format')!r})"
-        )
-    if states.ndim != 2 or states.shape[1] != meta["dim"]:
-        raise InvalidInputError(
-            f"{path}: states of shape {states.shape} do not match dim {meta['dim']}"
-        )
+    except (KeyError, ValueError, OSError, EOFError, zipfile.BadZipFile) as err:
+        raise ExamplesFileError(f"{path} is not a dualgf examples file: {err}") from err
+    _check_examples_metadata(path, meta, states)
     return Examples(
         states=states,
         task=meta["task"],
@@ -116,6 +114,41 @@ def load_examples(path: str | os.PathLike[str]) -> Examples:
         agent_dim=int(meta["agent_dim"]),
         metadata=meta,
     )
+
+
+def _check_examples_metadata(path: Path, meta: object, states: np.ndarray) -> None:
+    """The metadata's schema: the format, a known task, an example kind, a layout whose
+    widths are the states'."""
+    bad = f"{path}: examples metadata"
+    if not isinstance(meta, dict):
+        raise ExamplesFileError(f"{bad} must be a JSON object, got {type(meta).__name__}")
+    if meta.get("format") != _FORMAT:
+        raise ExamplesFileError(
+            f"{path} is not a dualgf examples file (format {meta.get('format')!r})"
+        )
+    for key in ("task", "kind", "layout"):
+        if not isinstance(meta.get(key), str):
+            raise ExamplesFileError(f"{bad} key {key!r} must be a string, got {meta.get(key)!r}")
+    for key in ("dim", "agent_dim"):
+        value = meta.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ExamplesFileError(f"{bad} key {key!r} must be an integer >= 1, got {value!r}")
+    if meta["kind"] not in _KINDS:
+        raise ExamplesFileError(f"{bad} key 'kind' must be one of {_KINDS}, got {meta['kind']!r}")
+    try:
+        get_task(meta["task"])
+        layout = StateLayout.parse(meta["layout"])
+    except InvalidInputError as err:
+        raise ExamplesFileError(f"{bad}: {err}") from err
+    if (layout.dim, layout.agent_dim) != (meta["dim"], meta["agent_dim"]):
+        raise ExamplesFileError(
+            f"{bad}: layout {meta['layout']!r} has d = {layout.dim}, d_a = {layout.agent_dim}; "
+            f"the file says {meta['dim']}, {meta['agent_dim']}"
+        )
+    if states.ndim != 2 or states.shape[1] != meta["dim"]:
+        raise ExamplesFileError(
+            f"{path}: states of shape {states.shape} do not match dim {meta['dim']}"
+        )
 
 
 def _sample(task: str, kind: ExampleKind, count: int, seed: int, **args: Any) -> Examples:

@@ -137,14 +137,22 @@ def _rebuild(path: Path, meta: dict[str, Any], tensors: dict[str, np.ndarray]) -
             f"{str(path)!r} holds a network {name!r} this dualgf does not know "
             f"(known: {', '.join(sorted(NETWORKS))})"
         )
-    try:
-        with torch.random.fork_rng(devices=[]):  # construction draws; the caller's stream stays
-            module = build_network(name, meta["layout"], meta["kind"], **options)
-    except (InvalidInputError, TypeError, ValueError) as exc:
-        raise FieldFileError(
-            f"{str(path)!r}: network {name!r} cannot be built from its options {options!r}: {exc}"
-        ) from exc
-    expected = module.state_dict()
+
+    def build() -> torch.nn.Module:
+        try:
+            with torch.random.fork_rng(devices=[]):  # construction draws; the caller's stays
+                return build_network(name, meta["layout"], meta["kind"], **options)
+        except (InvalidInputError, TypeError, ValueError, OverflowError, RuntimeError) as exc:
+            # RuntimeError: torch's own refusal of a size (an overflowing shape, say).
+            raise FieldFileError(
+                f"{str(path)!r}: network {name!r} cannot be built from its options "
+                f"{options!r}: {exc}"
+            ) from exc
+
+    # On the meta device first: the shapes, with no memory (options such as a huge width
+    # would otherwise allocate before the weights are compared).
+    with torch.device("meta"):
+        expected = build().state_dict()
     missing = sorted(set(expected) - set(tensors))
     unexpected = sorted(set(tensors) - set(expected))
     if missing or unexpected:
@@ -158,6 +166,7 @@ def _rebuild(path: Path, meta: dict[str, Any], tensors: dict[str, np.ndarray]) -
                 f"{str(path)!r}: tensor {key!r} has shape {array.shape}, network {name!r} "
                 f"needs {tuple(expected[key].shape)}"
             )
+    module = build()
     module.load_state_dict({k: torch.from_numpy(a) for k, a in tensors.items()}, strict=True)
     module.eval()
     for param in module.parameters():

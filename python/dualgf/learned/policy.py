@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from dualgf.errors import FieldFileError
+from dualgf.errors import FieldFileError, PolicyFileError
 from dualgf.tasks import TaskInfo, get_task
 
 from .methods import Setup, get_method
@@ -90,18 +90,23 @@ def read_policy_metadata(path: str | os.PathLike[str]) -> dict[str, Any]:
     """The ``dualgf.json`` entry of a policy file, checked for format."""
     path = Path(path)
     if not path.is_file():
-        raise FieldFileError(f"no policy file at {path}")
+        raise PolicyFileError(f"no policy file at {path}")
     try:
         with zipfile.ZipFile(path) as archive:
             record = json.loads(archive.read(POLICY_ENTRY))
     except (zipfile.BadZipFile, KeyError, ValueError, OSError) as err:
-        raise FieldFileError(f"{path} is not a dualgf policy file ({err})") from err
+        raise PolicyFileError(f"{path} is not a dualgf policy file ({err})") from err
+    if not isinstance(record, dict):
+        raise PolicyFileError(
+            f"{path} is not a dualgf policy file ({POLICY_ENTRY} is a JSON "
+            f"{type(record).__name__}, not an object)"
+        )
     if record.get("format") != POLICY_FORMAT:
-        raise FieldFileError(
+        raise PolicyFileError(
             f"{path} is not a dualgf policy file (format {record.get('format')!r})"
         )
     if record.get("format_version") != POLICY_FORMAT_VERSION:
-        raise FieldFileError(
+        raise PolicyFileError(
             f"{path} has policy format version {record.get('format_version')}, "
             f"this dualgf reads {POLICY_FORMAT_VERSION}"
         )
@@ -120,7 +125,7 @@ def convert_policy(old: str | os.PathLike[str], new: str | os.PathLike[str]) -> 
     with zipfile.ZipFile(old) as archive:
         entries = {name: archive.read(name) for name in archive.namelist()}
     if LEGACY_TARGET_ENTRY not in entries:
-        raise FieldFileError(f"{old} carries no target field of format 1: nothing to convert")
+        raise PolicyFileError(f"{old} carries no target field of format 1: nothing to convert")
     with tempfile.TemporaryDirectory() as folder:
         legacy = Path(folder) / LEGACY_TARGET_ENTRY
         legacy.write_bytes(entries.pop(LEGACY_TARGET_ENTRY))
@@ -181,7 +186,7 @@ def load_policy(path: str | os.PathLike[str], *, method: str, task: str) -> Load
         ("layout", info.layout.signature),
     ):
         if record.get(key) != expected:
-            raise FieldFileError(
+            raise PolicyFileError(
                 f"{path} is a policy for {key} {record.get(key)!r}, not {expected!r}"
             )
     spec = get_method(method)
@@ -190,7 +195,7 @@ def load_policy(path: str | os.PathLike[str], *, method: str, task: str) -> Load
         with zipfile.ZipFile(path) as archive:
             names = archive.namelist()
             if LEGACY_TARGET_ENTRY in names:
-                raise FieldFileError(
+                raise PolicyFileError(
                     f"{path} carries a target field of format 1 (TorchScript), which this dualgf "
                     f"no longer loads: convert the policy with `dualgf convert-field {path} "
                     "NEW.zip`"
@@ -201,14 +206,17 @@ def load_policy(path: str | os.PathLike[str], *, method: str, task: str) -> Load
     except FieldFileError:
         raise
     except Exception as err:  # a damaged archive or weights of another architecture
-        raise FieldFileError(f"{path}: the actor could not be loaded ({err})") from err
+        raise PolicyFileError(f"{path}: the actor could not be loaded ({err})") from err
     policy.set_training_mode(False)
-    seed = int(record.get("seed", 0))
+    seed = record.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise PolicyFileError(f"{path}: key 'seed' must be an integer >= 0, got {seed!r}")
     if target is None:
         return LoadedPolicy(method, info.name, record, policy, spec.base_action(Setup(info, seed)))
-    expected = record.get("target_field", {}).get("sha256")
+    carried = record.get("target_field", {})
+    expected = carried.get("sha256") if isinstance(carried, dict) else None
     if hashlib.sha256(target).hexdigest() != expected:
-        raise FieldFileError(f"{path}: its target field does not match the SHA-256 it records")
+        raise PolicyFileError(f"{path}: its target field does not match the SHA-256 it records")
     with tempfile.TemporaryDirectory() as folder:
         field_file = Path(folder) / TARGET_ENTRY
         field_file.write_bytes(target)
