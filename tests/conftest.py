@@ -2,8 +2,17 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
+
 import numpy as np
 import pytest
+
+# Run manifests are signed with a per-user key (dualgf.learned.training.run_key); the tests
+# use their own, not the user's ~/.config/dualgf/run-key.
+os.environ.setdefault(
+    "DUALGF_RUN_KEY", os.path.join(tempfile.mkdtemp(prefix="dualgf-tests-"), "run-key")
+)
 
 
 @pytest.fixture

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import hashlib
+import json
+import os
 import zipfile
 from pathlib import Path
 
@@ -175,6 +177,64 @@ def test_ball_features_keep_every_ball_apart_and_read_the_layout() -> None:
         BallFeatures(space, dualgf.get_task("tracking").layout.signature)
 
 
+def _sign(out: Path) -> None:
+    """A manifest for the run folder ``out`` as it is now, signed with this user's key."""
+    from dualgf.learned.training import _FILES, MANIFEST, _digests, _signature
+
+    digests = _digests({name: out / name for name in _FILES})
+    (out / MANIFEST).write_text(json.dumps({"sha256": digests, "hmac": _signature(digests)}))
+
+
+def test_a_run_folder_runs_no_code_when_resumed(tmp_path) -> None:
+    """A pickle that would run ``os.system`` planted in each file of a run folder: nothing
+    runs. The SB3 files are unpickled only when the signed manifest vouches for them;
+    ``state.pt`` is read with ``weights_only=True`` even then."""
+    import pickle
+
+    from dualgf.learned.training import MANIFEST
+
+    kwargs = dict(eval_every=1000, checkpoint_every=100, progress=False, settings=QUICK)
+    marker = tmp_path / "ran"
+
+    class Payload:
+        def __reduce__(self):
+            return (os.system, (f"touch {marker}",))
+
+    out = tmp_path / "run"
+    train_baseline("sac", "navigation-static", steps=100, out=out, **kwargs)
+    originals = {
+        name: (out / name).read_bytes()
+        for name in ("checkpoint.zip", "replay_buffer.pkl", "state.pt")
+    }
+    for name in originals:
+        for signed in (False, True):
+            for other, data in originals.items():
+                (out / other).write_bytes(data)
+            (out / name).write_bytes(pickle.dumps(Payload()))
+            if signed:  # even a manifest that vouches for the planted file
+                _sign(out)
+            if signed and name != "state.pt":
+                continue  # a signed SB3 pickle is trusted by design (README: run folders)
+            with pytest.raises(FieldFileError):
+                train_baseline(
+                    "sac", "navigation-static", steps=200, out=out, resume=True, **kwargs
+                )
+            assert not marker.exists(), (name, signed)
+    # A manifest signed with another key (another user's, or forged) is refused.
+    for other, data in originals.items():
+        (out / other).write_bytes(data)
+    _sign(out)
+    manifest = json.loads((out / MANIFEST).read_text())
+    manifest["hmac"] = "0" * 64
+    (out / MANIFEST).write_text(json.dumps(manifest))
+    with pytest.raises(FieldFileError, match="not signed"):
+        train_baseline("sac", "navigation-static", steps=200, out=out, resume=True, **kwargs)
+    (out / MANIFEST).unlink()
+    with pytest.raises(FieldFileError, match="manifest"):
+        train_baseline("sac", "navigation-static", steps=200, out=out, resume=True, **kwargs)
+    assert not marker.exists()
+
+
 def test_a_run_resumes_and_refuses_what_it_cannot_resume(tmp_path) -> None:
     kwargs = dict(eval_every=200, eval_episodes=2, checkpoint_every=200, progress=False)
     train_baseline("gail", "navigation-static", steps=200, out=tmp_path, settings=QUICK, **kwargs)
@@ -195,7 +255,7 @@ def test_a_run_resumes_and_refuses_what_it_cannot_resume(tmp_path) -> None:
     with pytest.raises(FieldFileError, match="is a run of method"):
         train_baseline("sac", "navigation-static", steps=600, out=tmp_path, resume=True, **kwargs)
     (tmp_path / "checkpoint.zip").write_bytes(b"not a zip")
-    with pytest.raises(FieldFileError, match="damaged"):
+    with pytest.raises(FieldFileError, match=r"checkpoint\.zip changed since the checkpoint"):
         train_baseline("gail", "navigation-static", steps=600, out=tmp_path, resume=True, **kwargs)
     (tmp_path / "replay_buffer.pkl").unlink()
     with pytest.raises(FieldFileError, match=r"missing replay_buffer\.pkl"):
@@ -329,9 +389,10 @@ def test_targf_sac_carries_the_target_field_it_was_trained_with(tmp_path) -> Non
             "targf-sac", "navigation-static", steps=320, out=tmp_path, resume=True, **kwargs
         )
     # A checkpoint written before the record resumes with a warning, not silently.
-    state = torch.load(tmp_path / "state.pt", weights_only=False)
+    state = torch.load(tmp_path / "state.pt", weights_only=True)
     del state["target_sha256"]
     torch.save(state, tmp_path / "state.pt")
+    _sign(tmp_path)  # as the older program would have written it
     with pytest.warns(UserWarning, match="predates the record of its target field"):
         train_baseline(
             "targf-sac", "navigation-static", steps=160, out=tmp_path, resume=True, **kwargs

@@ -7,6 +7,13 @@ A run lives in one directory:
   environments' next episode seed, discriminators, reward statistics, random states),
   written together every ``checkpoint_every`` steps and at the end; ``resume=True``
   continues from them and refuses to start when any is missing or damaged;
+* ``manifest.json``: the SHA-256 of those three files and an HMAC of them with this user's
+  run key (``~/.config/dualgf/run-key``, made on first use; ``DUALGF_RUN_KEY`` names another
+  file). SB3 unpickles its checkpoint and replay buffer, and an unpickled file can run code,
+  so a run folder is trusted data: ``resume=True`` checks the manifest *before* anything is
+  read, and refuses a folder this user's program did not write, or one whose files changed
+  since. ``state.pt`` holds tensors and plain values only and is read with
+  ``weights_only=True``.
 * ``curve.csv``: every ``eval_every`` steps, the policy's metrics on ``eval_episodes``
   validation episodes (seeds from :data:`VALIDATION_SEED`, disjoint from the evaluation's),
   the wall time and the environment steps per second; ``curve.png`` draws it;
@@ -20,7 +27,10 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import hmac
+import json
 import os
+import secrets
 import time
 import warnings
 from dataclasses import dataclass
@@ -51,6 +61,67 @@ VALIDATION_SEED: int = 1_000_000
 PAPER_STEPS: int = 500_000
 
 _FILES = ("checkpoint.zip", "replay_buffer.pkl", "state.pt")
+#: The run folder's manifest: the files' SHA-256 and their HMAC with the run key.
+MANIFEST = "manifest.json"
+#: The environment variable naming the run key's file.
+RUN_KEY_ENV = "DUALGF_RUN_KEY"
+
+
+def run_key() -> bytes:
+    """This user's key for run manifests (32 random bytes in a file only the user reads,
+    made on first use)."""
+    default = Path(os.environ.get("XDG_CONFIG_HOME", Path.home() / ".config")) / "dualgf"
+    path = Path(os.environ.get(RUN_KEY_ENV, default / "run-key"))
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with os.fdopen(fd, "wb") as out:
+            out.write(secrets.token_bytes(32))
+    key = path.read_bytes()
+    if len(key) < 16:
+        raise InvalidInputError(f"the run key {path} is too short ({len(key)} bytes)")
+    return key
+
+
+def _digests(files: dict[str, Path]) -> dict[str, str]:
+    return {name: hashlib.sha256(path.read_bytes()).hexdigest() for name, path in files.items()}
+
+
+def _signature(digests: dict[str, str]) -> str:
+    message = json.dumps(digests, sort_keys=True).encode()
+    return hmac.new(run_key(), message, hashlib.sha256).hexdigest()
+
+
+def check_manifest(out: Path) -> None:
+    """Refuse a run folder whose manifest is missing, not signed with this user's run key, or
+    whose files changed since it was written; reads nothing but JSON and bytes."""
+    try:
+        manifest = json.loads((out / MANIFEST).read_text())
+        digests, signature = manifest["sha256"], manifest["hmac"]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise FieldFileError(
+            f"cannot resume {out}: no valid {MANIFEST} ({err}); a run folder is only "
+            "resumed when this program wrote it (its files are unpickled)"
+        ) from None
+    if not (isinstance(digests, dict) and isinstance(signature, str)) or set(digests) != set(
+        _FILES
+    ):
+        raise FieldFileError(f"cannot resume {out}: its {MANIFEST} is malformed")
+    if not hmac.compare_digest(_signature(digests), signature):
+        raise FieldFileError(
+            f"cannot resume {out}: its {MANIFEST} is not signed with this user's run key, so "
+            "the folder was not written by this program here; its files are not read"
+        )
+    changed = [
+        name
+        for name, digest in _digests({n: out / n for n in _FILES}).items()
+        if not hmac.compare_digest(digest, str(digests[name]))
+    ]
+    if changed:
+        raise FieldFileError(
+            f"cannot resume {out}: {', '.join(changed)} changed since the checkpoint; they are "
+            "not read"
+        )
 
 
 @dataclass
@@ -181,8 +252,13 @@ class _Run:
         model.save(partial["checkpoint.zip"])
         model.save_replay_buffer(partial["replay_buffer.pkl"])
         torch.save(self.extra_state(model), partial["state.pt"])
+        digests = _digests(partial)
+        manifest = self.out / (MANIFEST + ".partial")
+        manifest.write_text(json.dumps({"sha256": digests, "hmac": _signature(digests)}))
         for name, path in partial.items():
             os.replace(path, self.out / name)
+        # Last: until it is in place, the files and the old manifest disagree (refused).
+        os.replace(manifest, self.out / MANIFEST)
 
     def target_sha256(self) -> str | None:
         """The SHA-256 of the target field file the method reads, if it reads one (the
@@ -202,8 +278,8 @@ class _Run:
             "next_seed": self.env.next_seed,
             "next_eval": self.next_eval,
             "next_checkpoint": self.next_checkpoint,
-            "wall_seconds": self.wall,
-            "reward": getattr(self.env.reward, "state", lambda: None)(),
+            "wall_seconds": float(self.wall),
+            "reward": _plain(getattr(self.env.reward, "state", lambda: None)()),
             "target_sha256": self.target_sha256(),
         }
         discriminator = getattr(model, "discriminator", None)
@@ -211,6 +287,16 @@ class _Run:
             state["discriminator"] = discriminator.state_dict()
             state["discriminator_optimizer"] = discriminator.optimizer.state_dict()
         return state
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with numpy scalars as Python numbers (``torch.load(weights_only=True)``
+    reads tensors and plain values only)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
 
 
 def train_baseline(
@@ -303,8 +389,9 @@ def train_baseline(
 
 def _restore(run: _Run, spec: Method) -> Any:
     out = run.out
+    check_manifest(out)  # before anything is unpickled
     try:
-        state = torch.load(out / "state.pt", weights_only=False)
+        state = torch.load(out / "state.pt", weights_only=True)
         model = spec.algorithm.load(out / "checkpoint.zip", env=run.env, device="cpu")
         model.load_replay_buffer(out / "replay_buffer.pkl")
     except Exception as err:  # a damaged file of any of the three
