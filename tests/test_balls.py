@@ -87,6 +87,9 @@ def test_user_ball_scenes_plan_and_bad_ones_are_refused() -> None:
     with pytest.raises(errors.DTypeError, match="integers"):
         BallScene.of(scene["positions"], scene["classes"].astype(float))
     assert info.layout.objects == 21
+    # 21 balls all of class 0: not the 7 / 7 / 7 the target fields were trained on.
+    with pytest.raises(errors.InvalidInputError, match=r"\[21, 0, 0\] balls"):
+        plan(BallScene.of(scene["positions"], 0 * scene["classes"]), task="clustering")
 
 
 def test_planners_refuse_families_they_do_not_serve() -> None:

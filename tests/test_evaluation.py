@@ -151,3 +151,11 @@ def test_navigation_evaluation_has_exact_field_reference_rows(tmp_path) -> None:
     assert all(r.horizon == 6 for r in report.runs)
     assert "| dualgf-settle-exact |" in report.markdown_path.read_text()
     assert "dualgf-exact" in report.csv_path.read_text()
+
+
+def test_a_task_no_planner_serves_is_an_error_before_any_work(tmp_path) -> None:
+    from dualgf.errors import UnsupportedError
+
+    with pytest.raises(UnsupportedError, match="serves task"):
+        evaluate(["clustering"], ["prm"], [0], episodes=1, out=tmp_path, progress=False)
+    assert not (tmp_path / "runs").exists()

@@ -51,8 +51,10 @@ def _field_quality(args: argparse.Namespace) -> None:
     if args.target or args.support:
         from dualgf.fields import load_field
 
-        target = load_field(args.target, kind="target") if args.target else target
-        support = load_field(args.support, kind="support") if args.support else support
+        # The comparison is with Navigation's exact fields: a field of another task is named.
+        task = "navigation"
+        target = load_field(args.target, kind="target", task=task) if args.target else target
+        support = load_field(args.support, kind="support", task=task) if args.support else support
     states = held_out_states(args.states, args.near_goal)
     for quality in measure_field_quality((target, support), states):
         print(quality.markdown(), end="\n\n")

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from dualgf._validation import check_count, check_field_backend, check_seed
-from dualgf.errors import DTypeError, FieldFileError, InvalidInputError
+from dualgf.errors import DTypeError, FieldFileError, InvalidInputError, UnsupportedError
 from dualgf.families import FAMILIES, family_of
 from dualgf.planners import (
     LEARNED_PLANNERS,
@@ -244,6 +244,13 @@ def evaluate(
             "leaving out learned baselines without a shipped policy: "
             + ", ".join(f"{p} on {t}" for t, p in missing),
             stacklevel=2,
+        )
+    # A task that none of the planners asked for serves is an error before any work (its
+    # tables would be empty); planners of other families are left out of a task's rows.
+    unserved = [t for t in tasks if not any(p in family_of(t).planners for p in planners)]
+    if unserved:
+        raise UnsupportedError(
+            f"none of the planners {', '.join(planners)} serves task(s) {', '.join(unserved)}"
         )
     # Each family runs the planners that serve it, and its reference rows (the Oracle).
     jobs = [

@@ -110,6 +110,12 @@ class DualGFParams:
             raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {self.step_norm!r}")
 
 
+#: Longest DualGF+ lookahead, steps (ours: 10× a Navigation episode; each stall imagines
+#: 9 rollouts of this many steps, so its cost is linear in it; the shipped settings use 30-50).
+MAX_LOOKAHEAD = 1000
+#: Longest DualGF+ window or timeout, steps (ours: ``plan``'s longest episode).
+MAX_WINDOW = 10_000
+
 #: Each DualGF+ planner and the part it switches off (an ablation per part).
 PLUS_ABLATIONS: dict[str, str | None] = {
     "dualgf-plus": None,
@@ -240,15 +246,15 @@ class DualGFPlusParams:
         _check_fields(
             self, numbers=numbers, flags=("barrier", "object_barrier", "escape", "settle")
         )
-        for name, low in (
-            ("stall_window", 1),
-            ("follow_timeout", 1),
-            ("lookahead", 0),
-            ("circling_window", 0),
+        for name, low, high in (
+            ("stall_window", 1, MAX_WINDOW),
+            ("follow_timeout", 1, MAX_WINDOW),
+            ("lookahead", 0, MAX_LOOKAHEAD),
+            ("circling_window", 0, MAX_WINDOW),
         ):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= 2**31:
-                raise InvalidInputError(f"{name} must be an int in [{low}, 2**31], got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise InvalidInputError(f"{name} must be an int in [{low}, {high}], got {value!r}")
         check_noise_level("support_t", self.support_t, allow_none=True)
         if self.step_norm not in ("l2", "inf"):
             raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {self.step_norm!r}")

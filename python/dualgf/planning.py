@@ -39,8 +39,66 @@ FieldLike = Any  # a ScoreField, a path to a field file, or any callable states 
 
 #: Longest episode ``plan`` runs (ours: records grow with T × B; 100× the paper's horizon).
 MAX_HORIZON = 10_000
-#: Largest PRM roadmap (ours: 500× the paper's budget of 2000).
-MAX_PRM_SAMPLES = 1_000_000
+#: Largest PRM roadmap (ours: 50× the paper's budget of 2000; a roadmap of 10⁶ samples took
+#: minutes to build here, 2000 take milliseconds).
+MAX_PRM_SAMPLES = 100_000
+#: Most edges tried per PRM node (ours: 10× PythonRobotics' N_KNN = 10; every edge is a
+#: swept-disc check, so the roadmap's cost grows with it).
+MAX_PRM_NEIGHBOURS = 100
+#: Resident memory of one environment while a batch runs, bytes (ours: measured 44 KB for
+#: Navigation and 79 KB for Ball Rearrangement, over 5000 environments; rounded up).
+ENV_BYTES = 100 * 1024
+#: The environment variable that sets ``plan``'s memory limit, in bytes.
+MEMORY_LIMIT_ENV = "DUALGF_MEMORY_LIMIT"
+#: Share of the machine's available memory one ``plan`` call may take by default.
+MEMORY_SHARE = 0.8
+
+
+def memory_limit() -> int:
+    """The bytes one ``plan`` call may take: ``DUALGF_MEMORY_LIMIT`` if set, else
+    :data:`MEMORY_SHARE` of the available memory (``/proc/meminfo``'s ``MemAvailable``;
+    the physical memory where that file is absent)."""
+    override = os.environ.get(MEMORY_LIMIT_ENV)
+    if override:
+        try:
+            return int(float(override))
+        except ValueError:
+            raise InvalidInputError(
+                f"{MEMORY_LIMIT_ENV} must be a number of bytes, got {override!r}"
+            ) from None
+    available = None
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    available = int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    if available is None:
+        available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    return int(MEMORY_SHARE * available)
+
+
+def plan_bytes(info: TaskInfo, num_episodes: int, steps: int) -> int:
+    """An upper estimate of the memory ``plan`` needs for ``num_episodes`` episodes of
+    ``steps`` steps: the environments and the records (states, actions, λ, rewards and
+    contacts per step and episode, float32)."""
+    d, da = info.layout.dim, info.layout.agent_dim
+    per_episode = ENV_BYTES + 4 * ((steps + 1) * d + steps * (da + 3))
+    return num_episodes * per_episode
+
+
+def _check_memory(info: TaskInfo, num_episodes: int, steps: int) -> None:
+    need, limit = plan_bytes(info, num_episodes, steps), memory_limit()
+    if need > limit:
+        chunk = max(1, num_episodes * limit // need)
+        raise InvalidInputError(
+            f"{num_episodes} episodes × {steps} steps of {info.name!r} need about "
+            f"{need / 2**30:.2f} GiB, more than the limit of {limit / 2**30:.2f} GiB "
+            f"({MEMORY_LIMIT_ENV} sets it; by default {MEMORY_SHARE:.0%} of the available "
+            f"memory): plan at most {chunk} episodes a call (episode i uses seed + i, so "
+            "num_episodes=k, seed=s + j·k for j = 0, 1, ... gives the same episodes)"
+        )
 
 
 @dataclass
@@ -122,6 +180,13 @@ class PlanResult:
         """The family's metrics (Navigation: TRS, SR, TR over successful episodes or
         ``None``, ACN) and ms per step."""
         return get_family(self.task_info.family).summarize(self)
+
+
+def _check_prm_neighbours(value: object) -> int:
+    k = check_count(value, "k_neighbours")
+    if k > MAX_PRM_NEIGHBOURS:
+        raise InvalidInputError(f"k_neighbours must be at most {MAX_PRM_NEIGHBOURS}, got {k}")
+    return k
 
 
 def _check_prm_samples(value: object) -> int:
@@ -512,11 +577,14 @@ def plan(
     num_episodes = check_count(num_episodes, "num_episodes")
     seed = check_seed(seed)
     field_backend = check_field_backend(field_backend)
-    env, info = _make_env(scene, task, num_episodes, seed)
-    get_family(info.family).check_planner(planner)
-    steps = info.horizon if horizon is None else check_count(horizon, "horizon")
+    # Bounds first, before any environment is built.
+    planned = get_task(scene if isinstance(scene, str) else task or "navigation-dynamic")
+    steps = planned.horizon if horizon is None else check_count(horizon, "horizon")
     if steps > MAX_HORIZON:
         raise InvalidInputError(f"horizon must be at most {MAX_HORIZON}, got {steps}")
+    _check_memory(planned, num_episodes, steps)
+    env, info = _make_env(scene, task, num_episodes, seed)
+    get_family(info.family).check_planner(planner)
     params = default_params(planner, info.name) if params is None else params
     initial_scenes = env.scenes()
     details: dict[str, Any] = {"params": params}
@@ -579,7 +647,7 @@ def plan(
             env,
             steps=steps,
             num_samples=_check_prm_samples(params.num_samples),
-            k_neighbours=check_count(params.k_neighbours, "k_neighbours"),
+            k_neighbours=_check_prm_neighbours(params.k_neighbours),
             max_edge_length=float(params.max_edge_length),
             seed=seed,
         )

@@ -234,6 +234,17 @@ class BallFamily(TaskFamily):
                 f"task {info.name!r} has {info.layout.objects} balls per scene, got "
                 f"{sorted(counts)}"
             )
+        # The task's examples, and so its target fields, have this many balls of each class
+        # (App. A.2: 3 × 7); a scene of another mix asks a field what it never saw.
+        per_class = int(info.config["balls_per_class"])
+        num_classes = int(info.config["num_classes"])
+        for k, scene in enumerate(parsed):
+            mix = np.bincount(scene.classes.astype(np.int64), minlength=num_classes)
+            if mix.tolist() != [per_class] * num_classes:
+                raise InvalidInputError(
+                    f"scene {k} has {mix.tolist()} balls of classes 0..{num_classes - 1}; task "
+                    f"{info.name!r} (its examples and target fields) has {per_class} of each"
+                )
         return {
             "positions": np.ascontiguousarray(np.stack([s.positions for s in parsed])),
             "classes": np.ascontiguousarray(np.stack([s.classes for s in parsed])),
