@@ -217,6 +217,13 @@ def evaluate(
     field_backend = check_field_backend(field_backend)
     tasks = _check_names(tasks, TASKS, "tasks")
     planners = _check_names(planners, PLANNERS, "planners")
+    # A task that none of the planners asked for serves is an error before any work (its
+    # tables would be empty); planners of other families are left out of a task's rows.
+    unserved = [t for t in tasks if not any(p in family_of(t).planners for p in planners)]
+    if unserved:
+        raise UnsupportedError(
+            f"none of the planners {', '.join(planners)} serves task(s) {', '.join(unserved)}"
+        )
     if isinstance(seeds, str | int) or not isinstance(seeds, Sequence) or not seeds:
         raise InvalidInputError(f"seeds must be a non-empty list of ints, got {seeds!r}")
     seeds = [check_seed(s, "seed") for s in seeds]
@@ -244,13 +251,6 @@ def evaluate(
             "leaving out learned baselines without a shipped policy: "
             + ", ".join(f"{p} on {t}" for t, p in missing),
             stacklevel=2,
-        )
-    # A task that none of the planners asked for serves is an error before any work (its
-    # tables would be empty); planners of other families are left out of a task's rows.
-    unserved = [t for t in tasks if not any(p in family_of(t).planners for p in planners)]
-    if unserved:
-        raise UnsupportedError(
-            f"none of the planners {', '.join(planners)} serves task(s) {', '.join(unserved)}"
         )
     # Each family runs the planners that serve it, and its reference rows (the Oracle).
     jobs = [
