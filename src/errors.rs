@@ -57,8 +57,32 @@ impl From<SimError> for CoreError {
             SimError::UnknownTask { .. } => UnknownTaskError::new_err(message),
             SimError::SamplingFailed(_) => SamplingError::new_err(message),
             SimError::InvalidScene(_) => InvalidSceneError::new_err(message),
+            // The exception the signal's handler raised (KeyboardInterrupt for Ctrl-C).
+            SimError::Interrupted => take_pending_signal()
+                .unwrap_or_else(|| pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")),
         })
     }
+}
+
+thread_local! {
+    /// The exception a signal handler raised while Rust work polled for signals.
+    static PENDING_SIGNAL: std::cell::RefCell<Option<PyErr>> = const { std::cell::RefCell::new(None) };
+}
+
+fn take_pending_signal() -> Option<PyErr> {
+    PENDING_SIGNAL.with(|pending| pending.borrow_mut().take())
+}
+
+/// The hook of `dualgf_sim::interrupt`: runs Python's signal handlers (on the main thread;
+/// elsewhere Python runs none) and keeps the exception one raised, for the binding to raise.
+pub fn python_signal_pending() -> bool {
+    Python::attach(|py| match py.check_signals() {
+        Ok(()) => false,
+        Err(err) => {
+            PENDING_SIGNAL.with(|pending| *pending.borrow_mut() = Some(err));
+            true
+        }
+    })
 }
 
 impl From<ConfigError> for CoreError {

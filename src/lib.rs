@@ -17,6 +17,8 @@ pub mod planning;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // Long Rust loops poll for Ctrl-C through this (dualgf_sim::interrupt).
+    dualgf_sim::interrupt::set_hook(errors::python_signal_pending);
     env::register(m)?;
     planning::register(m)?;
     exact::register(m)?;

@@ -327,6 +327,7 @@ pub fn run_field_planner<E: Environment, F: FieldPair, P: FieldPlanner>(
     let support_needed = planner.uses_support();
     let agent_columns = layout.agent_columns();
     for t in 0..steps {
+        dualgf_sim::interrupt::check()?;
         let start = Instant::now();
         let sup = support_needed.then_some(g_sup.as_mut_slice());
         fields
@@ -394,6 +395,7 @@ pub fn run_policies<E: Environment, P: EnvPolicy<E>>(
     let mut record = RolloutRecord::new(env, steps);
     let mut actions = vec![0.0; b * a];
     for _ in 0..steps {
+        dualgf_sim::interrupt::check()?;
         let start = Instant::now();
         actions
             .par_chunks_exact_mut(a)

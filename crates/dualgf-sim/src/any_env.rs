@@ -142,7 +142,10 @@ fn build<F: Family>(task: &str, num_envs: usize, seed: u64) -> SimResult<VecEnv<
     }
     let config = Arc::new(F::Config::default());
     let envs = (0..num_envs as u64)
-        .map(|i| F::new_env(config.clone(), t, seed.wrapping_add(i)))
+        .map(|i| {
+            crate::interrupt::check()?;
+            F::new_env(config.clone(), t, seed.wrapping_add(i))
+        })
         .collect::<SimResult<Vec<_>>>()?;
     VecEnv::new(envs)
 }

@@ -53,6 +53,9 @@ pub enum SimError {
     /// A scene that cannot be simulated (an agent inside an obstacle, say).
     #[error("invalid scene: {0}")]
     InvalidScene(String),
+    /// The work was interrupted (Ctrl-C; [`crate::interrupt`]).
+    #[error("interrupted")]
+    Interrupted,
 }
 
 impl SimError {

@@ -29,6 +29,7 @@ pub mod environment;
 pub mod error;
 pub mod examples;
 pub mod family;
+pub mod interrupt;
 pub mod layout;
 pub mod navigation;
 pub mod seeding;
