@@ -547,7 +547,7 @@ def test_cli_errors_are_one_line(
     assert err.count("\n") == 1 and err.startswith("dualgf: error: ")
     assert "Traceback" not in err
     if case == "directory":
-        assert "directory" in err
+        assert "a folder" in err
     assert not (tmp_path / "new.safetensors").exists()
 
 

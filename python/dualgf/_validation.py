@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import math
 import numbers
+import tempfile
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -16,6 +18,31 @@ from dualgf.errors import DTypeError, InvalidInputError, NonFiniteError, ShapeEr
 from dualgf.layout import StateLayout
 
 _MAX_SEED = 2**64 - 1
+
+
+def check_file_creatable(
+    path: Path, error: type[Exception] = InvalidInputError, what: str = "write"
+) -> None:
+    """Fail unless a file can be created at ``path``: not a folder, and its first existing
+    folder takes new files (probed: ``os.access`` says yes to root in ``/proc``). The
+    missing folders below that one are left for the writer to make."""
+    name = repr(str(path))
+    if path.is_dir():
+        raise error(f"cannot {what} {name}: it is a folder, not a file")
+    folder = path.absolute().parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise error(f"cannot {what} {name}: {str(folder)!r} is not a folder")
+    try:
+        with tempfile.TemporaryFile(dir=folder, prefix=".dualgf-probe-"):
+            pass
+    except OSError as exc:
+        raise error(
+            f"cannot {what} {name}: no file can be created in {str(folder)!r} "
+            f"({exc.strerror or exc})"
+        ) from None
+
 
 #: How the planner evaluates a pair of loaded fields (``plan(..., field_backend=...)``):
 #: ``"auto"`` natively in Rust for the networks the core implements (every shipped field),

@@ -5,12 +5,11 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from dualgf._validation import FIELD_BACKENDS
+from dualgf._validation import FIELD_BACKENDS, check_file_creatable
 from dualgf.errors import DualGFError, InvalidInputError
 from dualgf.examples import SUPPORT_PROCEDURES
 from dualgf.tasks import TASKS, tasks_of
@@ -242,24 +241,6 @@ _INPUTS: dict[str, tuple[str, ...]] = {
 }
 
 
-def _creatable_in(path: Path) -> None:
-    """Fail unless a file can be created where ``path`` will be (its first existing folder,
-    probed: ``os.access`` says yes to root in ``/proc``)."""
-    folder = path.absolute().parent
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent  # the commands create the missing folders
-    if not folder.is_dir():
-        raise InvalidInputError(f"cannot write {str(path)!r}: {str(folder)!r} is not a folder")
-    try:
-        with tempfile.TemporaryFile(dir=folder, prefix=".dualgf-probe-"):
-            pass
-    except OSError as exc:
-        raise InvalidInputError(
-            f"cannot write {str(path)!r}: no file can be created in {str(folder)!r} "
-            f"({exc.strerror or exc})"
-        ) from None
-
-
 def check_paths(args: argparse.Namespace) -> None:
     """Check a subcommand's inputs exist and its outputs can be written, before it works;
     an output's suffix is added to ``args`` where its name has none, so that the command
@@ -278,7 +259,7 @@ def check_paths(args: argparse.Namespace) -> None:
             if path.exists() and not path.is_dir():
                 raise InvalidInputError(f"--{name} {value!r} is not a folder")
             if not path.exists():
-                _creatable_in(path / "file")
+                check_file_creatable(path / "file")
             elif not os.access(path, os.W_OK):
                 raise InvalidInputError(f"cannot write into --{name} {value!r}")
             continue
@@ -286,10 +267,8 @@ def check_paths(args: argparse.Namespace) -> None:
             raise InvalidInputError(f"--{name} {str(path)!r} is a folder, not a file")
         if suffix and not path.suffix:
             path = path.with_suffix(suffix)
-            if path.is_dir():
-                raise InvalidInputError(f"--{name} {str(path)!r} is a folder, not a file")
             setattr(args, name, str(path))
-        _creatable_in(path)
+        check_file_creatable(path)
 
 
 def build_parser() -> argparse.ArgumentParser:

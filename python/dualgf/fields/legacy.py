@@ -31,7 +31,6 @@ import math
 import os
 import pickle
 import re
-import tempfile
 import zipfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -625,25 +624,12 @@ def _walk(
 
 def check_output(old: Path, new: Path) -> None:
     """Fail before converting if ``new`` cannot be written: a directory, the file converted,
-    or in a folder where no file can be created (probed: ``os.access`` says yes to root in
-    ``/proc``)."""
-    if new.is_dir():
-        raise FieldFileError(f"cannot write {_name(new)}: it is a directory")
+    or in a folder where no file can be created."""
+    from dualgf._validation import check_file_creatable
+
     if old.exists() and new.exists() and os.path.samefile(old, new):
         raise FieldFileError(f"cannot write {_name(new)}: it is the file being converted")
-    folder = new.absolute().parent
-    while not folder.exists() and folder != folder.parent:
-        folder = folder.parent  # write_field_file creates the missing folders
-    if not folder.is_dir():
-        raise FieldFileError(f"cannot write {_name(new)}: {str(folder)!r} is not a folder")
-    try:
-        with tempfile.TemporaryFile(dir=folder, prefix=".dualgf-probe-"):
-            pass
-    except OSError as exc:
-        raise FieldFileError(
-            f"cannot write {_name(new)}: no file can be created in {str(folder)!r} "
-            f"({exc.strerror or exc})"
-        ) from exc
+    check_file_creatable(new, FieldFileError)
 
 
 def _posterior_std(variance: float) -> float:
