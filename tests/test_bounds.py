@@ -52,3 +52,10 @@ def test_unbounded_compute_is_refused() -> None:
         )
     with pytest.raises(InvalidInputError, match="horizon"):
         dualgf.plan("navigation-static", horizon=10**6)
+
+
+def test_sampling_more_examples_than_memory_holds_is_refused_at_once() -> None:
+    start = time.perf_counter()
+    with pytest.raises(InvalidInputError, match="several sets"):
+        dualgf.sample_target_examples("navigation-static", 10**12, seed=0)
+    assert time.perf_counter() - start < 0.5

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -18,6 +19,48 @@ from dualgf.errors import DTypeError, InvalidInputError, NonFiniteError, ShapeEr
 from dualgf.layout import StateLayout
 
 _MAX_SEED = 2**64 - 1
+
+#: The environment variable that sets the memory one call may take (``plan``, sampling), bytes.
+MEMORY_LIMIT_ENV = "DUALGF_MEMORY_LIMIT"
+#: Share of the machine's available memory one call may take by default.
+MEMORY_SHARE = 0.8
+
+
+def memory_limit() -> int:
+    """The bytes one call (``plan``, sampling examples) may take: ``DUALGF_MEMORY_LIMIT``
+    if set, else :data:`MEMORY_SHARE` of the available memory (``/proc/meminfo``'s
+    ``MemAvailable``; the physical memory where that file is absent)."""
+    override = os.environ.get(MEMORY_LIMIT_ENV)
+    if override:
+        try:
+            return int(float(override))
+        except ValueError:
+            raise InvalidInputError(
+                f"{MEMORY_LIMIT_ENV} must be a number of bytes, got {override!r}"
+            ) from None
+    available = None
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    available = int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    if available is None:
+        available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    return int(MEMORY_SHARE * available)
+
+
+def check_memory(what: str, need: int, advice: str) -> None:
+    """``InvalidInputError`` when ``need`` bytes exceed :func:`memory_limit`, naming ``what``
+    and how to split it (``advice``)."""
+    limit = memory_limit()
+    if need > limit:
+        raise InvalidInputError(
+            f"{what} need about {need / 2**30:.2f} GiB, more than the limit of "
+            f"{limit / 2**30:.2f} GiB ({MEMORY_LIMIT_ENV} sets it; by default "
+            f"{MEMORY_SHARE:.0%} of the available memory): {advice}"
+        )
 
 
 def check_file_creatable(

@@ -15,7 +15,7 @@ from typing import Any, Literal
 import numpy as np
 
 from dualgf import _core
-from dualgf._validation import check_count, check_seed
+from dualgf._validation import check_count, check_memory, check_seed
 from dualgf.errors import ExamplesFileError, InvalidInputError
 from dualgf.layout import StateLayout
 from dualgf.tasks import get_task
@@ -153,6 +153,13 @@ def _check_examples_metadata(path: Path, meta: object, states: np.ndarray) -> No
 
 def _sample(task: str, kind: ExampleKind, count: int, seed: int, **args: Any) -> Examples:
     info = get_task(task)
+    # Checked before the core allocates: the states, float32 (a failed allocation in Rust
+    # would abort the process).
+    check_memory(
+        f"{count} {kind} examples of {task!r}",
+        4 * count * info.layout.dim,
+        "sample them in several sets with different seeds",
+    )
     states, core_layout = _core.sample_examples(
         task, kind, count, seed, args.pop("group", 1), args.get("procedure", "uniform")
     )

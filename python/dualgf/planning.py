@@ -13,7 +13,14 @@ from typing import Any
 import numpy as np
 
 from dualgf import _core
-from dualgf._validation import FIELD_BACKENDS, check_count, check_field_backend, check_seed
+from dualgf._validation import (
+    FIELD_BACKENDS,
+    check_count,
+    check_field_backend,
+    check_memory,
+    check_seed,
+    memory_limit,
+)
 from dualgf.errors import DTypeError, FieldFileError, InvalidInputError, UnsupportedError
 from dualgf.families import FAMILIES, family_of, get_family
 from dualgf.layout import StateLayout
@@ -48,35 +55,6 @@ MAX_PRM_NEIGHBOURS = 100
 #: Resident memory of one environment while a batch runs, bytes (ours: measured 44 KB for
 #: Navigation and 79 KB for Ball Rearrangement, over 5000 environments; rounded up).
 ENV_BYTES = 100 * 1024
-#: The environment variable that sets ``plan``'s memory limit, in bytes.
-MEMORY_LIMIT_ENV = "DUALGF_MEMORY_LIMIT"
-#: Share of the machine's available memory one ``plan`` call may take by default.
-MEMORY_SHARE = 0.8
-
-
-def memory_limit() -> int:
-    """The bytes one ``plan`` call may take: ``DUALGF_MEMORY_LIMIT`` if set, else
-    :data:`MEMORY_SHARE` of the available memory (``/proc/meminfo``'s ``MemAvailable``;
-    the physical memory where that file is absent)."""
-    override = os.environ.get(MEMORY_LIMIT_ENV)
-    if override:
-        try:
-            return int(float(override))
-        except ValueError:
-            raise InvalidInputError(
-                f"{MEMORY_LIMIT_ENV} must be a number of bytes, got {override!r}"
-            ) from None
-    available = None
-    try:
-        with open("/proc/meminfo") as meminfo:
-            for line in meminfo:
-                if line.startswith("MemAvailable:"):
-                    available = int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    if available is None:
-        available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    return int(MEMORY_SHARE * available)
 
 
 def plan_bytes(info: TaskInfo, num_episodes: int, steps: int) -> int:
@@ -89,16 +67,14 @@ def plan_bytes(info: TaskInfo, num_episodes: int, steps: int) -> int:
 
 
 def _check_memory(info: TaskInfo, num_episodes: int, steps: int) -> None:
-    need, limit = plan_bytes(info, num_episodes, steps), memory_limit()
-    if need > limit:
-        chunk = max(1, num_episodes * limit // need)
-        raise InvalidInputError(
-            f"{num_episodes} episodes × {steps} steps of {info.name!r} need about "
-            f"{need / 2**30:.2f} GiB, more than the limit of {limit / 2**30:.2f} GiB "
-            f"({MEMORY_LIMIT_ENV} sets it; by default {MEMORY_SHARE:.0%} of the available "
-            f"memory): plan at most {chunk} episodes a call (episode i uses seed + i, so "
-            "num_episodes=k, seed=s + j·k for j = 0, 1, ... gives the same episodes)"
-        )
+    need = plan_bytes(info, num_episodes, steps)
+    chunk = max(1, num_episodes * memory_limit() // max(need, 1))
+    check_memory(
+        f"{num_episodes} episodes × {steps} steps of {info.name!r}",
+        need,
+        f"plan at most {chunk} episodes a call (episode i uses seed + i, so num_episodes=k, "
+        "seed=s + j·k for j = 0, 1, ... gives the same episodes)",
+    )
 
 
 @dataclass
