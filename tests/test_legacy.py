@@ -134,7 +134,7 @@ def test_reads_constants_and_names_without_torchscript() -> None:
 @settings(max_examples=200, deadline=None)
 @given(st.floats(min_value=1e-6, max_value=1e6))
 def test_posterior_std_squares_to_the_archived_variance(std: float) -> None:
-    variance = std * std
+    variance = std**2  # as NavigationScoreNet squares its posterior_gate
     assert _posterior_std(variance) ** 2 == variance
 
 

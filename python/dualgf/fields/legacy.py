@@ -634,12 +634,14 @@ def check_output(old: Path, new: Path) -> None:
 
 def _posterior_std(variance: float) -> float:
     """The σ_tar whose square (as ``NavigationScoreNet`` computes it) is the archived
-    ``target_variance``, to the bit: ``sqrt`` may be an ulp off, so its neighbours are tried."""
+    ``target_variance``, to the bit: ``sqrt`` may be an ulp off, so its neighbours are tried
+    (squared with ``** 2``, as the module squares it: ``pow`` may round otherwise than
+    ``x * x``)."""
     candidate = math.sqrt(variance)
     for _ in range(4):
         candidate = math.nextafter(candidate, 0.0)
     for _ in range(9):
-        if candidate * candidate == variance:
+        if candidate**2 == variance:
             return candidate
         candidate = math.nextafter(candidate, math.inf)
     return math.sqrt(variance)  # no exact root: the constant check reports the mismatch
