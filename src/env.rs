@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays::{f32_array, scenes_from_dict, scenes_to_dict, to_numpy};
-use crate::errors::{CoreResult, invalid_input};
+use crate::errors::{CoreResult, detach_interruptible, invalid_input};
 
 /// Registers this module's classes and functions.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -89,7 +89,7 @@ fn sample_examples<'py>(
             )));
         }
     };
-    let set = py.detach(|| dualgf_sim::sample_examples(task, kind, count, seed))?;
+    let set = detach_interruptible(py, || dualgf_sim::sample_examples(task, kind, count, seed))??;
     let layout = layout_tuple(&set.layout);
     Ok((rows(py, set)?, layout))
 }
@@ -137,8 +137,9 @@ fn navigation_straight_line_free<'py>(
 ) -> CoreResult<Bound<'py, PyArray1<bool>>> {
     use dualgf_sim::navigation::{NavigationConfig, NavigationTask, samplers};
     let task = NavigationTask::from_name(task)?;
-    let free = py
-        .detach(|| samplers::straight_line_free(&NavigationConfig::default(), task, count, seed))?;
+    let free = detach_interruptible(py, || {
+        samplers::straight_line_free(&NavigationConfig::default(), task, count, seed)
+    })??;
     Ok(numpy::IntoPyArray::into_pyarray(free, py))
 }
 
@@ -168,7 +169,7 @@ impl VecEnv {
 impl VecEnv {
     #[new]
     fn new(py: Python<'_>, task: &str, num_envs: usize, seed: u64) -> CoreResult<Self> {
-        let inner = py.detach(|| AnyVecEnv::new(task, num_envs, seed))?;
+        let inner = detach_interruptible(py, || AnyVecEnv::new(task, num_envs, seed))??;
         Ok(VecEnv {
             inner,
             task: task.to_string(),

@@ -57,9 +57,7 @@ impl From<SimError> for CoreError {
             SimError::UnknownTask { .. } => UnknownTaskError::new_err(message),
             SimError::SamplingFailed(_) => SamplingError::new_err(message),
             SimError::InvalidScene(_) => InvalidSceneError::new_err(message),
-            // The exception the signal's handler raised (KeyboardInterrupt for Ctrl-C).
-            SimError::Interrupted => take_pending_signal()
-                .unwrap_or_else(|| pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted")),
+            SimError::Interrupted => interrupted(),
         })
     }
 }
@@ -69,8 +67,24 @@ thread_local! {
     static PENDING_SIGNAL: std::cell::RefCell<Option<PyErr>> = const { std::cell::RefCell::new(None) };
 }
 
-fn take_pending_signal() -> Option<PyErr> {
-    PENDING_SIGNAL.with(|pending| pending.borrow_mut().take())
+/// The exception the signal's handler raised (KeyboardInterrupt for Ctrl-C), or a
+/// KeyboardInterrupt where this thread did not see the signal (another thread's work was
+/// interrupted: a signal stops all of it).
+fn interrupted() -> PyErr {
+    PENDING_SIGNAL
+        .with(|pending| pending.borrow_mut().take())
+        .unwrap_or_else(|| pyo3::exceptions::PyKeyboardInterrupt::new_err("interrupted"))
+}
+
+/// Runs `work` with the GIL released and Ctrl-C heard meanwhile
+/// ([`dualgf_sim::interrupt::run_interruptible`]): the signal handler's exception when a
+/// signal arrived before `work` returned (its result is then dropped).
+pub fn detach_interruptible<T: Send>(
+    py: Python<'_>,
+    work: impl FnOnce() -> T + Send,
+) -> CoreResult<T> {
+    py.detach(|| dualgf_sim::interrupt::run_interruptible(work))
+        .map_err(CoreError::from)
 }
 
 /// The hook of `dualgf_sim::interrupt`: runs Python's signal handlers (on the main thread;
@@ -102,6 +116,7 @@ impl From<NetworkError> for CoreError {
             NetworkError::Unknown(_) => UnsupportedError::new_err(message),
             // A state the network cannot read (a ball class out of range).
             NetworkError::State(_) => InvalidInputError::new_err(message),
+            NetworkError::Interrupted => interrupted(),
         })
     }
 }

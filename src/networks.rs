@@ -11,7 +11,14 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays::{f32_array, to_numpy};
-use crate::errors::{CoreError, CoreResult, FieldFileError, UnsupportedError};
+use crate::errors::{
+    CoreError, CoreResult, FieldFileError, UnsupportedError, detach_interruptible,
+};
+
+/// Batches of at least this many parallel tasks (tens of milliseconds: a Navigation task
+/// is 64 rows, a ball task one) run where Ctrl-C reaches them; below it the helper thread
+/// that needs (about 50 µs to start) would cost more than the evaluation.
+const INTERRUPTIBLE_TASKS: usize = 64;
 
 /// Registers this module's class.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -65,6 +72,8 @@ impl NativeFields {
         self.target.dim().or(self.support.dim())
     }
 
+    /// `float32[B, 2·d_a]`: each row's target and support scores side by side. A batch of
+    /// [`INTERRUPTIBLE_TASKS`] parallel tasks or more hears Ctrl-C.
     fn __call__<'py>(
         &self,
         py: Python<'py>,
@@ -80,7 +89,8 @@ impl NativeFields {
         }
         let da = fields.agent_dim(d);
         let states = view.as_slice()?.to_vec();
-        let both = py.detach(|| -> Result<Vec<f32>, NetworkError> {
+        let long = fields.tasks(batch) >= INTERRUPTIBLE_TASKS;
+        let work = move || -> Result<Vec<f32>, NetworkError> {
             let (mut target, mut support) = (vec![0.0; batch * da], vec![0.0; batch * da]);
             fields.evaluate(&states, batch, &mut target, Some(&mut support))?;
             let mut both = Vec::with_capacity(2 * batch * da);
@@ -89,7 +99,12 @@ impl NativeFields {
                 both.extend_from_slice(s);
             }
             Ok(both)
-        })?;
+        };
+        let both = if long {
+            detach_interruptible(py, work)??
+        } else {
+            py.detach(work)?
+        };
         Ok(to_numpy(py, &[batch, 2 * da], both)?)
     }
 }

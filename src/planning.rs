@@ -19,7 +19,9 @@ use pyo3::types::PyDict;
 
 use crate::arrays::{f32_array, to_numpy};
 use crate::env::VecEnv;
-use crate::errors::{CoreError, CoreResult, FieldOutputError, invalid_input, unsupported};
+use crate::errors::{
+    CoreError, CoreResult, FieldOutputError, detach_interruptible, invalid_input, unsupported,
+};
 use crate::networks::NativeFields;
 
 /// Registers this module's functions.
@@ -231,8 +233,10 @@ fn run_dualgf_rollout<'py>(
     )?;
     let mut fields = py_fields(py, &env, target, support, fused)?;
     let inner = &mut env.inner;
-    let record =
-        py.detach(|| with_family_env!(inner, e, F => run_dualgf(e, &mut fields, &config, steps)))?;
+    let record = detach_interruptible(
+        py,
+        || with_family_env!(inner, e, F => run_dualgf(e, &mut fields, &config, steps)),
+    )??;
     Ok(record_dict(py, record)?)
 }
 
@@ -320,9 +324,10 @@ fn run_dualgf_plus_rollout<'py>(
     };
     let mut fields = py_fields(py, &env, target, support, fused)?;
     let inner = &mut env.inner;
-    let record = py.detach(
+    let record = detach_interruptible(
+        py,
         || with_family_env!(inner, e, F => run_dualgf_plus(e, &mut fields, &config, steps)),
-    )?;
+    )??;
     Ok(record_dict(py, record)?)
 }
 
@@ -439,7 +444,7 @@ fn run_baseline<'py, P: EnvPolicy<NavigationEnv>>(
     policies: &mut [P],
     steps: usize,
 ) -> CoreResult<Bound<'py, PyDict>> {
-    let record = py.detach(|| run_policies(env, policies, steps))?;
+    let record = detach_interruptible(py, || run_policies(env, policies, steps))??;
     Ok(record_dict(py, record)?)
 }
 
@@ -541,7 +546,7 @@ fn run_targf_orca_rollout<'py>(
     })?;
     let layout = inner.layout();
     let mut fields = PyFields::target_only(target, layout.dim(), layout.agent_dim());
-    let record = py.detach(|| run_targf_orca(inner, &mut fields, &orca, steps))?;
+    let record = detach_interruptible(py, || run_targf_orca(inner, &mut fields, &orca, steps))??;
     Ok(record_dict(py, record)?)
 }
 

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from dualgf._files import atomic_output
 from dualgf._validation import check_count, check_field_backend, check_seed
 from dualgf.errors import DTypeError, FieldFileError, InvalidInputError, UnsupportedError
 from dualgf.families import FAMILIES, family_of
@@ -126,9 +127,8 @@ def _check_writable(out: Path) -> None:
 
 
 def _write_json(path: Path, payload: dict[str, Any]) -> None:
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(payload, indent=1))
-    os.replace(tmp, path)
+    with atomic_output(path) as tmp:
+        tmp.write_text(json.dumps(payload, indent=1))
 
 
 def _params(planner: str, task: str, step_norm: str | None) -> Any:
@@ -365,9 +365,10 @@ def _write_tables(
                 lines.append(f"| {p} | " + " | ".join(cells) + " |")
             lines.append("")
     md = out / "results.md"
-    md.write_text("\n".join(lines))
+    with atomic_output(md) as tmp:
+        tmp.write_text("\n".join(lines))
     csv_path = out / "results.csv"
-    with csv_path.open("w", newline="") as f:
+    with atomic_output(csv_path) as tmp, tmp.open("w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["task", "planner", "metric", "mean", "std", "seeds"])
         # The planners asked for, then the reference rows that ran (Oracle, exact fields).

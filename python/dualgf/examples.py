@@ -15,6 +15,7 @@ from typing import Any, Literal
 import numpy as np
 
 from dualgf import _core
+from dualgf._files import atomic_output
 from dualgf._validation import check_count, check_memory, check_seed
 from dualgf.errors import ExamplesFileError, InvalidInputError
 from dualgf.layout import StateLayout
@@ -88,7 +89,8 @@ class Examples:
             "count": len(self),
             "dim": int(self.states.shape[1]),
         }
-        np.savez(path, states=self.states, metadata=np.array(json.dumps(meta)))
+        with atomic_output(path) as tmp:
+            np.savez(tmp, states=self.states, metadata=np.array(json.dumps(meta)))
         return path
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.patches import Circle, Polygon, Rectangle
 
+from dualgf._files import atomic_output
 from dualgf.tasks import TaskInfo
 
 __all__ = ["draw_field", "draw_scene", "field_grid", "render_scene_rgb", "save_figure"]
@@ -77,9 +78,11 @@ def render_scene_rgb(
 def save_figure(fig: plt.Figure, path: str | os.PathLike[str]) -> Path:
     """Saves ``fig`` as a PNG (creating the folder) and closes it."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    try:
+        with atomic_output(path) as tmp:
+            fig.savefig(tmp, dpi=120, bbox_inches="tight")
+    finally:
+        plt.close(fig)
     return path
 
 

@@ -64,6 +64,7 @@
 
 use std::collections::VecDeque;
 
+use dualgf_sim::interrupt::Watch;
 use nalgebra::{DVectorView, DVectorViewMut};
 use rayon::prelude::*;
 
@@ -938,7 +939,13 @@ impl DualGfPlusState {
         }
         let mut gained = vec![0.0f32; n];
         let (mut gt, mut gs) = (vec![0.0; n * da], vec![0.0; n * da]);
+        // Cut short by an interrupt, the decision is made on fewer steps; the rollout's
+        // own watch (older) sees the interrupt too and discards the step.
+        let watch = Watch::start();
         for step in 0..escape.lookahead {
+            if watch.interrupted() {
+                break;
+            }
             if step == 0 {
                 // Every option starts from its environment's state, where the real step has
                 // just read both fields (finite: the rollout checked them).

@@ -3,6 +3,7 @@
 use std::time::Instant;
 
 use dualgf_sim::error::check_finite;
+use dualgf_sim::interrupt::Watch;
 use dualgf_sim::{Environment, VecEnv};
 
 use crate::dualgf::{DualGfConfig, DualGfState};
@@ -326,8 +327,11 @@ pub fn run_field_planner<E: Environment, F: FieldPair, P: FieldPlanner>(
     agent_part(record.states_at(0), &mut before);
     let support_needed = planner.uses_support();
     let agent_columns = layout.agent_columns();
+    // Work inside a step (the fields, a lookahead) may stop early on an interrupt; this
+    // watch is older than theirs, so such a step is never recorded as a result.
+    let watch = Watch::start();
     for t in 0..steps {
-        dualgf_sim::interrupt::check()?;
+        watch.check()?;
         let start = Instant::now();
         let sup = support_needed.then_some(g_sup.as_mut_slice());
         fields
@@ -370,6 +374,7 @@ pub fn run_field_planner<E: Environment, F: FieldPair, P: FieldPlanner>(
         planner.update(g_sup_used, &before, &after);
         std::mem::swap(&mut before, &mut after);
     }
+    watch.check()?;
     Ok(record)
 }
 
@@ -394,8 +399,11 @@ pub fn run_policies<E: Environment, P: EnvPolicy<E>>(
     let a = env.action_dim();
     let mut record = RolloutRecord::new(env, steps);
     let mut actions = vec![0.0; b * a];
+    // A policy's planning (a PRM roadmap) may stop early on an interrupt; this watch is
+    // older than its, so such a step is never recorded as a result.
+    let watch = Watch::start();
     for _ in 0..steps {
-        dualgf_sim::interrupt::check()?;
+        watch.check()?;
         let start = Instant::now();
         actions
             .par_chunks_exact_mut(a)
@@ -405,6 +413,7 @@ pub fn run_policies<E: Environment, P: EnvPolicy<E>>(
         let policy_seconds = start.elapsed().as_secs_f64();
         record.push_step(env, &actions, policy_seconds)?;
     }
+    watch.check()?;
     Ok(record)
 }
 

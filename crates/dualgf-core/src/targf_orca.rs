@@ -16,6 +16,7 @@ use std::time::Instant;
 
 use dualgf_sim::VecEnv;
 use dualgf_sim::balls::BallEnv;
+use dualgf_sim::interrupt::Watch;
 
 use crate::baselines::{Orca, scale_joint_inf_norm};
 use crate::rollout::check_output;
@@ -37,7 +38,9 @@ pub fn run_targf_orca<F: FieldPair>(
     let mut previous = vec![0.0; b * da];
     let mut actions = vec![0.0; b * da];
     let mut positions = vec![0.0; da];
+    let watch = Watch::start();
     for t in 0..steps {
+        watch.check()?;
         let start = Instant::now();
         fields
             .evaluate(record.states_at(t), b, &mut scores, None)
@@ -61,5 +64,6 @@ pub fn run_targf_orca<F: FieldPair>(
         let policy_seconds = start.elapsed().as_secs_f64();
         record.push_step(env, &actions, policy_seconds)?;
     }
+    watch.check()?;
     Ok(record)
 }

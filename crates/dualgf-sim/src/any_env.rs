@@ -141,9 +141,10 @@ fn build<F: Family>(task: &str, num_envs: usize, seed: u64) -> SimResult<VecEnv<
         return Err(SimError::out_of_range("num_envs", ">= 1", 0));
     }
     let config = Arc::new(F::Config::default());
+    let watch = crate::interrupt::Watch::start();
     let envs = (0..num_envs as u64)
         .map(|i| {
-            crate::interrupt::check()?;
+            watch.check()?;
             F::new_env(config.clone(), t, seed.wrapping_add(i))
         })
         .collect::<SimResult<Vec<_>>>()?;

@@ -26,12 +26,12 @@ import json
 import math
 import os
 import struct
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from dualgf._files import atomic_output
 from dualgf.errors import FieldFileError
 from dualgf.layout import StateLayout
 
@@ -248,17 +248,6 @@ def write_field_file(
     blob = save(
         arrays, metadata={FIELD_METADATA_KEY: json.dumps(meta, allow_nan=False, sort_keys=True)}
     )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as out:
-            out.write(blob)
-        # mkstemp creates the file private (0600); a field file is ordinary data.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_output(path) as tmp:
+        tmp.write_bytes(blob)
     return path

@@ -18,7 +18,6 @@ import copy
 import hashlib
 import math
 import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +28,7 @@ import torch
 from tqdm.auto import tqdm
 
 from dualgf import _validation as v
+from dualgf._files import atomic_output
 from dualgf.errors import DTypeError, DualGFError, InvalidInputError
 from dualgf.layout import StateLayout
 
@@ -194,15 +194,8 @@ def _held_out_loss(
 
 
 def _save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_output(path) as tmp:
         torch.save(payload, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _load_checkpoint(path: Path, config: dict[str, Any]) -> dict[str, Any]:

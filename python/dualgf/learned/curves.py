@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from dualgf._files import atomic_output
+
 __all__ = ["plot_learning_curves", "read_curve"]
 
 
@@ -58,7 +60,9 @@ def plot_learning_curves(
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
+    try:
+        with atomic_output(out) as tmp:
+            fig.savefig(tmp, dpi=100)
+    finally:
+        plt.close(fig)
     return out

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from dualgf._files import atomic_output
 from dualgf.errors import FieldFileError, PolicyFileError
 from dualgf.tasks import TaskInfo, get_task
 
@@ -67,7 +68,6 @@ def save_policy(
     the target field file ``target_file`` the method read, if any."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".partial")
     record = {"format": POLICY_FORMAT, "format_version": POLICY_FORMAT_VERSION, **metadata}
     target = None if target_file is None else Path(target_file).read_bytes()
     if target is not None:
@@ -77,12 +77,11 @@ def save_policy(
         }
     weights = io.BytesIO()
     torch.save(model.actor.state_dict(), weights)
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
+    with atomic_output(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
         archive.writestr(POLICY_ENTRY, json.dumps(record, indent=1, sort_keys=True))
         archive.writestr(ACTOR_ENTRY, weights.getvalue())
         if target is not None:
             archive.writestr(TARGET_ENTRY, target)
-    os.replace(tmp, path)
     return path
 
 
@@ -137,12 +136,9 @@ def convert_policy(old: str | os.PathLike[str], new: str | os.PathLike[str]) -> 
     }
     entries[POLICY_ENTRY] = json.dumps(record, indent=1, sort_keys=True).encode()
     entries[TARGET_ENTRY] = converted
-    new.parent.mkdir(parents=True, exist_ok=True)
-    tmp = new.with_name(new.name + ".partial")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
+    with atomic_output(new) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
         for name, data in entries.items():
             archive.writestr(name, data)
-    os.replace(tmp, new)
     return new
 
 

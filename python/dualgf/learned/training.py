@@ -41,6 +41,7 @@ import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
+from dualgf._files import deferred_interrupt
 from dualgf._validation import check_count, check_seed
 from dualgf.errors import FieldFileError, InvalidInputError
 from dualgf.families import get_family
@@ -239,7 +240,8 @@ class _Run:
         }
         path = self.out / "curve.csv"
         new = not path.exists()
-        with path.open("a", newline="") as f:
+        # One row appended whole (a row cut by Ctrl-C would break the curve on resume).
+        with deferred_interrupt(), path.open("a", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=list(row))
             if new:
                 writer.writeheader()
@@ -255,10 +257,12 @@ class _Run:
         digests = _digests(partial)
         manifest = self.out / (MANIFEST + ".partial")
         manifest.write_text(json.dumps({"sha256": digests, "hmac": _signature(digests)}))
-        for name, path in partial.items():
-            os.replace(path, self.out / name)
-        # Last: until it is in place, the files and the old manifest disagree (refused).
-        os.replace(manifest, self.out / MANIFEST)
+        # Ctrl-C held back while the files move: the manifest and the files change together.
+        with deferred_interrupt():
+            for name, path in partial.items():
+                os.replace(path, self.out / name)
+            # Last: until it is in place, the files and the old manifest disagree (refused).
+            os.replace(manifest, self.out / MANIFEST)
 
     def target_sha256(self) -> str | None:
         """The SHA-256 of the target field file the method reads, if it reads one (the

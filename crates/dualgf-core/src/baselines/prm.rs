@@ -31,6 +31,7 @@
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashSet};
 
+use dualgf_sim::interrupt::Watch;
 use dualgf_sim::navigation::{CollisionChecker, NavigationConfig};
 use dualgf_sim::seeding::{self, Rng};
 use rand::RngExt;
@@ -143,6 +144,9 @@ pub struct RoadmapStats {
     pub capsule_checks: usize,
     /// Edges accepted by the clearance certificate alone.
     pub certified_edges: usize,
+    /// The build stopped early on an interrupt ([`dualgf_sim::interrupt`]): the roadmap
+    /// holds the nodes and edges made before it (the rollout that asked for it stops too).
+    pub interrupted: bool,
 }
 
 /// A collision-free path found by [`Prm::plan`].
@@ -223,7 +227,12 @@ impl Prm {
             .num_samples
             .saturating_mul(config.max_tries_per_sample);
         let mut nodes = Vec::with_capacity(config.num_samples);
+        let watch = Watch::start();
         while nodes.len() < config.num_samples && stats.draws < max_draws {
+            if watch.interrupted() {
+                stats.interrupted = true;
+                break;
+            }
             stats.draws += 1;
             let p = bounds.sample(&mut rng);
             if checker.is_free(p) {
@@ -241,6 +250,10 @@ impl Prm {
         let grid = Grid::new(&nodes);
         let mut scratch = Vec::new();
         for i in 0..nodes.len() {
+            if watch.interrupted() {
+                stats.interrupted = true;
+                break;
+            }
             let mut found = 0;
             grid.for_each_nearest(
                 &nodes,

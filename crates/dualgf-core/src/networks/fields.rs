@@ -2,6 +2,7 @@
 
 use std::sync::Arc;
 
+use dualgf_sim::interrupt::Watch;
 use rayon::prelude::*;
 
 use super::NetworkError;
@@ -53,6 +54,12 @@ impl NativeFields {
         )
     }
 
+    /// The parallel tasks an evaluation of `batch` rows is split into (each a few hundred
+    /// microseconds of work at most), a measure of how long it runs.
+    pub fn tasks(&self, batch: usize) -> usize {
+        batch.div_ceil(self.target.rows_per_task())
+    }
+
     /// The state width d both read, or `None` when both read any number of objects.
     pub fn dim(&self) -> Option<usize> {
         self.target.dim().or(self.support.dim())
@@ -86,10 +93,15 @@ impl NativeFields {
             return net.evaluate(states, batch, d, out, scratch);
         }
         let da = net.output_dim(d);
+        // A large batch of the ball networks runs for seconds; a task is one row of them.
+        let watch = Watch::start();
         states[..batch * d]
             .par_chunks(task * d)
             .zip(out[..batch * da].par_chunks_mut(task * da))
             .try_for_each_init(NetworkScratch::default, |scratch, (s, o)| {
+                if watch.interrupted() {
+                    return Err(NetworkError::Interrupted);
+                }
                 net.evaluate(s, s.len() / d, d, o, scratch)
             })
     }

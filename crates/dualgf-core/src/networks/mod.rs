@@ -54,4 +54,7 @@ pub enum NetworkError {
     /// The file's network is not one the core evaluates natively.
     #[error("the core has no native evaluator for network {0:?}")]
     Unknown(String),
+    /// An interrupt arrived while a batch was evaluated ([`dualgf_sim::interrupt`]).
+    #[error("interrupted")]
+    Interrupted,
 }

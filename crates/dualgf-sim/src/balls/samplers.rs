@@ -16,6 +16,7 @@ use super::env::draw_initial_scene;
 use super::mixing::mix_hard_discs;
 use super::world::settle;
 use super::{BallConfig, BallScene, BallTask, CLUSTER_ASSIGNMENTS, NUM_CLASSES, encoding};
+use crate::interrupt::Watch;
 use crate::seeding::{Rng, salt, stream};
 use crate::{ExampleSet, SimError, SimResult, SupportProcedure};
 
@@ -36,10 +37,12 @@ where
     let layout = encoding::layout(n);
     let d = layout.dim();
     let mut states = vec![0.0; count * d];
+    let watch = Watch::start();
     states
         .par_chunks_exact_mut(d)
         .enumerate()
         .try_for_each(|(i, row)| {
+            watch.check()?;
             let scene = draw(i)?;
             encoding::encode(config, &scene.positions, &scene.classes, row);
             Ok(())

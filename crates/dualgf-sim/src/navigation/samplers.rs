@@ -9,6 +9,7 @@ use rayon::prelude::*;
 use super::env::draw_scene;
 use super::scene::{sample_free_near, sample_free_point, sample_obstacles};
 use super::{BoxObstacle, CollisionChecker, NavigationConfig, NavigationTask, Scene, encoding};
+use crate::interrupt::Watch;
 use crate::seeding::{Rng, salt, stream};
 use crate::{ExampleSet, SimError, SimResult};
 
@@ -29,9 +30,11 @@ pub fn initial_scenes(
 ) -> SimResult<Vec<Scene>> {
     config.validate()?;
     check_count("count", count)?;
+    let watch = Watch::start();
     (0..count)
         .into_par_iter()
         .map(|i| {
+            watch.check()?;
             draw_scene(
                 config,
                 task,
@@ -91,9 +94,11 @@ pub fn target_examples(
     config.validate()?;
     check_count("count", count)?;
     let std_m = config.target_std * config.position_scale();
+    let watch = Watch::start();
     let scenes = (0..count)
         .into_par_iter()
         .map(|i| {
+            watch.check()?;
             let rng = &mut stream(seed, salt::TARGET, i as u64);
             let (obstacles, checker, goal) = random_layout(config, rng)?;
             let agent = sample_free_near(config, &checker, goal, std_m, rng)?;
@@ -122,6 +127,7 @@ pub fn support_examples(
     check_count("per_layout", per_layout)?;
     let layout = encoding::layout(config);
     let d = layout.dim();
+    let watch = Watch::start();
     let blocks = (0..num_layouts)
         .into_par_iter()
         .map(|j| {
@@ -134,6 +140,7 @@ pub fn support_examples(
             };
             let mut block = vec![0.0; per_layout * d];
             for row in block.chunks_exact_mut(d) {
+                watch.check()?;
                 scene.agent = sample_free_point(config, &checker, rng)?;
                 encoding::encode(config, &scene, scene.agent, row);
             }
