@@ -29,7 +29,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from test_interrupt import _LONG_WORK, _latencies
+from test_interrupt import _LONG_WORK, _latencies, spawn
 
 
 def _cli_commands(tmp: Path) -> dict[str, list[str]]:
@@ -54,9 +54,7 @@ def _cli_latency(args: list[str], wait: float) -> tuple[float, float, list[str]]
     """(seconds to the 'interrupted' line, seconds to exit, files left under the output)."""
     with tempfile.TemporaryDirectory() as out:
         argv = [a.replace("{out}", out) for a in args]
-        child = subprocess.Popen(
-            [sys.executable, "-m", "dualgf", *argv], stderr=subprocess.PIPE, text=True
-        )
+        child = spawn([sys.executable, "-m", "dualgf", *argv], stderr=subprocess.PIPE)
         time.sleep(wait)
         assert child.poll() is None, "the command ended before the signal"
         sent = time.perf_counter()

@@ -9,8 +9,14 @@ import pytest
 
 import dualgf
 from dualgf.errors import InvalidInputError
-from dualgf.planners import MAX_LOOKAHEAD, DualGFPlusParams, PRMParams
-from dualgf.planning import MAX_PRM_NEIGHBOURS, MAX_PRM_SAMPLES, plan_bytes
+from dualgf.planners import (
+    MAX_LOOKAHEAD,
+    MAX_PRM_NEIGHBOURS,
+    MAX_PRM_SAMPLES,
+    DualGFPlusParams,
+    PRMParams,
+)
+from dualgf.planning import plan_bytes
 
 
 @pytest.mark.parametrize("task", ["clustering", "navigation-dynamic"])

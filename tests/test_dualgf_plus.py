@@ -119,9 +119,11 @@ def test_bad_settings_are_refused() -> None:
         params = dataclasses.replace(DualGFPlusParams(), **{name: value})
         with pytest.raises(errors.InvalidInputError, match=name):
             plan(task, planner="dualgf-plus", params=params, horizon=2)
-    params = dataclasses.replace(DualGFPlusParams(), follow_gain=float("nan"))
-    with pytest.raises(errors.InvalidInputError, match="follow_gain"):
-        plan(task, planner="dualgf-plus", params=params, horizon=2)
+    # Not finite, or beyond float32 (the core's precision): refused when made.
+    with pytest.raises(errors.NonFiniteError, match="follow_gain"):
+        dataclasses.replace(DualGFPlusParams(), follow_gain=float("nan"))
+    with pytest.raises(errors.InvalidInputError, match="lambda0 = 1e.39 is beyond float32"):
+        DualGFPlusParams(lambda0=1e39)
 
 
 def test_the_support_read_level_is_the_fields_own_by_default_and_checked() -> None:

@@ -25,6 +25,19 @@ from dualgf._files import atomic_output, deferred_interrupt
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 
+
+def _default_sigint() -> None:
+    # A process started in the background by a shell without job control inherits SIGINT
+    # ignored, and Python then installs no KeyboardInterrupt handler: give the child the
+    # disposition a terminal's process has.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def spawn(args: list[str], **options) -> subprocess.Popen:
+    """``args`` in a child process whose SIGINT acts as at a terminal."""
+    return subprocess.Popen(args, preexec_fn=_default_sigint, text=True, **options)
+
+
 _CHILD = r"""
 import sys, time
 import dualgf
@@ -74,7 +87,7 @@ _LONG_WORK = {
 def _latencies(setup: str, call: str, rounds: int = 3) -> list[float]:
     """Seconds from each SIGINT to the KeyboardInterrupt in the child (one clock)."""
     code = _CHILD.format(setup=setup, call=call, rounds=rounds)
-    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    child = spawn([sys.executable, "-c", code], stdout=subprocess.PIPE)
     latencies = []
     try:
         for _ in range(rounds):
@@ -99,9 +112,7 @@ def test_ctrl_c_stops_long_work_within_half_a_second(work: str) -> None:
 
 def _cli(args: list[str], wait: float) -> tuple[int, str]:
     """Runs ``dualgf ARGS``, sends SIGINT after ``wait`` seconds; (status, stderr)."""
-    child = subprocess.Popen(
-        [sys.executable, "-m", "dualgf", *args], stderr=subprocess.PIPE, text=True
-    )
+    child = spawn([sys.executable, "-m", "dualgf", *args], stderr=subprocess.PIPE)
     time.sleep(wait)  # imports, then into the work
     child.send_signal(signal.SIGINT)
     _, err = child.communicate(timeout=60)
@@ -135,10 +146,8 @@ def test_training_interrupted_keeps_its_checkpoint_whole_and_resumes(tmp_path) -
     field, ckpt = tmp_path / "target.safetensors", tmp_path / "target.ckpt"
     args = ["train", "--examples", str(data), "--out", str(field), "--checkpoint", str(ckpt)]
     args += ["--hidden", "16", "--batch-size", "64", "--threads", "1", "--quiet"]
-    child = subprocess.Popen(
-        [sys.executable, "-m", "dualgf", *args, "--steps", "10000000"],
-        stderr=subprocess.PIPE,
-        text=True,
+    child = spawn(
+        [sys.executable, "-m", "dualgf", *args, "--steps", "10000000"], stderr=subprocess.PIPE
     )
     deadline = time.monotonic() + 60
     while not ckpt.exists() and time.monotonic() < deadline:

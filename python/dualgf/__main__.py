@@ -1,7 +1,5 @@
 """``python -m dualgf``."""
 
-import sys
+from dualgf.cli import run
 
-from dualgf.cli import main
-
-sys.exit(main())
+run()

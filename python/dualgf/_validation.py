@@ -24,6 +24,9 @@ _MAX_SEED = 2**64 - 1
 MEMORY_LIMIT_ENV = "DUALGF_MEMORY_LIMIT"
 #: Share of the machine's available memory one call may take by default.
 MEMORY_SHARE = 0.8
+#: Resident memory of one environment while a batch runs, bytes (ours: measured 44 KB for
+#: Navigation and 79 KB for Ball Rearrangement, over 5000 environments; rounded up).
+ENV_BYTES = 100 * 1024
 
 
 def memory_limit() -> int:

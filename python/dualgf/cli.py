@@ -443,9 +443,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.debug:
             raise
         print("dualgf: interrupted", file=sys.stderr)
-        return 130
+        return INTERRUPTED
     return 0
 
 
+#: The exit status after Ctrl-C (128 + SIGINT, the shell's convention).
+INTERRUPTED = 130
+
+
+def run() -> None:
+    """The ``dualgf`` command: :func:`main`, then exit. After Ctrl-C the process leaves at
+    once: every output is already whole or absent (``dualgf._files``), and the interpreter's
+    own teardown with torch loaded takes about a second, which a person who pressed Ctrl-C
+    should not wait for."""
+    status = main()
+    if status == INTERRUPTED:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -22,7 +22,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from dualgf import _core
-from dualgf._validation import as_float32, check_count, check_seed
+from dualgf._validation import ENV_BYTES, as_float32, check_count, check_memory, check_seed
 from dualgf.errors import InvalidInputError, ShapeError
 from dualgf.families import FAMILIES, get_family
 from dualgf.tasks import TaskInfo, get_task
@@ -122,6 +122,11 @@ class DualGFVectorEnv(VectorEnv):
         self.task_info = get_task(task)
         self.family = get_family(self.task_info.family)
         self.num_envs = check_count(num_envs, "num_envs")
+        check_memory(
+            f"{self.num_envs} environments of {task!r}",
+            self.num_envs * ENV_BYTES,
+            "step fewer environments together",
+        )
         self.single_observation_space, self.single_action_space = task_spaces(self.task_info)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)

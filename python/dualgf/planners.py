@@ -6,11 +6,26 @@ this implementation where the paper is silent, with the reason.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any, Literal
 
-from dualgf._validation import check_noise_level
-from dualgf.errors import DTypeError, InvalidInputError
+import numpy as np
+
+from dualgf._validation import check_float, check_int, check_noise_level
+from dualgf.errors import DTypeError, InvalidInputError, NonFiniteError
+
+#: The largest float32, the precision the core plans in.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+#: Largest PRM roadmap (ours: 50× the paper's budget of 2000; a roadmap of 10⁶ samples took
+#: minutes to build here, 2000 take milliseconds).
+MAX_PRM_SAMPLES = 100_000
+#: Most edges tried per PRM node (ours: 10× PythonRobotics' N_KNN = 10; every edge is a
+#: swept-disc check, so the roadmap's cost grows with it).
+MAX_PRM_NEIGHBOURS = 100
+#: Most neighbours ORCA avoids per ball (ours: every other ball of a scene of 1000; each
+#: neighbour is a half-plane of the linear program).
+MAX_ORCA_NEIGHBOURS = 1000
 
 __all__ = [
     "LEARNED_PLANNERS",
@@ -67,12 +82,27 @@ def _check_fields(params: Any, *, numbers: tuple[str, ...], flags: tuple[str, ..
         value = getattr(params, name)
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise DTypeError(f"{name} must be a number, got {value!r}")
+        # The core computes in float32: a larger value would become infinity there.
+        if not math.isfinite(value):
+            raise NonFiniteError(f"{name} must be finite, got {value!r}")
+        if abs(value) > FLOAT32_MAX:
+            raise InvalidInputError(
+                f"{name} = {value!r} is beyond float32's range (|x| <= {FLOAT32_MAX:.4g}), "
+                "which the planner computes in"
+            )
     for name in flags:
         if not isinstance(getattr(params, name), bool):
             raise DTypeError(f"{name} must be a bool, got {getattr(params, name)!r}")
     rule = params.rule
     if rule not in ("adaptive", "fixed", "zero"):
         raise InvalidInputError(f"rule must be 'adaptive', 'fixed' or 'zero', got {rule!r}")
+
+
+def _check_positive(params: Any, names: tuple[str, ...]) -> None:
+    """Each of ``names`` a finite number > 0 within float32's range."""
+    for name in names:
+        check_float(name, getattr(params, name), low=0.0, high=FLOAT32_MAX, low_open=True,
+                    high_open=False)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -286,6 +316,11 @@ class PRMParams:
     k_neighbours: int = 10
     max_edge_length: float = 0.125
 
+    def __post_init__(self) -> None:
+        check_int("num_samples", self.num_samples, minimum=1, maximum=MAX_PRM_SAMPLES)
+        check_int("k_neighbours", self.k_neighbours, minimum=1, maximum=MAX_PRM_NEIGHBOURS)
+        _check_positive(self, ("max_edge_length",))
+
 
 @dataclass(frozen=True)
 class PotentialFieldParams:
@@ -300,6 +335,9 @@ class PotentialFieldParams:
     zeta: float = 1.0
     eta: float = 1.0
     q_star: float = 0.1
+
+    def __post_init__(self) -> None:
+        _check_positive(self, ("zeta", "eta", "q_star"))
 
 
 @dataclass(frozen=True)
@@ -320,6 +358,8 @@ class TarGFORCAParams:
     infeasible: Literal["zero", "least-violation"] = "zero"
 
     def __post_init__(self) -> None:
+        check_int("neighbours", self.neighbours, minimum=1, maximum=MAX_ORCA_NEIGHBOURS)
+        _check_positive(self, ("time_horizon", "radius"))
         if self.infeasible not in ("zero", "least-violation"):
             raise InvalidInputError(
                 f"infeasible must be 'zero' or 'least-violation', got {self.infeasible!r}"

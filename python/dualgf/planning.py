@@ -14,6 +14,7 @@ import numpy as np
 
 from dualgf import _core
 from dualgf._validation import (
+    ENV_BYTES,
     FIELD_BACKENDS,
     check_count,
     check_field_backend,
@@ -46,15 +47,6 @@ FieldLike = Any  # a ScoreField, a path to a field file, or any callable states 
 
 #: Longest episode ``plan`` runs (ours: records grow with T × B; 100× the paper's horizon).
 MAX_HORIZON = 10_000
-#: Largest PRM roadmap (ours: 50× the paper's budget of 2000; a roadmap of 10⁶ samples took
-#: minutes to build here, 2000 take milliseconds).
-MAX_PRM_SAMPLES = 100_000
-#: Most edges tried per PRM node (ours: 10× PythonRobotics' N_KNN = 10; every edge is a
-#: swept-disc check, so the roadmap's cost grows with it).
-MAX_PRM_NEIGHBOURS = 100
-#: Resident memory of one environment while a batch runs, bytes (ours: measured 44 KB for
-#: Navigation and 79 KB for Ball Rearrangement, over 5000 environments; rounded up).
-ENV_BYTES = 100 * 1024
 
 
 def plan_bytes(info: TaskInfo, num_episodes: int, steps: int) -> int:
@@ -156,20 +148,6 @@ class PlanResult:
         """The family's metrics (Navigation: TRS, SR, TR over successful episodes or
         ``None``, ACN) and ms per step."""
         return get_family(self.task_info.family).summarize(self)
-
-
-def _check_prm_neighbours(value: object) -> int:
-    k = check_count(value, "k_neighbours")
-    if k > MAX_PRM_NEIGHBOURS:
-        raise InvalidInputError(f"k_neighbours must be at most {MAX_PRM_NEIGHBOURS}, got {k}")
-    return k
-
-
-def _check_prm_samples(value: object) -> int:
-    n = check_count(value, "num_samples")
-    if n > MAX_PRM_SAMPLES:
-        raise InvalidInputError(f"num_samples must be at most {MAX_PRM_SAMPLES}, got {n}")
-    return n
 
 
 def shipped_field_path(task: str, kind: str) -> Path:
@@ -622,8 +600,8 @@ def plan(
         record = _core.run_prm_rollout(
             env,
             steps=steps,
-            num_samples=_check_prm_samples(params.num_samples),
-            k_neighbours=_check_prm_neighbours(params.k_neighbours),
+            num_samples=params.num_samples,
+            k_neighbours=params.k_neighbours,
             max_edge_length=float(params.max_edge_length),
             seed=seed,
         )
