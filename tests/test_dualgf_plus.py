@@ -122,7 +122,7 @@ def test_bad_settings_are_refused() -> None:
     # Not finite, or beyond float32 (the core's precision): refused when made.
     with pytest.raises(errors.NonFiniteError, match="follow_gain"):
         dataclasses.replace(DualGFPlusParams(), follow_gain=float("nan"))
-    with pytest.raises(errors.InvalidInputError, match="lambda0 = 1e.39 is beyond float32"):
+    with pytest.raises(errors.InvalidInputError, match=r"lambda0 = 1e\+39 is beyond float32"):
         DualGFPlusParams(lambda0=1e39)
 
 

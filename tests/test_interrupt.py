@@ -203,3 +203,34 @@ def test_the_temporary_file_is_hidden_beside_its_destination(tmp_path) -> None:
         assert tmp.name.startswith(".f.bin.")
         tmp.write_bytes(b"x")
     assert path.read_bytes() == b"x"
+
+
+def test_a_learned_baseline_interrupted_keeps_its_checkpoint_and_resumes(tmp_path) -> None:
+    """SIGINT during ``dualgf train-baseline``: one line, exit 130, no partial file, and
+    ``--resume`` goes on from the last checkpoint (its signed manifest intact)."""
+    import torch
+
+    run = tmp_path / "run"
+    args = ["train-baseline", "sac", "--task", "navigation-static", "--out", str(run)]
+    args += ["--checkpoint-every", "200", "--eval-every", "100000", "--quiet"]
+    child = spawn([sys.executable, "-m", "dualgf", *args, "--steps", "1000000"],
+                  stderr=subprocess.PIPE)  # fmt: skip
+    manifest = run / "manifest.json"
+    deadline = time.monotonic() + 120
+    while not manifest.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert manifest.exists(), "no checkpoint in two minutes"
+    time.sleep(0.3)
+    child.send_signal(signal.SIGINT)
+    _, err = child.communicate(timeout=60)
+    assert (child.returncode, err.strip()) == (130, "dualgf: interrupted"), err
+    assert not [p.name for p in run.iterdir() if "partial" in p.name]
+    state = torch.load(run / "state.pt", map_location="cpu", weights_only=True)
+    resumed = subprocess.run(
+        [sys.executable, "-m", "dualgf", *args, "--steps", str(state["next_checkpoint"]),
+         "--resume"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )  # fmt: skip
+    assert resumed.returncode == 0, resumed.stderr

@@ -251,12 +251,18 @@ class _Run:
         """The model, the replay buffer and the rest, each written aside and then moved in
         place, so an interruption leaves the previous checkpoint whole."""
         partial = {name: self.out / name.replace(".", ".partial.", 1) for name in _FILES}
-        model.save(partial["checkpoint.zip"])
-        model.save_replay_buffer(partial["replay_buffer.pkl"])
-        torch.save(self.extra_state(model), partial["state.pt"])
-        digests = _digests(partial)
         manifest = self.out / (MANIFEST + ".partial")
-        manifest.write_text(json.dumps({"sha256": digests, "hmac": _signature(digests)}))
+        try:
+            model.save(partial["checkpoint.zip"])
+            model.save_replay_buffer(partial["replay_buffer.pkl"])
+            torch.save(self.extra_state(model), partial["state.pt"])
+            digests = _digests(partial)
+            manifest.write_text(json.dumps({"sha256": digests, "hmac": _signature(digests)}))
+        except BaseException:
+            # Interrupted or failed while writing: the previous checkpoint stands alone.
+            for path in (*partial.values(), manifest):
+                path.unlink(missing_ok=True)
+            raise
         # Ctrl-C held back while the files move: the manifest and the files change together.
         with deferred_interrupt():
             for name, path in partial.items():
