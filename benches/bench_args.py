@@ -11,7 +11,7 @@ import argparse
 from typing import Any
 
 from dualgf.fields import load_field
-from dualgf.planning import load_shipped_fields
+from dualgf.shipped import load_shipped_fields
 
 #: The first validation seed; the evaluation's seeds lie below it.
 VALIDATION_SEED = 1_000_000

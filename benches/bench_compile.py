@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 import dualgf
-from dualgf.planning import load_shipped_fields
+from dualgf.shipped import load_shipped_fields
 
 
 def per_call_us(forward, x: torch.Tensor, t: torch.Tensor, calls: int = 2000) -> float:

@@ -18,7 +18,8 @@ import torch
 
 import dualgf
 from dualgf.planners import PRMParams
-from dualgf.planning import load_shipped_fields, plan
+from dualgf.planning import plan
+from dualgf.shipped import load_shipped_fields
 from dualgf.threads import field_threads
 
 

@@ -24,7 +24,7 @@ from dualgf import _core
 from dualgf.exact import clearance, exact_fields
 from dualgf.examples import sample_support_examples
 from dualgf.fields import load_field
-from dualgf.planning import load_shipped_fields
+from dualgf.shipped import load_shipped_fields
 from dualgf.tasks import get_task
 
 TASK = "navigation-dynamic"

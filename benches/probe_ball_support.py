@@ -22,7 +22,7 @@ import torch
 import dualgf
 from dualgf.exact_balls import monte_carlo_pair_repulsion
 from dualgf.fields import load_field
-from dualgf.planning import load_shipped_fields
+from dualgf.shipped import load_shipped_fields
 
 GAPS_M = (0.0, 0.005, 0.01, 0.02, 0.05, 0.1)
 

@@ -18,7 +18,7 @@ from dualgf.exact import ExactField, clearance
 from dualgf.field_quality import held_out_states
 from dualgf.fields import load_field
 from dualgf.fields.sde import marginal_std
-from dualgf.planning import load_shipped_fields
+from dualgf.shipped import load_shipped_fields
 from dualgf.tasks import get_task
 
 #: Clearance bins, in units of s.

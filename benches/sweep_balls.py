@@ -20,7 +20,8 @@ from dataclasses import replace
 
 from dualgf.families.balls import BALL_DUALGF_PLUS
 from dualgf.planners import DualGFParams, DualGFPlusParams
-from dualgf.planning import load_shipped_fields, plan
+from dualgf.planning import plan
+from dualgf.shipped import load_shipped_fields
 
 VALIDATION_SEED = 1_000_000
 

@@ -14,6 +14,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<VecEnv>()?;
     m.add_function(wrap_pyfunction!(tasks, m)?)?;
     m.add_function(wrap_pyfunction!(task_config, m)?)?;
+    m.add_function(wrap_pyfunction!(task_support_group, m)?)?;
     m.add_function(wrap_pyfunction!(task_layout, m)?)?;
     m.add_function(wrap_pyfunction!(sample_examples, m)?)?;
     m.add_function(wrap_pyfunction!(decode_states, m)?)?;
@@ -36,6 +37,13 @@ fn task_config<'py>(py: Python<'py>, task: &str) -> CoreResult<Bound<'py, PyDict
         dict.set_item(name, value)?;
     }
     Ok(dict)
+}
+
+/// The support examples drawn per shared condition in `task`'s family (Navigation: agents
+/// per obstacle layout; 1 where states share no condition).
+#[pyfunction]
+fn task_support_group(task: &str) -> CoreResult<usize> {
+    Ok(dualgf_sim::task_support_group(task)?)
 }
 
 /// A layout as Python sees it: `([(name, width, is_agent), ...], objects)`.

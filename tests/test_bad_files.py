@@ -20,7 +20,7 @@ from dualgf.examples import load_examples
 from dualgf.fields import load_field
 from dualgf.fields.field_file import read_field_file
 from dualgf.learned.policy import load_policy
-from dualgf.planning import shipped_field_path, shipped_policy_path
+from dualgf.shipped import shipped_field_path, shipped_policy_path
 
 #: Values a careless or hostile edit puts in a key.
 BAD_VALUES = st.one_of(

@@ -10,7 +10,7 @@ from dualgf import _core, analytic, errors
 from dualgf.exact import ExactField, clearance, exact_fields
 from dualgf.families.navigation import REACH_RADIUS_M, reaching_metrics
 from dualgf.field_quality import held_out_states, measure_field_quality
-from dualgf.planning import load_shipped_fields
+from dualgf.shipped import load_shipped_fields
 
 SCALE = dualgf.get_task("navigation-dynamic").position_scale
 

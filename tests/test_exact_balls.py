@@ -65,7 +65,7 @@ def test_bad_input_is_refused(field) -> None:
 
 
 def test_dualgf_plans_with_it(field) -> None:
-    from dualgf.planning import load_shipped_fields
+    from dualgf.shipped import load_shipped_fields
 
     target, _ = load_shipped_fields("clustering")
     result = dualgf.plan("clustering", fields=(target, field), num_episodes=2, horizon=3)

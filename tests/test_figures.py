@@ -24,7 +24,7 @@ def test_plan_command_writes_the_main_picture(tmp_path) -> None:
 
 def test_heuristic_sac_picture_compares_the_shipped_policies_with_dualgf(tmp_path) -> None:
     from dualgf.ball_figures import plot_heuristic_comparison
-    from dualgf.planning import runnable_planners
+    from dualgf.shipped import runnable_planners
 
     # The Circling policies ship, so Fig. 18 is drawn without training.
     assert {"heuristic-sac", "targf-sac"} <= set(runnable_planners("circling"))

@@ -24,7 +24,7 @@ from dualgf.learned.methods import Setup
 from dualgf.learned.rce import RCE
 from dualgf.learned.rewards import PseudoLikelihoodReward
 from dualgf.learned.training import VALIDATION_SEED
-from dualgf.planning import shipped_policy_path
+from dualgf.shipped import shipped_policy_path
 
 #: Settings that let a few hundred steps include updates.
 QUICK = {"learning_starts": 64, "batch_size": 32}

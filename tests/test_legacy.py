@@ -556,7 +556,7 @@ def test_a_policy_with_a_format_1_target_field_is_refused_then_converted(tmp_pat
     command, which converts the field inside and keeps everything else."""
     import dualgf
     from dualgf.learned.policy import load_policy
-    from dualgf.planning import shipped_policy_path
+    from dualgf.shipped import shipped_policy_path
 
     shipped = shipped_policy_path("targf-sac", "navigation-static")
     legacy_field = (FIXTURES / "navigation-target.pt").read_bytes()

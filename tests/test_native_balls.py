@@ -17,7 +17,7 @@ from dualgf.fields.native import (
     native_fields,
     network_parameters,
 )
-from dualgf.planning import load_shipped_fields
+from dualgf.shipped import load_shipped_fields
 
 BALL_TASKS = ("circling", "clustering", "circling-clustering")
 

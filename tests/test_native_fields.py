@@ -36,7 +36,7 @@ from dualgf.fields.networks import (
     navigation_target_std,
 )
 from dualgf.fields.sde import marginal_std_tensor
-from dualgf.planning import load_shipped_fields
+from dualgf.shipped import load_shipped_fields
 
 NAV_LAYOUT = "*agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
 
@@ -414,7 +414,7 @@ def test_memory_stays_flat_however_many_fields_are_loaded_by_path(backend, loads
     """Loading fields by path in a loop keeps nothing per call (the TorchScript path froze a
     fused module per construction: +3.4 MB a call). Fewer loads on the native path, whose
     agreement probe makes each call dearer."""
-    from dualgf.planning import shipped_field_path
+    from dualgf.shipped import shipped_field_path
 
     paths = tuple(str(shipped_field_path("navigation-static", k)) for k in ("target", "support"))
 

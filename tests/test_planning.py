@@ -8,8 +8,9 @@ import pytest
 import dualgf
 from dualgf import analytic, errors
 from dualgf.planners import LEARNED_PLANNERS, DualGFParams, PRMParams
-from dualgf.planning import plan, shipped_policy_path
+from dualgf.planning import plan
 from dualgf.scenes import Box, Scene
+from dualgf.shipped import shipped_policy_path
 
 SCALE = dualgf.get_task("navigation-dynamic").position_scale
 

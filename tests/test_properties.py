@@ -13,7 +13,7 @@ import dualgf
 from dualgf.errors import DualGFError
 from dualgf.fields.native import NATIVE_TOLERANCE, native_fields
 from dualgf.learned import RustVecEnv
-from dualgf.planning import load_shipped_fields
+from dualgf.shipped import load_shipped_fields
 
 QUICK = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

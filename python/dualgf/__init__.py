@@ -18,7 +18,8 @@ from dualgf.examples import (
 from dualgf.families import FAMILIES, family_of, get_family
 from dualgf.layout import StateLayout
 from dualgf.planners import LearnedParams
-from dualgf.planning import PlanResult, load_shipped_fields, plan
+from dualgf.planning import PlanResult, plan
+from dualgf.shipped import load_shipped_fields
 from dualgf.tasks import TASKS, TaskInfo, get_task
 
 __all__ = [

@@ -193,15 +193,6 @@ def check_noise_level(name: str, value: object, *, allow_none: bool = False) -> 
     return float(value)
 
 
-def check_kind(kind: object) -> str:
-    """``'target'`` or ``'support'``."""
-    from dualgf.fields.constants import KINDS
-
-    if kind not in KINDS:
-        raise InvalidInputError(f"kind must be one of {KINDS}, got {kind!r}")
-    return str(kind)
-
-
 def check_task(task: object) -> str:
     """A non-empty task name."""
     if not isinstance(task, str):

@@ -10,21 +10,24 @@ import os
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
 
 from dualgf.families import get_family
-from dualgf.planning import PlanResult, plan, runnable_planners
+from dualgf.planning import PlanResult, plan
 from dualgf.plotting import draw_figures, save_figure, save_with_legends
+from dualgf.shipped import runnable_planners
 from dualgf.tasks import get_task
 
 __all__ = [
-    "make_ball_figures",
+    "make_figures",
     "plot_ball_plan",
     "plot_heuristic_comparison",
     "plot_lambda_sweep",
     "plot_pl_curves",
+    "plot_plan",
     "plot_snapshots",
 ]
 
@@ -159,7 +162,15 @@ def plot_heuristic_comparison(
     return save_figure(fig, path)
 
 
-def make_ball_figures(out: str | os.PathLike[str] = "out/figures", *, seed: int = 0) -> list[Path]:
+def plot_plan(
+    result: PlanResult, target: Any, support: Any, path: str | os.PathLike[str], **options: Any
+) -> Path:
+    """The family's ``plot_plan``: :func:`plot_ball_plan` (the fields are not drawn: they
+    live in 42 dimensions)."""
+    return plot_ball_plan(result, path, **options)
+
+
+def make_figures(out: str | os.PathLike[str] = "out/figures", *, seed: int = 0) -> list[Path]:
     """Every ball picture into ``out``."""
     once = [("lambda-sweep-clustering", plot_lambda_sweep)]
     if "heuristic-sac" in runnable_planners("circling"):

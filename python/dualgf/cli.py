@@ -44,7 +44,7 @@ def _sample(args: argparse.Namespace) -> None:
 
 def _field_quality(args: argparse.Namespace) -> None:
     from dualgf.field_quality import held_out_states, measure_field_quality
-    from dualgf.planning import load_shipped_fields
+    from dualgf.shipped import load_shipped_fields
 
     target, support = load_shipped_fields("navigation-dynamic")
     if args.target or args.support:
@@ -118,7 +118,8 @@ def _train(args: argparse.Namespace) -> None:
 
 
 def _plan(args: argparse.Namespace) -> None:
-    from dualgf.planning import load_shipped_fields, plan
+    from dualgf.planning import plan
+    from dualgf.shipped import load_shipped_fields
 
     fields = None
     if args.target or args.support:

@@ -33,7 +33,8 @@ from dualgf.planners import (
     PLANNERS,
     default_params,
 )
-from dualgf.planning import load_shipped_fields, plan, runnable_planners, shipped_policy_path
+from dualgf.planning import plan
+from dualgf.shipped import load_shipped_fields, runnable_planners, shipped_policy_path
 from dualgf.tasks import TASKS, get_task
 
 __all__ = ["DEFAULT_SEEDS", "METRICS", "EvalReport", "RunMetrics", "evaluate"]
@@ -129,6 +130,29 @@ def _check_writable(out: Path) -> None:
 def _write_json(path: Path, payload: dict[str, Any]) -> None:
     with atomic_output(path) as tmp:
         tmp.write_text(json.dumps(payload, indent=1))
+
+
+def _reference_metrics(
+    task: str, name: str, episodes: int, seed: int, steps: int
+) -> dict[str, float | None]:
+    """The metrics of the family's reference row ``name``: planned on the evaluation's
+    episodes where the row plans (``TaskFamily.reference_plan``), else the family's own."""
+    family = family_of(task)
+    how = family.reference_plan(name, task)
+    if how is None:
+        return family.reference_metrics(name, task, episodes, seed, steps)
+    result = plan(
+        task,
+        planner=how.planner,
+        fields=how.fields,
+        params=how.params,
+        num_episodes=episodes,
+        seed=seed,
+        horizon=steps,
+    )
+    summary = result.summary()
+    summary.pop("episodes", None)
+    return summary
 
 
 def _params(planner: str, task: str, step_norm: str | None) -> Any:
@@ -284,7 +308,7 @@ def evaluate(
         run = _load_run(path, episodes, steps, settings) if resume and path.exists() else None
         if run is None and planner in family_of(task).references:
             start = time.perf_counter()
-            metrics = family_of(task).reference_metrics(planner, task, episodes, seed, steps)
+            metrics = _reference_metrics(task, planner, episodes, seed, steps)
             run = RunMetrics(
                 task, planner, seed, episodes, steps, metrics, time.perf_counter() - start
             )

@@ -205,13 +205,9 @@ def sample_support_examples(
     positions, then physics that removes overlaps) piles pairs up at contact, 4.9× the bulk
     pair density, which cancels the ball–ball repulsion in the smoothed score; ``"uniform"``
     adds hard-disc Monte Carlo sweeps that remove that excess (README, "Support examples")."""
-    from dualgf.families import family_of
-
-    family = family_of(task)
+    info = get_task(task)
     num_layouts = check_count(num_layouts, "num_layouts")
-    per_layout = (
-        family.support_group if per_layout is None else check_count(per_layout, "per_layout")
-    )
+    per_layout = info.support_group if per_layout is None else check_count(per_layout, "per_layout")
     seed = check_seed(seed)
     if procedure not in SUPPORT_PROCEDURES:
         raise InvalidInputError(f"procedure must be one of {SUPPORT_PROCEDURES}, got {procedure!r}")

@@ -22,7 +22,7 @@ from dualgf.plotting import (
 from dualgf.tasks import get_task
 
 __all__ = [
-    "make_navigation_figures",
+    "make_figures",
     "plot_fields",
     "plot_lambda",
     "plot_plan",
@@ -121,7 +121,7 @@ def plot_fields(
     from dualgf import _core
     from dualgf.examples import sample_initial_states
     from dualgf.planners import default_params
-    from dualgf.planning import load_shipped_fields
+    from dualgf.shipped import load_shipped_fields
 
     info = get_task(task)
     target, support = load_shipped_fields(task)
@@ -253,9 +253,7 @@ def plot_stall_escape(
     return save_figure(fig, path)
 
 
-def make_navigation_figures(
-    out: str | os.PathLike[str] = "out/figures", *, seed: int = 0
-) -> list[Path]:
+def make_figures(out: str | os.PathLike[str] = "out/figures", *, seed: int = 0) -> list[Path]:
     """Fields and trajectories for every Navigation task, the λ traces, and a stalled
     episode under DualGF+."""
     per_task = [("fields", plot_fields), ("trajectories", plot_trajectories)]

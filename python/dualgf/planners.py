@@ -14,6 +14,7 @@ import numpy as np
 
 from dualgf._validation import check_float, check_int, check_noise_level
 from dualgf.errors import DTypeError, InvalidInputError, NonFiniteError
+from dualgf.registry import family_of
 
 #: The largest float32, the precision the core plans in.
 FLOAT32_MAX = float(np.finfo(np.float32).max)
@@ -394,8 +395,6 @@ def default_params(
     how they were chosen); with ``step_norm`` (``"l2"`` or ``"inf"``), those the family
     chose for that controller, for the planners that take it (see
     :meth:`TaskFamily.with_step_norm`)."""
-    from dualgf.families import family_of
-
     if planner not in PLANNERS:
         raise InvalidInputError(
             f"unknown planner {planner!r}; known planners: {', '.join(PLANNERS)}"

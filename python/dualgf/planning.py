@@ -6,8 +6,6 @@ import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from importlib import resources
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -23,7 +21,7 @@ from dualgf._validation import (
     memory_limit,
 )
 from dualgf.errors import DTypeError, FieldFileError, InvalidInputError, UnsupportedError
-from dualgf.families import FAMILIES, family_of, get_family
+from dualgf.families import get_family
 from dualgf.layout import StateLayout
 from dualgf.planners import (
     LEARNED_PLANNERS,
@@ -37,6 +35,10 @@ from dualgf.planners import (
     TarGFORCAParams,
     check_plus_ablation,
     default_params,
+)
+from dualgf.shipped import (
+    load_shipped_fields,
+    shipped_policy_path,
 )
 from dualgf.tasks import TaskInfo, get_task
 from dualgf.threads import field_threads
@@ -148,30 +150,6 @@ class PlanResult:
         """The family's metrics (Navigation: TRS, SR, TR over successful episodes or
         ``None``, ACN) and ms per step."""
         return get_family(self.task_info.family).summarize(self)
-
-
-def shipped_field_path(task: str, kind: str) -> Path:
-    """The file of the ``kind`` field that ships for ``task`` (a task name; a family name
-    is accepted for families whose tasks share their fields)."""
-    if task in FAMILIES:
-        task = FAMILIES[task].tasks[0]
-    family = family_of(task)
-    folder = resources.files("dualgf") / "data" / "fields"
-    path = Path(str(folder / family.shipped_field(task, kind)))
-    if not path.exists():
-        raise FieldFileError(f"no shipped {kind} field for {task!r} (looked for {path})")
-    return path
-
-
-def load_shipped_fields(task: str = "navigation-dynamic") -> tuple[Any, Any]:
-    """The target and support fields that ship with the package for ``task`` (a task
-    name; a family name is accepted for families whose tasks share their fields)."""
-    from dualgf.fields import load_field
-
-    target, support = (
-        load_field(shipped_field_path(task, kind), kind=kind) for kind in ("target", "support")
-    )
-    return target, support
 
 
 def _resolve_field(value: FieldLike, kind: str, info: TaskInfo) -> Any:
@@ -390,23 +368,6 @@ def _run_dualgf_plus(
     return record
 
 
-def shipped_policy_path(planner: str, task: str) -> Path:
-    """Where the package keeps the policy of learned baseline ``planner`` for ``task`` (the
-    file may not exist: not every policy ships)."""
-    return Path(str(resources.files("dualgf") / "data" / "policies" / f"{planner}-{task}.zip"))
-
-
-def runnable_planners(task: str) -> tuple[str, ...]:
-    """The planners of ``task``'s family that run with no training: all but the learned
-    baselines whose policy for ``task`` does not ship."""
-    info = get_task(task)
-    return tuple(
-        p
-        for p in get_family(info.family).planners
-        if p not in LEARNED_PLANNERS or shipped_policy_path(p, info.name).exists()
-    )
-
-
 def _learned_policy(planner: str, info: TaskInfo, params: LearnedParams) -> Any:
     """The policy of a learned baseline: a loaded one, a file, or the shipped file."""
     from dualgf.learned.policy import LoadedPolicy, load_policy
@@ -420,9 +381,7 @@ def _learned_policy(planner: str, info: TaskInfo, params: LearnedParams) -> Any:
             )
         return policy
     if policy is None:
-        path = Path(
-            str(resources.files("dualgf") / "data" / "policies" / f"{planner}-{info.name}.zip")
-        )
+        path = shipped_policy_path(planner, info.name)
         if not path.exists():
             raise FieldFileError(
                 f"no shipped {planner!r} policy for {info.name!r}; train one with "

@@ -15,6 +15,7 @@ from matplotlib.axes import Axes
 from matplotlib.patches import Circle, Polygon, Rectangle
 
 from dualgf._files import atomic_output
+from dualgf.registry import get_family
 from dualgf.tasks import TaskInfo
 
 __all__ = ["draw_field", "draw_scene", "field_grid", "render_scene_rgb", "save_figure"]
@@ -64,8 +65,6 @@ def render_scene_rgb(
 ) -> np.ndarray:
     """The scene (as its family's ``one_scene`` gives it) as an ``(size, size, 3)`` uint8
     image."""
-    from dualgf.families import get_family
-
     fig = plt.figure(figsize=(size / 100, size / 100), dpi=100)
     ax = fig.add_axes((0, 0, 1, 1))
     get_family(info.family).draw_scene(ax, scene, info)

@@ -29,6 +29,9 @@ class TaskInfo:
     family: str
     layout: StateLayout
     config: Mapping[str, float]
+    #: Support examples drawn per shared condition (Navigation: agents per obstacle
+    #: layout, App. A.1; 1 where states share no condition).
+    support_group: int = 1
 
     @property
     def horizon(self) -> int:
@@ -58,6 +61,7 @@ def _info(name: str) -> TaskInfo:
         family=_FAMILY_OF[name],
         layout=StateLayout.from_core(_core.task_layout(name)),
         config=MappingProxyType(_core.task_config(name)),
+        support_group=_core.task_support_group(name),
     )
 
 

@@ -91,6 +91,12 @@ pub fn task_config(task: &str) -> SimResult<Vec<(&'static str, f64)>> {
     })
 }
 
+/// The support examples drawn per shared condition in `task`'s family
+/// ([`Family::SUPPORT_GROUP`]).
+pub fn task_support_group(task: &str) -> SimResult<usize> {
+    with_family_named!(family_of(task)?, F => Ok(F::SUPPORT_GROUP))
+}
+
 /// A task's state layout, with the default configuration of its family.
 pub fn task_layout(task: &str) -> SimResult<StateLayout> {
     with_family_named!(family_of(task)?, F => {

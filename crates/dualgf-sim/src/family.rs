@@ -197,6 +197,10 @@ pub trait Family: 'static {
     /// The names of the arrays of [`Family::scenes_to_arrays`], in order.
     const SCENE_ARRAYS: &'static [&'static str];
 
+    /// Support examples drawn per shared condition (an obstacle layout), the default group
+    /// of [`ExampleKind::Support`]; 1 where states share no condition.
+    const SUPPORT_GROUP: usize;
+
     /// Every task, in the paper's order.
     fn tasks() -> &'static [Self::Task];
 

@@ -37,7 +37,7 @@ pub mod vec_env;
 
 pub use any_env::{
     AnyVecEnv, FAMILIES, all_tasks, decode_states, family_of, sample_examples, task_config,
-    task_layout,
+    task_layout, task_support_group,
 };
 pub use contacts::ContactCounter;
 pub use environment::{Environment, Transition};

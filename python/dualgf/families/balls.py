@@ -32,7 +32,7 @@ from dualgf.planners import (
 )
 from dualgf.tasks import TaskInfo, get_task
 
-from .base import TaskFamily
+from .base import ReferencePlan, TaskFamily
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -151,12 +151,12 @@ class BallFamily(TaskFamily):
         "clustering": "dualgf/Clustering-v0",
         "circling-clustering": "dualgf/CirclingClustering-v0",
     }
-    support_group = 1
     #: The Oracle (§5.3), and DualGF with the support field of hard balls smoothed exactly
     #: for isolated pairs (:mod:`dualgf.exact_balls`; the shipped target fields, same
     #: settings and episodes): what DualGF achieves when the support field has no learning
     #: error.
     references = ("oracle", "dualgf-pair-exact")
+    figures = "dualgf.ball_figures"
     policy_features = "balls"
     curve_metrics = (("log_pl_final", "log PL (last step)"), ("cs", "CS"), ("acn", "ACN"))
     tables = (
@@ -312,16 +312,9 @@ class BallFamily(TaskFamily):
         self, name: str, task: str, episodes: int, seed: int, horizon: int | None = None
     ) -> dict[str, float | None]:
         """The Oracle (§5.3): ``episodes`` target examples (drawn with ``seed``) with
-        Gaussian noise of ``ORACLE_NOISE`` on every position, scored as final states; and
-        DualGF with the pair-exact support field on the evaluation's episodes."""
+        Gaussian noise of ``ORACLE_NOISE`` on every position, scored as final states."""
         from dualgf.examples import sample_target_examples
 
-        if name == "dualgf-pair-exact":
-            from dualgf.exact_balls import PairSupportField
-            from dualgf.planning import load_shipped_fields
-
-            fields = (load_shipped_fields(task)[0], PairSupportField(task))
-            return self.planned_metrics(task, "dualgf", fields, episodes, seed, horizon)
         if name != "oracle":
             return super().reference_metrics(name, task, episodes, seed, horizon)
         info = get_task(task)
@@ -337,6 +330,16 @@ class BallFamily(TaskFamily):
             "cs": float(_core.ball_coverage(task, states, coverage_reference(task))),
         }
 
+    def reference_plan(self, name: str, task: str) -> ReferencePlan | None:
+        """DualGF with the shipped target field and the pair-exact support field."""
+        if name != "dualgf-pair-exact":
+            return None
+        from dualgf.exact_balls import PairSupportField
+        from dualgf.shipped import shipped_field_path
+
+        fields = (shipped_field_path(task, "target"), PairSupportField(task))
+        return ReferencePlan("dualgf", fields, self.default_params("dualgf", task))
+
     def reference_settings(self, name: str, task: str) -> dict[str, Any]:
         if name == "dualgf-pair-exact":
             return {"params": repr(self.default_params("dualgf", task)), "support": "pair-exact"}
@@ -347,20 +350,6 @@ class BallFamily(TaskFamily):
         info = result.task_info
         agent = info.layout.agent_part(result.states).astype(np.float64)
         return agent.reshape(*agent.shape[:-1], -1, 2) * info.position_scale
-
-    def plot_plan(
-        self, result: PlanResult, target: Any, support: Any, path: Any, **options: Any
-    ) -> Any:
-        """The initial and final scenes, the log PL curve and λ (the fields are not drawn:
-        they live in 42 dimensions)."""
-        from dualgf.ball_figures import plot_ball_plan
-
-        return plot_ball_plan(result, path, **options)
-
-    def make_figures(self, out: Any, seed: int) -> list[Any]:
-        from dualgf.ball_figures import make_ball_figures
-
-        return make_ball_figures(out, seed=seed)
 
     def draw_scene(self, ax: Axes, scene: Mapping[str, np.ndarray], info: TaskInfo) -> None:
         from matplotlib.patches import Circle, Rectangle

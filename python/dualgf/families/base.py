@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
@@ -20,7 +20,17 @@ if TYPE_CHECKING:
 
     from dualgf.planning import PlanResult
 
-__all__ = ["TaskFamily"]
+__all__ = ["ReferencePlan", "TaskFamily"]
+
+
+@dataclass(frozen=True)
+class ReferencePlan:
+    """A reference row that plans: ``planner`` with ``fields`` (as :func:`dualgf.plan` takes
+    them) and ``params``, on the evaluation's episodes."""
+
+    planner: str
+    fields: Any
+    params: Any
 
 
 class TaskFamily(ABC):
@@ -32,8 +42,6 @@ class TaskFamily(ABC):
         support_network: the support field's network, if it differs (``network_for``).
         planners: the planners of :data:`dualgf.planners.PLANNERS` that serve it.
         gym_ids: Gymnasium id of each task.
-        support_group: support examples drawn per shared condition (Navigation: agents
-            per obstacle layout; 1 where the condition is not shared).
         support_any_count: whether the support field accepts any object count.
         tables, metric_titles, metric_digits: what ``dualgf eval`` writes.
     """
@@ -43,7 +51,6 @@ class TaskFamily(ABC):
     support_network: str | None = None
     planners: tuple[str, ...]
     gym_ids: Mapping[str, str]
-    support_group: int = 1
     support_any_count: bool = False
     #: Reference rows of the evaluation that are not planners (Ball Rearrangement's Oracle).
     references: tuple[str, ...] = ()
@@ -52,6 +59,10 @@ class TaskFamily(ABC):
     #: Column title and decimals of each metric.
     metric_titles: Mapping[str, str] = MappingProxyType({})
     metric_digits: Mapping[str, int] = MappingProxyType({})
+    #: The module of the family's pictures (``dualgf figures``, ``plan --out``), named, not
+    #: imported: it plans, a layer above the family. It has ``plot_plan(result, target,
+    #: support, path, **options)`` and ``make_figures(out, seed=...)``.
+    figures: str = ""
     #: The learned baselines' SB3 features extractor (a name in ``dualgf.learned.FEATURES``).
     policy_features: str = ""
     #: A learned baseline's learning curve: ``(summary key, title)`` per panel.
@@ -103,38 +114,17 @@ class TaskFamily(ABC):
     def scene_arrays(self, scenes: Any, num_episodes: int, info: TaskInfo) -> dict[str, np.ndarray]:
         """User scenes as the core's scene arrays (batch first), checked."""
 
+    def reference_plan(self, name: str, task: str) -> ReferencePlan | None:
+        """How reference row ``name`` (one of :attr:`references`) plans, for a row that
+        plans on the evaluation's episodes; ``None`` for a row that does not
+        (:meth:`reference_metrics`)."""
+        return None
+
     def reference_metrics(
         self, name: str, task: str, episodes: int, seed: int, horizon: int | None = None
     ) -> dict[str, float | None]:
-        """The metrics of reference row ``name`` (one of :attr:`references`)."""
+        """The metrics of reference row ``name`` that does not plan (the balls' Oracle)."""
         raise UnsupportedError(f"the {self.name!r} family has no reference {name!r}")
-
-    def planned_metrics(
-        self,
-        task: str,
-        planner: str,
-        fields: Any,
-        episodes: int,
-        seed: int,
-        horizon: int | None = None,
-        params: Any = None,
-    ) -> dict[str, float | None]:
-        """The summary of ``planner`` with ``fields`` and ``params`` (default: its default
-        settings) on the evaluation's episodes: what a reference row that plans reports."""
-        from dualgf.planning import plan
-
-        result = plan(
-            task,
-            planner=planner,
-            fields=fields,
-            params=self.default_params(planner, task) if params is None else params,
-            num_episodes=episodes,
-            seed=seed,
-            horizon=horizon,
-        )
-        summary = result.summary()
-        summary.pop("episodes", None)
-        return summary
 
     def reference_settings(self, name: str, task: str) -> dict[str, Any]:
         """What reference row ``name``'s result depends on besides its seed (a finished
@@ -167,16 +157,6 @@ class TaskFamily(ABC):
     @abstractmethod
     def draw_scene(self, ax: Axes, scene: Mapping[str, np.ndarray], info: TaskInfo) -> None:
         """Draws one scene (as :meth:`one_scene` gives it, SI units)."""
-
-    @abstractmethod
-    def plot_plan(
-        self, result: PlanResult, target: Any, support: Any, path: Any, **options: Any
-    ) -> Any:
-        """One episode of ``result`` as a PNG at ``path``; returns the path."""
-
-    @abstractmethod
-    def make_figures(self, out: Any, seed: int) -> list[Any]:
-        """The family's pictures (``dualgf figures``) into folder ``out``."""
 
     def collision_penalty(self, task: str) -> float:
         """The learned baselines' training reward subtracted per collision the environment

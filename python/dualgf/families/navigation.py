@@ -28,7 +28,7 @@ from dualgf.planners import (
 )
 from dualgf.tasks import TaskInfo
 
-from .base import TaskFamily
+from .base import ReferencePlan, TaskFamily
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -286,13 +286,13 @@ class NavigationFamily(TaskFamily):
         "tracking": "dualgf/Tracking-v0",
     }
     #: App. A.1: 1000 agents per layout (200 layouts).
-    support_group = 1000
     policy_features = "navigation"
     curve_metrics = (("trs", "TRS"), ("sr", "SR"), ("sr_reached", "SR ∧ reached"))
     #: DualGF, DualGF-settle and DualGF+ with the exact fields of App. D.8
     #: (:mod:`dualgf.exact`), same settings and episodes: what each planner achieves when the
     #: fields are perfect; and DualGF+ with the exact fields at the settings chosen for them
     #: (``_DUALGF_PLUS_EXACT``: the support read at a lower noise level).
+    figures = "dualgf.navigation_figures"
     references = (
         "dualgf-exact",
         "dualgf-settle-exact",
@@ -347,13 +347,12 @@ class NavigationFamily(TaskFamily):
             )
         return stack_scenes([s if isinstance(s, Scene) else Scene.from_mapping(s) for s in scenes])
 
-    def reference_metrics(
-        self, name: str, task: str, episodes: int, seed: int, horizon: int | None = None
-    ) -> dict[str, float | None]:
+    def reference_plan(self, name: str, task: str) -> ReferencePlan | None:
+        """The exact-field rows: their planner with the exact fields."""
         if name not in self.references:
-            return super().reference_metrics(name, task, episodes, seed, horizon)
+            return None
         planner, params = self._reference_planner(name, task)
-        return self.planned_metrics(task, planner, "exact", episodes, seed, horizon, params)
+        return ReferencePlan(planner, "exact", params)
 
     def reference_settings(self, name: str, task: str) -> dict[str, Any]:
         from dualgf.exact import DEFAULT_CELL_M
@@ -427,18 +426,6 @@ class NavigationFamily(TaskFamily):
         info = result.task_info
         start = info.layout.offset("goal")
         return result.states[..., start : start + 2].astype(np.float64) * info.position_scale
-
-    def plot_plan(
-        self, result: PlanResult, target: Any, support: Any, path: Any, **options: Any
-    ) -> Any:
-        from dualgf.navigation_figures import plot_plan
-
-        return plot_plan(result, target, support, path, **options)
-
-    def make_figures(self, out: Any, seed: int) -> list[Any]:
-        from dualgf.navigation_figures import make_navigation_figures
-
-        return make_navigation_figures(out, seed=seed)
 
     def one_scene(self, batch: Mapping[str, np.ndarray], index: int) -> dict[str, np.ndarray]:
         """Episode ``index``'s scene: ``agent (2,)``, ``goal (2,)``, ``obstacles (n, 4)``."""

@@ -8,6 +8,8 @@ Values marked "ours" are choices of this implementation.
 
 from __future__ import annotations
 
+from dualgf.errors import InvalidInputError
+
 # --- SDE ------------------------------------------------------------------
 #: σ of the VE-SDE, p_0t = N(s(0), (σ^{2t} − 1) / (2 ln σ) I).  Paper App. C.1, Eq. 16.
 SIGMA: float = 25.0
@@ -67,3 +69,10 @@ CHECKPOINT_FORMAT_VERSION: int = 1
 
 #: Field kinds (paper §4.4: the target and the support score network).
 KINDS: tuple[str, str] = ("target", "support")
+
+
+def check_kind(kind: object) -> str:
+    """``'target'`` or ``'support'`` (:data:`KINDS`)."""
+    if kind not in KINDS:
+        raise InvalidInputError(f"kind must be one of {KINDS}, got {kind!r}")
+    return str(kind)

@@ -18,7 +18,7 @@ from dualgf import _validation as v
 from dualgf.errors import FieldFileError, InvalidInputError
 from dualgf.layout import StateLayout
 
-from .constants import FIELD_FORMAT, FIELD_FORMAT_VERSION, FIELD_T, SIGMA
+from .constants import FIELD_FORMAT, FIELD_FORMAT_VERSION, FIELD_T, SIGMA, check_kind
 from .field import ScoreField
 from .field_file import read_field_file, write_field_file
 from .registry import NETWORKS, build_network
@@ -66,7 +66,7 @@ def export_field(
     training information. Raises ``InvalidInputError`` on bad arguments.
     """
     task = v.check_task(task)
-    kind = v.check_kind(kind)
+    kind = check_kind(kind)
     agent_dim = v.check_int("agent_dim", agent_dim, minimum=1)
     dim = v.check_int("dim", dim, minimum=agent_dim)
     v.check_layout(layout, agent_dim=agent_dim, dim=dim)

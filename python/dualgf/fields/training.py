@@ -31,6 +31,8 @@ from dualgf import _validation as v
 from dualgf._files import atomic_output
 from dualgf.errors import DTypeError, DualGFError, InvalidInputError
 from dualgf.layout import StateLayout
+from dualgf.registry import FAMILIES, family_of
+from dualgf.tasks import TASKS
 
 from .constants import (
     ADAM_BETAS,
@@ -45,6 +47,7 @@ from .constants import (
     LEARNING_RATE,
     SIGMA,
     T_EPS,
+    check_kind,
 )
 from .export import export_field
 from .loss import dsm_loss, dsm_loss_with_noise, sample_noise
@@ -297,7 +300,7 @@ def train_field(
     """
     arr = v.check_states(states)
     task = v.check_task(task)
-    kind = v.check_kind(kind)
+    kind = check_kind(kind)
     n, dim = arr.shape
     agent_dim = v.check_int("agent_dim", agent_dim, minimum=1)
     if agent_dim >= dim:
@@ -561,9 +564,6 @@ DEFAULT_NETWORK = "navigation-mlp"
 def _family_network(task: str, kind: str) -> str:
     """The score network of a ``kind`` field of the family of ``task`` (a task or family
     name)."""
-    from dualgf.families import FAMILIES, family_of
-    from dualgf.tasks import TASKS
-
     if task in FAMILIES:
         return FAMILIES[task].network_for(kind)
     if task in TASKS:

@@ -10,12 +10,30 @@ Public API::
                 params=dualgf.LearnedParams(policy=result.policy), num_episodes=100)
 """
 
-from .features import NavigationFeatures
-from .methods import METHODS, SAC_SETTINGS, Method, get_method
-from .policy import LoadedPolicy, load_policy, read_policy_metadata, save_policy
-from .rewards import TarGFReward, TaskReward
-from .training import TrainBaselineResult, train_baseline
-from .vec_env import RustVecEnv, Transitions
+from __future__ import annotations
+
+from importlib import import_module
+from typing import Any
+
+#: Each public name and the submodule that defines it: loaded on first use, so importing
+#: one part (``dualgf.learned.policy``, which ``plan`` reads) does not import training.
+_EXPORTS: dict[str, str] = {
+    "NavigationFeatures": "features",
+    "METHODS": "methods",
+    "SAC_SETTINGS": "methods",
+    "Method": "methods",
+    "get_method": "methods",
+    "LoadedPolicy": "policy",
+    "load_policy": "policy",
+    "read_policy_metadata": "policy",
+    "save_policy": "policy",
+    "TarGFReward": "rewards",
+    "TaskReward": "rewards",
+    "TrainBaselineResult": "training",
+    "train_baseline": "training",
+    "RustVecEnv": "vec_env",
+    "Transitions": "vec_env",
+}
 
 __all__ = [
     "METHODS",
@@ -34,3 +52,13 @@ __all__ = [
     "save_policy",
     "train_baseline",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'dualgf.learned' has no attribute {name!r}")
+    return getattr(import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -34,6 +34,7 @@ import torch
 from stable_baselines3 import SAC
 
 from dualgf.errors import InvalidInputError
+from dualgf.shipped import shipped_field_path
 from dualgf.tasks import TaskInfo
 
 from .features import get_features
@@ -93,8 +94,6 @@ class Setup:
         """The target field file this setup reads."""
         if self.target_file is not None:
             return Path(self.target_file)
-        from dualgf.planning import shipped_field_path
-
         return shipped_field_path(self.info.name, "target")
 
     @property

@@ -18,6 +18,9 @@ impl Family for Balls {
 
     const SCENE_ARRAYS: &'static [&'static str] = &["positions", "classes"];
 
+    /// App. A.2: every support example is a scene of its own.
+    const SUPPORT_GROUP: usize = 1;
+
     fn tasks() -> &'static [BallTask] {
         &BallTask::ALL
     }

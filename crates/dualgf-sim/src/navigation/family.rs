@@ -23,6 +23,9 @@ impl Family for Navigation {
 
     const SCENE_ARRAYS: &'static [&'static str] = &["agents", "goals", "obstacles"];
 
+    /// App. A.1: 1000 agents per layout (200 layouts).
+    const SUPPORT_GROUP: usize = 1000;
+
     fn tasks() -> &'static [NavigationTask] {
         &NavigationTask::ALL
     }
