@@ -196,161 +196,135 @@ pub fn record_dict(py: Python<'_>, r: RolloutRecord) -> PyResult<Bound<'_, PyDic
     Ok(dict)
 }
 
-/// Runs DualGF for `steps` steps on `env` (any family) from its current states, calling
-/// `target` and `support` once per step on the whole batch (with `fused`, `target` alone
-/// returns both, `[g_tar | g_sup]` per row). A callback's exception propagates unchanged;
-/// the loop stops cleanly at that step.
+/// The settings DualGF and DualGF+ share, read by attribute from `dualgf.planners`'
+/// `DualGFParams` or `DualGFPlusParams` (the one list of them; Eq. 12 and the controller).
+#[derive(FromPyObject)]
+struct LambdaSettings {
+    lambda0: f32,
+    c_prime: f32,
+    mu_lambda: f32,
+    lambda_grad_clip: f32,
+    rule: String,
+    step_norm: String,
+}
+
+/// DualGF+'s own settings, read by attribute from `dualgf.planners.DualGFPlusParams`.
+#[derive(FromPyObject)]
+struct PlusSettings {
+    barrier: bool,
+    safe_clearance: f32,
+    barrier_rate: f32,
+    escape: bool,
+    stall_window: usize,
+    stall_progress: f32,
+    near_boundary: f32,
+    follow_clearance: f32,
+    follow_gain: f32,
+    follow_timeout: usize,
+    exit_margin: f32,
+    lookahead: usize,
+    circling_window: usize,
+    circling_ratio: f32,
+}
+
+/// Runs DualGF for `steps` steps on `env` (any family) from its current states with the
+/// settings `params` (a `DualGFParams`), calling `target` and `support` once per step on the
+/// whole batch (with `fused`, `target` alone returns both, `[g_tar | g_sup]` per row).
+/// `settle` is `(σ(t)², position_scale / Δt)` when settling is on. A callback's exception
+/// propagates unchanged; the loop stops cleanly at that step.
 #[pyfunction]
-#[pyo3(signature = (env, target, support, *, steps, v_max, lambda0,
-                    mu_lambda, c_prime, lambda_grad_clip, rule_name, step_norm="l2",
-                    settle=None, fused=false))]
+#[pyo3(signature = (env, target, support, params, *, steps, v_max, settle=None, fused=false))]
 #[allow(clippy::too_many_arguments)]
 fn run_dualgf_rollout<'py>(
     py: Python<'py>,
     mut env: PyRefMut<'py, VecEnv>,
     target: Py<PyAny>,
     support: Py<PyAny>,
+    params: LambdaSettings,
     steps: usize,
     v_max: f32,
-    lambda0: f32,
-    mu_lambda: f32,
-    c_prime: f32,
-    lambda_grad_clip: f32,
-    rule_name: &str,
-    step_norm: &str,
     settle: Option<(f32, f32)>,
     fused: bool,
 ) -> CoreResult<Bound<'py, PyDict>> {
-    let config = dual_config(
-        v_max,
-        lambda0,
-        mu_lambda,
-        c_prime,
-        lambda_grad_clip,
-        rule_name,
-        step_norm,
-        settle,
-    )?;
+    let config = dual_config(&params, v_max, settle)?;
     let mut fields = py_fields(py, &env, target, support, fused)?;
     let inner = &mut env.inner;
-    let record = detach_interruptible(
-        py,
-        || with_family_env!(inner, e, F => run_dualgf(e, &mut fields, &config, steps)),
-    )??;
+    let record = detach_interruptible(py, || {
+        with_family_env!(inner, e, F => run_dualgf(e, &mut fields, &config, steps))
+    })??;
     Ok(record_dict(py, record)?)
 }
 
-/// DualGF+'s escape settings as Python passes them: `(window, min_progress, near_boundary,
-/// follow_clearance, follow_gain, timeout, exit_margin, lookahead, circling_window,
-/// circling_ratio)`.
-type EscapeArgs = (usize, f32, f32, f32, f32, usize, f32, usize, usize, f32);
-
-/// Runs DualGF+ (`dualgf_core::dualgf_plus`) for `steps` steps on `env` (any family), with
-/// the fields as in [`run_dualgf_rollout`]. `barrier` is `(safe_clearance, rate,
-/// object_dim)`,
-/// `escape` `(window, min_progress, near_boundary, follow_clearance, follow_gain, timeout,
-/// exit_margin, lookahead, circling_window, circling_ratio)`; either may be `None` (off). The record gains `modes` and
-/// `imagined_rows`.
+/// Runs DualGF+ (`dualgf_core::dualgf_plus`) for `steps` steps on `env` (any family) with
+/// the settings `params` (a `DualGFPlusParams`) and the fields as in
+/// [`run_dualgf_rollout`]. `noise_std` is the support field's σ(t) (the barrier's unit),
+/// `step_length` one step at v_max in state units, `object_dim` the width of one object for
+/// the per-object barrier (0: the joint one). The record gains `modes` and `imagined_rows`.
 #[pyfunction]
-#[pyo3(signature = (env, target, support, *, steps, v_max, lambda0, mu_lambda, c_prime,
-                    lambda_grad_clip, rule_name, noise_std, step_length, step_norm="l2",
-                    barrier=None, escape=None, settle=None, fused=false))]
+#[pyo3(signature = (env, target, support, params, *, steps, v_max, noise_std, step_length,
+                    object_dim=0, settle=None, fused=false))]
 #[allow(clippy::too_many_arguments)]
 fn run_dualgf_plus_rollout<'py>(
     py: Python<'py>,
     mut env: PyRefMut<'py, VecEnv>,
     target: Py<PyAny>,
     support: Py<PyAny>,
+    params: &Bound<'py, PyAny>,
     steps: usize,
     v_max: f32,
-    lambda0: f32,
-    mu_lambda: f32,
-    c_prime: f32,
-    lambda_grad_clip: f32,
-    rule_name: &str,
     noise_std: f32,
     step_length: f32,
-    step_norm: &str,
-    barrier: Option<(f32, f32, usize)>,
-    escape: Option<EscapeArgs>,
+    object_dim: usize,
     settle: Option<(f32, f32)>,
     fused: bool,
 ) -> CoreResult<Bound<'py, PyDict>> {
+    let dual: LambdaSettings = params.extract()?;
+    let plus: PlusSettings = params.extract()?;
     let config = DualGfPlusConfig {
-        dual: dual_config(
-            v_max,
-            lambda0,
-            mu_lambda,
-            c_prime,
-            lambda_grad_clip,
-            rule_name,
-            step_norm,
-            settle,
-        )?,
+        dual: dual_config(&dual, v_max, settle)?,
         noise_std,
         step_length,
-        barrier: barrier.map(|(safe_clearance, rate, object_dim)| Barrier {
-            safe_clearance,
-            rate,
+        barrier: plus.barrier.then_some(Barrier {
+            safe_clearance: plus.safe_clearance,
+            rate: plus.barrier_rate,
             object_dim,
         }),
-        escape: escape.map(
-            |(
-                window,
-                min_progress,
-                near_boundary,
-                follow_clearance,
-                follow_gain,
-                timeout,
-                exit_margin,
-                lookahead,
-                circling_window,
-                circling_ratio,
-            )| {
-                Escape {
-                    window,
-                    min_progress,
-                    near_boundary,
-                    follow_clearance,
-                    follow_gain,
-                    timeout,
-                    exit_margin,
-                    lookahead,
-                    circling_window,
-                    circling_ratio,
-                }
-            },
-        ),
+        escape: plus.escape.then_some(Escape {
+            window: plus.stall_window,
+            min_progress: plus.stall_progress,
+            near_boundary: plus.near_boundary,
+            follow_clearance: plus.follow_clearance,
+            follow_gain: plus.follow_gain,
+            timeout: plus.follow_timeout,
+            exit_margin: plus.exit_margin,
+            lookahead: plus.lookahead,
+            circling_window: plus.circling_window,
+            circling_ratio: plus.circling_ratio,
+        }),
     };
     let mut fields = py_fields(py, &env, target, support, fused)?;
     let inner = &mut env.inner;
-    let record = detach_interruptible(
-        py,
-        || with_family_env!(inner, e, F => run_dualgf_plus(e, &mut fields, &config, steps)),
-    )??;
+    let record = detach_interruptible(py, || {
+        with_family_env!(inner, e, F => run_dualgf_plus(e, &mut fields, &config, steps))
+    })??;
     Ok(record_dict(py, record)?)
 }
 
-/// The settings of DualGF from the binding's arguments.
-#[allow(clippy::too_many_arguments)]
+/// The settings of DualGF from the planner's settings, the speed limit and the settling
+/// constants.
 fn dual_config(
+    params: &LambdaSettings,
     v_max: f32,
-    lambda0: f32,
-    mu_lambda: f32,
-    c_prime: f32,
-    lambda_grad_clip: f32,
-    rule_name: &str,
-    step_norm: &str,
     settle: Option<(f32, f32)>,
 ) -> CoreResult<DualGfConfig> {
     Ok(DualGfConfig {
         v_max,
-        lambda0,
-        mu_lambda,
-        c_prime,
-        lambda_grad_clip,
-        rule: LambdaRule::from_name(rule_name).map_err(invalid_input)?,
-        step_norm: StepNorm::from_name(step_norm).map_err(invalid_input)?,
+        lambda0: params.lambda0,
+        mu_lambda: params.mu_lambda,
+        c_prime: params.c_prime,
+        lambda_grad_clip: params.lambda_grad_clip,
+        rule: LambdaRule::from_name(&params.rule).map_err(invalid_input)?,
+        step_norm: StepNorm::from_name(&params.step_norm).map_err(invalid_input)?,
         settle: settle.map(|(noise_var, velocity_per_unit)| Settle {
             noise_var,
             velocity_per_unit,

@@ -9,6 +9,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import numpy.typing as npt
 
+from dualgf.planners import DualGFParams, DualGFPlusParams
+
 __version__: str
 
 F32 = npt.NDArray[np.float32]
@@ -68,15 +70,10 @@ def run_dualgf_rollout(
     env: VecEnv,
     target: Field,
     support: Field,
+    params: DualGFParams,
     *,
     steps: int,
     v_max: float,
-    lambda0: float,
-    mu_lambda: float,
-    c_prime: float,
-    lambda_grad_clip: float,
-    rule_name: str,
-    step_norm: str = "l2",
     settle: tuple[float, float] | None = None,
     fused: bool = False,
 ) -> dict[str, np.ndarray]: ...
@@ -84,18 +81,13 @@ def run_dualgf_plus_rollout(
     env: VecEnv,
     target: Field,
     support: Field,
+    params: DualGFPlusParams,
     *,
     steps: int,
     v_max: float,
-    lambda0: float,
-    mu_lambda: float,
-    c_prime: float,
-    lambda_grad_clip: float,
-    rule_name: str,
     noise_std: float,
     step_length: float,
-    barrier: tuple[float, float, int] | None = None,
-    escape: tuple[int, float, float, float, float, int, float, int] | None = None,
+    object_dim: int = 0,
     settle: tuple[float, float] | None = None,
     fused: bool = False,
 ) -> dict[str, np.ndarray]: ...

@@ -241,17 +241,6 @@ def _fused(target: Any, support: Any, backend: str = "auto") -> Any:
     return fused
 
 
-def _lambda_settings(params: DualGFParams | DualGFPlusParams) -> dict[str, Any]:
-    """The λ arguments both field-planner bindings take (Eq. 12's settings and rule)."""
-    return {
-        "lambda0": float(params.lambda0),
-        "mu_lambda": float(params.mu_lambda),
-        "c_prime": float(params.c_prime),
-        "lambda_grad_clip": float(params.lambda_grad_clip),
-        "rule_name": params.rule,
-    }
-
-
 def _settle(params: DualGFParams | DualGFPlusParams, info: TaskInfo) -> tuple[float, float] | None:
     """The core's settling parameters: ``(σ(t)², position_scale / Δt)`` at the fields'
     noise level t = 0.01, or ``None`` when off."""
@@ -322,40 +311,17 @@ def _run_dualgf_plus(
                 f"{info.layout.signature!r}"
             )
         object_dim = width
-    barrier = (
-        (float(params.safe_clearance), float(params.barrier_rate), object_dim)
-        if params.barrier
-        else None
-    )
-    escape = (
-        (
-            params.stall_window,
-            float(params.stall_progress),
-            float(params.near_boundary),
-            float(params.follow_clearance),
-            float(params.follow_gain),
-            params.follow_timeout,
-            float(params.exit_margin),
-            params.lookahead,
-            params.circling_window,
-            float(params.circling_ratio),
-        )
-        if params.escape
-        else None
-    )
     with field_threads(env.num_envs):
         record = _core.run_dualgf_plus_rollout(
             env,
             target if fused is None else fused,
             support,
+            params,
             steps=steps,
             v_max=info.v_max,
-            **_lambda_settings(params),
             noise_std=support_noise,
             step_length=info.v_max * info.dt / info.position_scale,
-            step_norm=params.step_norm,
-            barrier=barrier,
-            escape=escape,
+            object_dim=object_dim,
             settle=_settle(params, info),
             fused=fused is not None,
         )
@@ -533,10 +499,9 @@ def plan(
                 env,
                 target if fused is None else fused,
                 support,
+                params,
                 steps=steps,
                 v_max=info.v_max,
-                **_lambda_settings(params),
-                step_norm=params.step_norm,
                 settle=_settle(params, info),
                 fused=fused is not None,
             )
