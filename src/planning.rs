@@ -249,9 +249,10 @@ fn run_dualgf_rollout<'py>(
     let config = dual_config(&params, v_max, settle)?;
     let mut fields = py_fields(py, &env, target, support, fused)?;
     let inner = &mut env.inner;
-    let record = detach_interruptible(py, || {
-        with_family_env!(inner, e, F => run_dualgf(e, &mut fields, &config, steps))
-    })??;
+    let record = detach_interruptible(
+        py,
+        || with_family_env!(inner, e, F => run_dualgf(e, &mut fields, &config, steps)),
+    )??;
     Ok(record_dict(py, record)?)
 }
 
@@ -304,9 +305,10 @@ fn run_dualgf_plus_rollout<'py>(
     };
     let mut fields = py_fields(py, &env, target, support, fused)?;
     let inner = &mut env.inner;
-    let record = detach_interruptible(py, || {
-        with_family_env!(inner, e, F => run_dualgf_plus(e, &mut fields, &config, steps))
-    })??;
+    let record = detach_interruptible(
+        py,
+        || with_family_env!(inner, e, F => run_dualgf_plus(e, &mut fields, &config, steps)),
+    )??;
     Ok(record_dict(py, record)?)
 }
 

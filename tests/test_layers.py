@@ -46,7 +46,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         ),
     ),
     ("families", ("dualgf.families", "dualgf.scenes")),
-    ("orchestration", ("dualgf.envs", "dualgf.learned", "dualgf.planning")),
+    ("orchestration", ("dualgf.envs", "dualgf.learned", "dualgf.planning", "dualgf.runners")),
     (
         "application",
         (

@@ -309,7 +309,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     plan = sub.add_parser("plan", help="plan episodes of a task, print metrics, draw a PNG")
     plan.add_argument("--task", choices=TASKS, default="navigation-static")
-    plan.add_argument("--planner", choices=PLANNERS, default="dualgf")
+    plan.add_argument("--planner", choices=list(PLANNERS), default="dualgf")
     plan.add_argument("--episodes", type=int, default=1)
     plan.add_argument("--seed", type=int, default=0)
     plan.add_argument("--horizon", type=int, default=None)

@@ -215,7 +215,7 @@ def _load_run(
 
 def evaluate(
     tasks: Sequence[str] = TASKS,
-    planners: Sequence[str] = PLANNERS,
+    planners: Sequence[str] = tuple(PLANNERS),
     seeds: Sequence[int] = DEFAULT_SEEDS,
     *,
     episodes: int = 100,
@@ -240,7 +240,7 @@ def evaluate(
         raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {step_norm!r}")
     field_backend = check_field_backend(field_backend)
     tasks = _check_names(tasks, TASKS, "tasks")
-    planners = _check_names(planners, PLANNERS, "planners")
+    planners = _check_names(planners, tuple(PLANNERS), "planners")
     # A task that none of the planners asked for serves is an error before any work (its
     # tables would be empty); planners of other families are left out of a task's rows.
     unserved = [t for t in tasks if not any(p in family_of(t).planners for p in planners)]
@@ -264,7 +264,7 @@ def evaluate(
         for p in planners
         if p in family_of(t).planners and p not in runnable_planners(t)
     ]
-    if missing and tuple(planners) != PLANNERS:
+    if missing and tuple(planners) != tuple(PLANNERS):
         raise FieldFileError(
             "no shipped policy for "
             + ", ".join(f"{p} on {t}" for t, p in missing)

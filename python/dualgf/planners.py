@@ -7,7 +7,9 @@ this implementation where the paper is silent, with the reason.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
+from types import MappingProxyType
 from typing import Any, Literal
 
 import numpy as np
@@ -35,35 +37,11 @@ __all__ = [
     "DualGFPlusParams",
     "LearnedParams",
     "PRMParams",
+    "PlannerSpec",
     "PotentialFieldParams",
     "TarGFORCAParams",
     "default_params",
 ]
-
-#: Every planner ``dualgf.plan`` runs. The first three are DualGF and its ablations (§6.2);
-#: ``dualgf-settle`` is DualGF with our settling step (:class:`DualGFParams`);
-#: ``dualgf-plus`` is our field-only planner, with one ablation per part
-#: (:class:`DualGFPlusParams`).
-PLANNERS: tuple[str, ...] = (
-    "dualgf",
-    "dualgf-wo-sup",
-    "dualgf-fixed",
-    "dualgf-settle",
-    "dualgf-plus",
-    "dualgf-plus-no-barrier",
-    "dualgf-plus-no-escape",
-    "dualgf-plus-no-lookahead",
-    "dualgf-plus-no-circling",
-    "dualgf-plus-no-settle",
-    "prm",
-    "potential-field",
-    "targf-orca",
-    "sac",
-    "targf-sac",
-    "gail",
-    "rce",
-    "heuristic-sac",
-)
 
 #: The learned baselines (``dualgf.learned``): SB3 policies trained by
 #: ``dualgf train-baseline``, run by ``plan`` from a policy file (:class:`LearnedParams`).
@@ -395,7 +373,7 @@ def default_params(
     how they were chosen); with ``step_norm`` (``"l2"`` or ``"inf"``), those the family
     chose for that controller, for the planners that take it (see
     :meth:`TaskFamily.with_step_norm`)."""
-    if planner not in PLANNERS:
+    if not isinstance(planner, str) or planner not in PLANNERS:
         raise InvalidInputError(
             f"unknown planner {planner!r}; known planners: {', '.join(PLANNERS)}"
         )
@@ -404,3 +382,34 @@ def default_params(
     family = family_of(task)
     params = family.default_params(planner, task)
     return params if step_norm is None else family.with_step_norm(planner, task, params, step_norm)
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    """A planner ``dualgf.plan`` runs: the type of its settings and its runner, a
+    ``"module:function"`` entry point (a layer above: it plans) that takes a
+    :class:`dualgf.runners.PlannerRun` and returns the core's record."""
+
+    params: type
+    runner: str
+
+
+def _specs(names: tuple[str, ...], params: type, runner: str) -> dict[str, PlannerSpec]:
+    return {name: PlannerSpec(params, f"dualgf.runners:{runner}") for name in names}
+
+
+#: Every planner ``dualgf.plan`` runs, by name. The first three are DualGF and its
+#: ablations (§6.2); ``dualgf-settle`` is DualGF with our settling step
+#: (:class:`DualGFParams`); ``dualgf-plus`` is our field-only planner, with one ablation per
+#: part (:class:`DualGFPlusParams`); then the baselines.
+PLANNERS: Mapping[str, PlannerSpec] = MappingProxyType(
+    {
+        **_specs(("dualgf", "dualgf-wo-sup", "dualgf-fixed", "dualgf-settle"), DualGFParams,
+                 "run_dualgf"),
+        **_specs(tuple(PLUS_ABLATIONS), DualGFPlusParams, "run_dualgf_plus"),
+        "prm": PlannerSpec(PRMParams, "dualgf.runners:run_prm"),
+        "potential-field": PlannerSpec(PotentialFieldParams, "dualgf.runners:run_potential_field"),
+        "targf-orca": PlannerSpec(TarGFORCAParams, "dualgf.runners:run_targf_orca"),
+        **_specs(LEARNED_PLANNERS, LearnedParams, "run_learned"),
+    }
+)  # fmt: skip
