@@ -143,7 +143,7 @@ def test_field_files_check_the_ball_count_and_the_support_field_takes_any(tmp_pa
 
 
 def test_the_shipped_ball_support_field_pushes_touching_balls_apart() -> None:
-    # benches/probe_ball_support.py's probe: balls 0 and 1 side by side at the table's
+    # experiments/probe_ball_support.py's probe: balls 0 and 1 side by side at the table's
     # centre, the others moved away; score(1).x − score(0).x pushes them apart. The exact
     # smoothed score of an isolated pair of hard discs gives 5.7 at contact, 0.1 at 10 cm.
     support = dualgf.load_shipped_fields("clustering")[1]

@@ -128,7 +128,7 @@ def test_reaching_metrics_count_what_sr_hides() -> None:
 
 def test_scenes_are_as_hard_as_the_papers_and_solvable() -> None:
     # A straight-to-goal agent succeeds in 5–15 % of episodes of each task (measured over
-    # 1000 scenes by benches/scene_difficulty.py; here 300, with a margin for the sample).
+    # 1000 scenes by experiments/scene_difficulty.py; here 300, with a margin for the sample).
     for task in ("navigation-static", "navigation-dynamic"):
         free = _core.navigation_straight_line_free(task, 300, 0).mean()
         assert 0.03 <= free <= 0.2, (task, free)

@@ -170,7 +170,7 @@ class DualGFPlusParams:
     Distances are in units of the fields' noise ``s = σ(t)`` at t = 0.01 (11 mm in
     Navigation); the clearance ``d̂`` is read from the support score's magnitude.
     Defaults: chosen on validation episodes (seeds from 1,000,000) by
-    ``benches/tune_dualgf_plus.py``.
+    ``experiments/tune_dualgf_plus.py``.
 
     Attributes:
         lambda0, c_prime, mu_lambda, lambda_grad_clip, rule: the nominal dual step's λ, as

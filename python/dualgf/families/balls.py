@@ -107,7 +107,7 @@ class BallScene:
 #: are no obstacles to go round: the balls are each other's obstacles). Without the barrier
 #: it is DualGF (its summary on 50 validation episodes of Clustering is DualGF's to the
 #: digit; the states differ in the last bits). On those episodes
-#: (``benches/sweep_balls.py --plus``) the whole-state barrier costs far more log PL than it
+#: (``experiments/sweep_balls.py --plus``) the whole-state barrier costs far more log PL than it
 #: saves ACN (d_safe = 0: −185 against DualGF's −170), the per-ball one trades them along
 #: DualGF's own λ_0 frontier; ``d_safe = 0.5`` is the largest clearance whose log PL stays
 #: within 1.5 of DualGF's (README, "DualGF+ on the balls").
@@ -122,7 +122,7 @@ BALL_DUALGF_PLUS = DualGFPlusParams(
 
 #: The same with the reference code's per-component controller (``step_norm="inf"``: the
 #: fastest ball at v_max), whose clearance was chosen for it: on 200 validation episodes of
-#: Clustering (``benches/sweep_balls.py --episodes 200 --step-norm inf --plus ...``) the
+#: Clustering (``experiments/sweep_balls.py --episodes 200 --step-norm inf --plus ...``) the
 #: largest ``d_safe`` whose log PL is at least DualGF's with that controller (−79.9, ACN
 #: 2.41): 0.25 / 0.3 / 0.35 / 0.4 / 0.5 gave −79.7 / −79.4 / −79.6 / −80.5 / −81.0 at ACN
 #: 2.32 / 2.26 / 2.22 / 2.18 / 2.04. With Eq. 11 every clearance costs log PL (0.2: −178.1

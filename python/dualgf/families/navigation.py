@@ -1,7 +1,7 @@
 """Navigation and Tracking (App. A.1): a disc agent, box obstacles, a goal.
 
 The family's scene type (:class:`Box`, :class:`Scene`), its default planner settings
-(``benches/tune_dualgf.py``), its metrics (TRS, SR, TR, ACN; §5.2, App. D.10) and pictures.
+(``experiments/tune_dualgf.py``), its metrics (TRS, SR, TR, ACN; §5.2, App. D.10) and pictures.
 """
 
 from __future__ import annotations
@@ -117,7 +117,7 @@ def stack_scenes(scenes: Sequence[Scene]) -> dict[str, np.ndarray]:
     return {"agents": agents, "goals": goals, "obstacles": obstacles}
 
 
-#: DualGF settings per task (ours: chosen by ``benches/tune_dualgf.py``, which weighs SR and
+#: DualGF settings per task (ours: chosen by ``experiments/tune_dualgf.py``, which weighs SR and
 #: TRS equally, on validation episodes, seeds disjoint from evaluation: the grid on 200
 #: episodes per task chose λ_0 = 16 / c′ = 2 and 16 / 0 (static / dynamic), each close to its
 #: neighbours, so λ_0 ∈ {16, 32} × c′ ∈ {−8, 0, 2, 8} was then chosen over those and 500
@@ -134,7 +134,7 @@ _DUALGF: dict[str, DualGFParams] = {
 
 
 #: DualGF+ settings per task (ours: chosen on validation episodes by
-#: ``benches/tune_dualgf_plus.py``; the ablations switch one part off). The circling escape
+#: ``experiments/tune_dualgf_plus.py``; the ablations switch one part off). The circling escape
 #: (``circling_window``) was chosen last, at the other settings: on 200 validation episodes
 #: it raised Navigation (dynamic)'s SR ∧ reached from 0.690 to 0.720 (SR 0.925 → 0.920),
 #: changed nothing in the static layout, and in Tracking cost 0.010 SR for 0.005 SR ∧
@@ -189,7 +189,7 @@ _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
 #: DualGF+ settings for the exact fields (the ``dualgf-plus-exact-tuned`` reference row;
 #: ours): the same planner with the support read at a lower noise level ``support_t``, its
 #: clearances, the follower's gain ``k`` and the barrier rate ``α``, chosen on 200
-#: validation episodes with exact fields by ``benches/tune_dualgf_plus.py --exact``, the
+#: validation episodes with exact fields by ``experiments/tune_dualgf_plus.py --exact``, the
 #: two best then on 500 further ones (seeds from 2,000,000) and the better over all 700
 #: taken (README, "DualGF+"; the grids are in the tuner's docstring). The static layout solved
 #: every episode at every level up to 0.004 at k = α = 0.5, so its tie went to the highest

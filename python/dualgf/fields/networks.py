@@ -26,7 +26,7 @@ is what the support field must express.  We therefore
   the square to the agent in the world frame, and its length: the natural coordinates of
   a box as ``g − s_a`` is the goal's. Without it the network must build the square's
   corners out of smooth functions of the centre offset, and it reads the free space's
-  boundary too far off them (``benches/clearance_reading.py``; README, "Fields that ship").
+  boundary too far off them (``experiments/clearance_reading.py``; README, "Fields that ship").
 * optionally (``boundary_gate``; the ``navigation-gated-mlp`` network) multiply the
   output by ``exp(−(u/c)²/2)``, ``u = d/σ(t)``, ``c`` a width (1.5 in
   ``navigation-gated-mlp``), ``d`` the agent centre's distance to the

@@ -56,7 +56,7 @@ __all__ = ["TRAINING_SEED", "VALIDATION_SEED", "TrainBaselineResult", "train_bas
 
 #: First training episode seed (ours): far above the evaluation and validation seeds.
 TRAINING_SEED: int = 10**9
-#: First validation episode seed, as the planners' settings were chosen on (benches/tune_*.py).
+#: First validation episode seed, as the planners' settings were chosen on (experiments/tune_*.py).
 VALIDATION_SEED: int = 1_000_000
 #: The paper's budget (App. C.4: "0.5 million" training steps for every method).
 PAPER_STEPS: int = 500_000

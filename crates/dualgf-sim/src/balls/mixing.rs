@@ -9,7 +9,7 @@
 //! value. Smoothed by the planner's noise (σ(0.01) ≈ 2.8 cm), that excess mass at contact
 //! nearly fills the hole the exclusion leaves inside contact, so the smoothed score of the
 //! procedure's density has almost no ball–ball repulsion: a score network trained on those
-//! examples, however well, cannot keep balls apart (`benches/probe_ball_support.py`).
+//! examples, however well, cannot keep balls apart (`experiments/probe_ball_support.py`).
 //!
 //! **What.** Each sweep proposes, for every ball in turn, a displacement uniform in the
 //! square `[−δ, δ]²` and accepts it when the ball stays inside the walls and clear of every

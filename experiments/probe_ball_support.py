@@ -9,7 +9,7 @@ discs (no walls, no other balls), by Monte Carlo: E[x₀ − x | x] / σ² over 
 the clean pair that do not overlap. It is several units at a gap of 0 and falls off over
 σ(0.01) ≈ 2.8 cm; a field that has not learned the exclusion shows no dependence on the gap.
 
-Run: ``python benches/probe_ball_support.py [FIELD.safetensors]`` (default: the shipped field).
+Run: ``python experiments/probe_ball_support.py [FIELD.safetensors]`` (default: the shipped field).
 """
 
 from __future__ import annotations

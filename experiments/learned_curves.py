@@ -4,7 +4,7 @@ them together per family (``docs/learned-curves.png`` for Navigation/Tracking,
 validation value of each family's first curve metric (TRS; final log PL).
 
 Run after ``dualgf train-baseline`` for each method and task (default run directories):
-``python benches/learned_curves.py``. A method and task with no run directory keep the curve
+``python experiments/learned_curves.py``. A method and task with no run directory keep the curve
 already in ``docs/learned/`` (so one retrained baseline redraws the picture with the rest).
 """
 

@@ -1,4 +1,4 @@
-"""Command-line options the Navigation benches share: candidate field files in place of the
+"""Command-line options the Navigation experiments share: candidate field files in place of the
 shipped ones, and the first validation seed.
 
 Validation seeds start at 1,000,000, disjoint from the evaluation's (0 to 4099), so that a

@@ -10,7 +10,7 @@ at each barrier clearance ``d_safe = D`` (units of σ(t)), read per ball and fro
 state (per ball only with ``--step-norm inf``), with the barrier off for reference; that
 sweep chose the ball family's settings.
 
-Run: ``python benches/sweep_balls.py [--task clustering] [--episodes 50] [--plus 0.5 1 2]``.
+Run: ``python experiments/sweep_balls.py [--task clustering] [--episodes 50] [--plus 0.5 1 2]``.
 """
 
 from __future__ import annotations

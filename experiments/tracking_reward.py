@@ -15,7 +15,7 @@ reward the environment returns (checked against the formula above), TRS and TR u
 density reading (recomputed from the positions), and how much of the density reward was
 earned 15–30 mm from the goal (hovering) with the share of steps spent there.
 
-Run: ``python benches/tracking_reward.py [--episodes 100] [--seed 0]`` (the evaluation's
+Run: ``python experiments/tracking_reward.py [--episodes 100] [--seed 0]`` (the evaluation's
 first 100 episodes by default; nothing is chosen here).
 """
 

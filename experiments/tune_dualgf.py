@@ -8,7 +8,7 @@ metrics (Table 1) weighted equally, so that neither a reckless agent (high TRS f
 episodes that happen to be free, low SR) nor a frozen one (high SR, no return) wins. Those
 pairs are the defaults in ``dualgf/planners.py``.
 
-Run: ``python benches/tune_dualgf.py [--episodes 100] [--support F] [--seed 2000000]``
+Run: ``python experiments/tune_dualgf.py [--episodes 100] [--support F] [--seed 2000000]``
 (``--target``, ``--support``: candidate field files in place of the shipped ones;
 ``--seed``: the first validation seed, for a confirmation on further episodes).
 """
@@ -18,7 +18,7 @@ from __future__ import annotations
 import argparse
 import itertools
 
-from bench_args import (
+from common_args import (
     add_field_arguments,
     add_seed_argument,
     fields_from,

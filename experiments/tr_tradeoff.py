@@ -8,7 +8,7 @@ evaluation's) with the shipped fields, and prints SR, TRS, TR as a multiple of P
 the same episodes, SR ∧ reached and the fraction of episodes that settle once they come
 within 12.5 mm of the goal.
 
-Run: ``python benches/tr_tradeoff.py [--episodes 200] [--lambda0 16 8] [--c-prime 0 -2 -8]``.
+Run: ``python experiments/tr_tradeoff.py [--episodes 200] [--lambda0 16 8] [--c-prime 0 -2 -8]``.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import itertools
 
-from bench_args import VALIDATION_SEED
+from common_args import VALIDATION_SEED
 
 from dualgf.planners import DualGFParams
 from dualgf.planning import plan

@@ -5,11 +5,11 @@ graph network ``ball-gnn`` or the pairwise ``ball-pair``, on support examples dr
 paper's A.2 procedure (``paper``: physics overlap removal) or uniformly over the free space
 (``uniform``: then hard-disc Monte Carlo). All runs share the seed, the budget (``--steps``
 at batch 128, t ~ U(ε, 0.05), Adam lr 1e-3, one torch thread) and the probe of
-``benches/probe_ball_support.py``: the median repulsion ``score(1).x − score(0).x`` of two
+``experiments/probe_ball_support.py``: the median repulsion ``score(1).x − score(0).x`` of two
 balls at the table's centre at the given gaps, at t = 0.01, beside the exact value for an
 isolated pair of hard discs.
 
-Run: ``python benches/support_ablation.py [--steps 800] [--examples 20000]``
+Run: ``python experiments/support_ablation.py [--steps 800] [--examples 20000]``
 (about 3 minutes per run for ball-gnn and 1.5 for ball-pair on one core).
 """
 

@@ -8,7 +8,7 @@ that makes the difference. It then prints the learned target field's magnitude a
 exact one's by the agent's distance to its goal, on the states those episodes visit (every
 tenth step of the learned pair's episodes), where the two differ most.
 
-Run: ``python benches/field_swap.py [--episodes 200] [--support F] [--target F]``.
+Run: ``python experiments/field_swap.py [--episodes 200] [--support F] [--target F]``.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from bench_args import VALIDATION_SEED, add_field_arguments, fields_from
+from common_args import VALIDATION_SEED, add_field_arguments, fields_from
 
 from dualgf.exact import exact_fields
 from dualgf.planning import plan

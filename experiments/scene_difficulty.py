@@ -15,7 +15,7 @@ For each task, over ``--scenes`` seeded initial scenes (seeds 0, 1, ...):
 The paper's wo Sup, nearly a straight-to-goal agent, succeeds in 7 % / 9 % / 11 % of its
 Navigation (static) / Navigation (dynamic) / Tracking episodes (Table 1).
 
-Run: ``python benches/scene_difficulty.py [--scenes 1000]``.
+Run: ``python experiments/scene_difficulty.py [--scenes 1000]``.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ training examples' seed 1), and those within 6 mm of something are kept; each is
 what is nearest: a wall, a box face, or a box corner (the nearest point of the box is a
 vertex). Prints, per label, the median and 90th percentile of ``d̂ − d`` in units of ``s``.
 
-Run: ``python benches/clearance_reading.py [--layouts 50] [--per-layout 2000] [--support F]``
+Run: ``python experiments/clearance_reading.py [--layouts 50] [--per-layout 2000] [--support F]``
 (``--support``: a support field file to read instead of the shipped one).
 """
 

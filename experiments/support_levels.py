@@ -5,7 +5,7 @@ support score on the held-out states of ``dualgf field-quality``, binned by the 
 clearance in units of the level's smoothing ``s = σ(t) · 0.11 m``: whether a field is as
 accurate at a lower ``support_t`` (``DualGFPlusParams``) as at its own level.
 
-Run: ``python benches/support_levels.py [--support F] [--t 0.01 0.006 0.004]``.
+Run: ``python experiments/support_levels.py [--support F] [--t 0.01 0.006 0.004]``.
 """
 
 from __future__ import annotations

@@ -13,49 +13,49 @@ SR alone would reward an agent that never moves. The other settings stay at the 
 lookahead then at those clearances, and the circling window (``circling_window``, 0: off)
 last:
 
-    python benches/tune_dualgf_plus.py --lookahead 0
-    python benches/tune_dualgf_plus.py --safe 1.0 --follow 1.1 --lookahead 0 30 50 \
+    python experiments/tune_dualgf_plus.py --lookahead 0
+    python experiments/tune_dualgf_plus.py --safe 1.0 --follow 1.1 --lookahead 0 30 50 \
         --tasks navigation-static      # likewise dynamic (1.2 / 1.3), Tracking (1.0 / 1.6)
-    python benches/tune_dualgf_plus.py --safe 1.2 --follow 1.3 --lookahead 50 \
+    python experiments/tune_dualgf_plus.py --safe 1.2 --follow 1.3 --lookahead 50 \
         --circling 0 10 12 15 20 --tasks navigation-dynamic    # likewise the others
 
 then the follower's gain and the barrier rate at those settings, and in the dynamic task the
 clearances again with them:
 
-    python benches/tune_dualgf_plus.py --safe 1.2 --follow 1.3 --lookahead 50 --circling 12 \
+    python experiments/tune_dualgf_plus.py --safe 1.2 --follow 1.3 --lookahead 50 --circling 12 \
         --follow-gain 0.5 0.8 1.0 1.2 --barrier-rate 0.5 0.7 1.0 \
         --tasks navigation-dynamic      # likewise static (1.0 / 1.1, K 30), Tracking (W_o 0)
-    python benches/tune_dualgf_plus.py --safe 1.0 1.1 1.2 1.3 --follow 1.2 1.3 1.5 \
+    python experiments/tune_dualgf_plus.py --safe 1.0 1.1 1.2 1.3 --follow 1.2 1.3 1.5 \
         --lookahead 50 --circling 12 --follow-gain 0.8 1.0 --barrier-rate 0.7 1.0 \
         --tasks navigation-dynamic
 
-Run: ``python benches/tune_dualgf_plus.py [--episodes 200] [--support F]`` (``--target``,
+Run: ``python experiments/tune_dualgf_plus.py [--episodes 200] [--support F]`` (``--target``,
 ``--support``: candidate field files in place of the shipped ones; ``--exact``: the exact
 fields of App. D.8; ``--support-t``: the noise levels at which the support field is read,
 ``support_t``, ``0`` for the field's own). The settings of the exact-field reference row
 (``dualgf-plus-exact-tuned``) were first chosen at k = α = 0.5 with
 
-    python benches/tune_dualgf_plus.py --exact --support-t 0.002 0.003 0.004 0.006 \
+    python experiments/tune_dualgf_plus.py --exact --support-t 0.002 0.003 0.004 0.006 \
         --safe 1.2 1.6 2.0 --follow 1.4 1.8 2.2 --lookahead 50 --circling 12 \
         --tasks navigation-dynamic       # static: --lookahead 30; Tracking: --circling 0
 
 (static kept that choice: every level up to 0.004 solved all 200 episodes), then in the
 dynamic task and Tracking again together with the follower's gain and the barrier rate:
 
-    python benches/tune_dualgf_plus.py --exact --support-t 0.004 0.005 --safe 1.4 1.6 1.8 \
+    python experiments/tune_dualgf_plus.py --exact --support-t 0.004 0.005 --safe 1.4 1.6 1.8 \
         --follow 1.6 1.8 2.0 --lookahead 50 --circling 12 --follow-gain 1.0 1.2 \
         --barrier-rate 0.7 1.0 --tasks navigation-dynamic    # stopped after 8 settings at
                                                              # 0.005, each below 0.004's
-    python benches/tune_dualgf_plus.py --exact --support-t 0.003 0.004 --safe 1.0 1.2 \
+    python experiments/tune_dualgf_plus.py --exact --support-t 0.003 0.004 --safe 1.0 1.2 \
         --follow 1.2 1.4 1.6 --lookahead 50 --circling 12 --follow-gain 1.0 1.2 \
         --barrier-rate 1.0 --tasks navigation-dynamic
-    python benches/tune_dualgf_plus.py --exact --support-t 0.003 --safe 1.4 --follow 1.6 1.8 \
+    python experiments/tune_dualgf_plus.py --exact --support-t 0.003 --safe 1.4 --follow 1.6 1.8 \
         --lookahead 50 --circling 12 --follow-gain 1.0 1.2 --barrier-rate 1.0 \
         --tasks navigation-dynamic
-    python benches/tune_dualgf_plus.py --exact --support-t 0.004 0.005 --safe 1.6 2.0 \
+    python experiments/tune_dualgf_plus.py --exact --support-t 0.004 0.005 --safe 1.6 2.0 \
         --follow 1.8 2.2 --lookahead 50 --circling 0 --follow-gain 1.0 1.2 \
         --barrier-rate 0.7 1.0 --tasks tracking
-    python benches/tune_dualgf_plus.py --exact --support-t 0.003 0.004 --safe 1.2 1.4 \
+    python experiments/tune_dualgf_plus.py --exact --support-t 0.003 0.004 --safe 1.2 1.4 \
         --follow 1.4 1.6 1.8 --lookahead 50 --circling 0 --follow-gain 1.0 \
         --barrier-rate 0.7 1.0 --tasks tracking
 
@@ -68,7 +68,7 @@ from __future__ import annotations
 import argparse
 import itertools
 
-from bench_args import (
+from common_args import (
     add_field_arguments,
     add_seed_argument,
     fields_from,
