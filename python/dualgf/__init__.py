@@ -1,7 +1,7 @@
 """dualgf: example-based planning with dual gradient fields.
 
 A Rust core (simulation, collision checks, samplers, planner loop, baselines) with a Python
-face (tasks, examples, Gymnasium environments, score fields, plots). See the README.
+face (tasks, examples, Gymnasium environments, score fields, plots). See the README and docs/.
 """
 
 from dualgf import errors

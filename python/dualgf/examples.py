@@ -204,7 +204,8 @@ def sample_support_examples(
     written. The two differ only for Ball Rearrangement, whose A.2 procedure (uniform
     positions, then physics that removes overlaps) piles pairs up at contact, 4.9× the bulk
     pair density, which cancels the ball–ball repulsion in the smoothed score; ``"uniform"``
-    adds hard-disc Monte Carlo sweeps that remove that excess (README, "Support examples")."""
+    adds hard-disc Monte Carlo sweeps that remove that excess (docs/families/balls.md,
+    "Support examples")."""
     info = get_task(task)
     num_layouts = check_count(num_layouts, "num_layouts")
     per_layout = info.support_group if per_layout is None else check_count(per_layout, "per_layout")

@@ -3,7 +3,7 @@
 After a forward, torch's OpenMP workers spin for a while, and the rayon threads of the
 physics step that follows compete with them for the cores; when another process holds a
 core, a spinning worker also waits for it. Measured with ``python benches/bench_threads.py``
-(README, Benchmarks): up to B = 1024 one torch thread is as fast as two on an idle machine
+(docs/benchmarks.md): up to B = 1024 one torch thread is as fast as two on an idle machine
 and 3–5× faster with the other core busy; at B = 4096 two threads are 1.5× faster idle and
 2× slower busy. So batches up to :data:`SINGLE_THREAD_MAX_BATCH` run the fields on one
 thread; larger ones keep torch's setting. ``DUALGF_FIELD_THREADS=n`` fixes the count.

@@ -110,7 +110,7 @@ class BallScene:
 #: (``experiments/sweep_balls.py --plus``) the whole-state barrier costs far more log PL than it
 #: saves ACN (d_safe = 0: −185 against DualGF's −170), the per-ball one trades them along
 #: DualGF's own λ_0 frontier; ``d_safe = 0.5`` is the largest clearance whose log PL stays
-#: within 1.5 of DualGF's (README, "DualGF+ on the balls").
+#: within 1.5 of DualGF's (docs/reproduction/balls.md).
 BALL_DUALGF_PLUS = DualGFPlusParams(
     lambda0=1.0,
     c_prime=8.0,

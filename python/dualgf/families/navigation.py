@@ -191,9 +191,10 @@ _DUALGF_PLUS: dict[str, DualGFPlusParams] = {
 #: clearances, the follower's gain ``k`` and the barrier rate ``α``, chosen on 200
 #: validation episodes with exact fields by ``experiments/tune_dualgf_plus.py --exact``, the
 #: two best then on 500 further ones (seeds from 2,000,000) and the better over all 700
-#: taken (README, "DualGF+"; the grids are in the tuner's docstring). The static layout solved
-#: every episode at every level up to 0.004 at k = α = 0.5, so its tie went to the highest
-#: TRS and it was not searched again. Lookahead and circling window are the shipped rows'.
+#: taken (docs/concepts/dualgf-plus.md; the grids are in the tuner's docstring). The static
+#: layout solved every episode at every level up to 0.004 at k = α = 0.5, so its tie went to
+#: the highest TRS and it was not searched again. Lookahead and circling window are the
+#: shipped rows'.
 #: Per task: ``(support_t, d_safe, d_f, k, α)``.
 _EXACT_TUNED: dict[str, tuple[float, float, float, float, float]] = {
     "navigation-static": (0.002, 1.2, 1.4, 0.5, 0.5),
@@ -271,12 +272,12 @@ class NavigationFamily(TaskFamily):
     #: pull of App. D.8's target score, and the MLP only its truncation term, which is a
     #: function of the posterior mean ``m`` of the target given the noisy state (the MLP's
     #: only input besides t and the boxes) and vanishes where ``m`` is far from every box and
-    #: wall (the gate; README, "Fields that ship").
+    #: wall (the gate; docs/concepts/fields.md).
     network = "navigation-posterior-mlp"
     #: The shipped support field's network: the same with each box's nearest-point offset
     #: (it reads the free space's boundary off box corners as the exact field does, where the
     #: plain network read it too far) and its output gated by the clearance (it falls off in
-    #: the open as the exact score does; README, "Fields that ship").
+    #: the open as the exact score does; docs/concepts/fields.md).
     support_network = "navigation-gated-mlp"
     #: Every planner but Ball Rearrangement's TarGF(ORCA) and Heuristic(SAC).
     planners = tuple(p for p in PLANNERS if p not in ("targf-orca", "heuristic-sac"))

@@ -15,7 +15,7 @@ reads any number of balls.
 Why not the reference graph network (``ball-gnn``, App. C.1) for the support: trained on
 the same examples and budget, it learns no exclusion at all. Two touching balls are pushed
 apart by 0.02 (normalised score units) where the exact smoothed score gives 5.7 and this
-network 5.4 (``experiments/probe_ball_support.py``; README, "Ball support field"). In
+network 5.4 (``experiments/probe_ball_support.py``; docs/reproduction/ball-fields.md). In
 ``ball-gnn`` a pair's distance is only reachable through differences of nonlinear
 position encodings and a max over neighbours, which cannot sum signed pushes; here it is
 the input.

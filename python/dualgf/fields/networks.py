@@ -26,7 +26,7 @@ is what the support field must express.  We therefore
   the square to the agent in the world frame, and its length: the natural coordinates of
   a box as ``g − s_a`` is the goal's. Without it the network must build the square's
   corners out of smooth functions of the centre offset, and it reads the free space's
-  boundary too far off them (``experiments/clearance_reading.py``; README, "Fields that ship").
+  boundary too far off them (``experiments/clearance_reading.py``; docs/concepts/fields.md).
 * optionally (``boundary_gate``; the ``navigation-gated-mlp`` network) multiply the
   output by ``exp(−(u/c)²/2)``, ``u = d/σ(t)``, ``c`` a width (1.5 in
   ``navigation-gated-mlp``), ``d`` the agent centre's distance to the
@@ -530,7 +530,7 @@ def _navigation_goal_mlp(layout: str | StateLayout, kind: str, **options: object
 
 
 #: The gate width ``c`` of ``navigation-gated-mlp`` (ours): of 1, 1.5 and 2 (width 64, 20k
-#: steps; README, "Fields that ship"), 1 shrank the field 1–3 cm from boxes to 0.63× the
+#: steps; docs/concepts/fields.md), 1 shrank the field 1–3 cm from boxes to 0.63× the
 #: exact one and 2 left 1.45 % of the wall magnitude in the open; 1.5 kept both in bounds.
 NAVIGATION_GATE_WIDTH: float = 1.5
 

@@ -84,7 +84,8 @@ def train_field(
         seed: non-negative int; fixes initialisation, split, batches and noise.
         steps: total number of optimiser steps (counting those in a resumed checkpoint).
         batch_size: examples per step (capped at the training-set size).
-        lr, betas: Adam hyper-parameters (reference code: 2e-4, (0.5, 0.999)).
+        lr: Adam's learning rate (reference code: 2e-4).
+        betas: Adam's betas (reference code: (0.5, 0.999)).
         held_out_fraction: fraction in [0, 0.5] of the examples kept out of training to
             monitor the DSM loss (at least one example if > 0).
         eval_every: steps between held-out evaluations (also at the last step).

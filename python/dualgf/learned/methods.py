@@ -61,7 +61,7 @@ SAC_SETTINGS: dict[str, Any] = {
 #: Environments stepped together while training (ours).
 NUM_ENVS: int = 16
 #: Target / support examples drawn for GAIL and RCE, with the seeds of the shipped fields'
-#: example sets (README, "Fields that ship").
+#: example sets (docs/concepts/fields.md).
 EXAMPLE_COUNTS: dict[str, tuple[int, int]] = {"target": (100_000, 0), "support": (200_000, 1)}
 
 
