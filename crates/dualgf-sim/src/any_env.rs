@@ -3,12 +3,27 @@
 
 use std::sync::Arc;
 
-use crate::balls::Balls;
-use crate::navigation::Navigation;
 use crate::{
     BatchTransition, ExampleKind, ExampleSet, Family, FamilyEnv, SceneArrays, SimError, SimResult,
     StateLayout, VecEnv,
 };
+
+/// The one table of families: each family's variant of [`AnyVecEnv`], its [`Family`] type,
+/// its environment type, and the name of the accessor of a batch of it. Passes the table to
+/// the macro `$callback`, after the tokens given in brackets. A new family is one line here
+/// (and its name in the Python registry).
+#[doc(hidden)]
+#[macro_export]
+macro_rules! family_table {
+    ($callback:ident [$($args:tt)*]) => {
+        $crate::$callback! {
+            [$($args)*]
+            Navigation: $crate::navigation::Navigation, $crate::navigation::NavigationEnv,
+                as_navigation_mut;
+            Balls: $crate::balls::Balls, $crate::balls::BallEnv, as_balls_mut;
+        }
+    };
+}
 
 /// Runs `$body` with `$env` bound to the [`VecEnv`] inside an [`AnyVecEnv`] (by reference
 /// or by mutable reference, as `$value` is), whatever its family. `$family` names the
@@ -16,55 +31,108 @@ use crate::{
 #[macro_export]
 macro_rules! with_family_env {
     ($value:expr, $env:ident, $family:ident => $body:expr) => {
+        $crate::family_table!(__with_family_env [$value, $env, $family, $body])
+    };
+}
+
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __with_family_env {
+    ([$value:expr, $env:ident, $family:ident, $body:expr]
+     $($variant:ident: $ty:ty, $env_ty:ty, $accessor:ident;)*) => {
         match $value {
-            $crate::AnyVecEnv::Navigation($env) => {
-                #[allow(unused)]
-                type $family = $crate::navigation::Navigation;
-                $body
-            }
-            $crate::AnyVecEnv::Balls($env) => {
-                #[allow(unused)]
-                type $family = $crate::balls::Balls;
-                $body
-            }
+            $(
+                $crate::AnyVecEnv::$variant($env) => {
+                    #[allow(unused)]
+                    type $family = $ty;
+                    $body
+                }
+            )*
         }
     };
 }
 
-/// Runs `$body` with `$family` naming the family type whose name is `$name`; evaluates to
-/// `Err(SimError::UnknownTask)`-style errors for unknown names through `$unknown`.
+/// Runs `$body` with `$family` naming the family type whose name is `$name`; an unknown
+/// name is an [`SimError::UnknownTask`].
 macro_rules! with_family_named {
     ($name:expr, $family:ident => $body:expr) => {
+        $crate::family_table!(__with_family_named [$name, $family, $body])
+    };
+}
+
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __with_family_named {
+    ([$name:expr, $family:ident, $body:expr]
+     $($variant:ident: $ty:ty, $env_ty:ty, $accessor:ident;)*) => {
         match $name {
-            n if n == Navigation::NAME => {
-                type $family = Navigation;
-                $body
-            }
-            n if n == Balls::NAME => {
-                type $family = Balls;
-                $body
-            }
+            $(
+                n if n == <$ty as $crate::Family>::NAME => {
+                    type $family = $ty;
+                    $body
+                }
+            )*
             other => Err(unknown_family(other)),
         }
     };
 }
 
-/// The public names of every family.
-pub const FAMILIES: &[&str] = &[Navigation::NAME, Balls::NAME];
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __define_any_vec_env {
+    ([] $($variant:ident: $ty:ty, $env_ty:ty, $accessor:ident;)*) => {
+        /// A batch of environments of one task of any family.
+        pub enum AnyVecEnv {
+            $(
+                #[doc = concat!("A batch of the `", stringify!($variant), "` family.")]
+                $variant(VecEnv<$env_ty>),
+            )*
+        }
+
+        /// The public names of every family.
+        pub const FAMILIES: &[&str] = &[$(<$ty as Family>::NAME),*];
+
+        /// `(family, task)` names of every task of every family, in the paper's order.
+        pub fn all_tasks() -> Vec<(&'static str, &'static str)> {
+            fn of<F: Family>() -> impl Iterator<Item = (&'static str, &'static str)> {
+                F::tasks().iter().map(|t| (F::NAME, F::task_name(*t)))
+            }
+            std::iter::empty()$(.chain(of::<$ty>()))*.collect()
+        }
+
+        impl AnyVecEnv {
+            /// `num_envs` environments of `task` with the family's default configuration;
+            /// environment `i` is seeded with `seed + i`.
+            pub fn new(task: &str, num_envs: usize, seed: u64) -> SimResult<Self> {
+                match family_of(task)? {
+                    $(
+                        f if f == <$ty as Family>::NAME => {
+                            Ok(AnyVecEnv::$variant(build::<$ty>(task, num_envs, seed)?))
+                        }
+                    )*
+                    other => Err(unknown_family(other)),
+                }
+            }
+
+            $(
+                #[doc = concat!("The batch, if it is of the `", stringify!($variant),
+                                "` family (for what only that family has).")]
+                pub fn $accessor(&mut self) -> Option<&mut VecEnv<$env_ty>> {
+                    #[allow(irrefutable_let_patterns)]
+                    if let AnyVecEnv::$variant(e) = self { Some(e) } else { None }
+                }
+            )*
+        }
+    };
+}
+
+family_table!(__define_any_vec_env []);
 
 fn unknown_family(name: &str) -> SimError {
     SimError::UnknownTask {
         name: name.to_string(),
         known: format!("families {}", FAMILIES.join(", ")),
     }
-}
-
-/// `(family, task)` names of every task of every family, in the paper's order.
-pub fn all_tasks() -> Vec<(&'static str, &'static str)> {
-    fn of<F: Family>() -> impl Iterator<Item = (&'static str, &'static str)> {
-        F::tasks().iter().map(|t| (F::NAME, F::task_name(*t)))
-    }
-    of::<Navigation>().chain(of::<Balls>()).collect()
 }
 
 /// The family a task belongs to.
@@ -133,14 +201,6 @@ pub fn decode_states(task: &str, states: &[f32]) -> SimResult<SceneArrays> {
     })
 }
 
-/// A batch of environments of one task of any family.
-pub enum AnyVecEnv {
-    /// Navigation and Tracking.
-    Navigation(VecEnv<crate::navigation::NavigationEnv>),
-    /// Ball Rearrangement (Circling, Clustering, Circling + Clustering).
-    Balls(VecEnv<crate::balls::BallEnv>),
-}
-
 fn build<F: Family>(task: &str, num_envs: usize, seed: u64) -> SimResult<VecEnv<F::Env>> {
     let t = F::task_from_name(task)?;
     if num_envs == 0 {
@@ -158,18 +218,6 @@ fn build<F: Family>(task: &str, num_envs: usize, seed: u64) -> SimResult<VecEnv<
 }
 
 impl AnyVecEnv {
-    /// `num_envs` environments of `task` with the family's default configuration;
-    /// environment `i` is seeded with `seed + i`.
-    pub fn new(task: &str, num_envs: usize, seed: u64) -> SimResult<Self> {
-        match family_of(task)? {
-            f if f == Navigation::NAME => Ok(AnyVecEnv::Navigation(build::<Navigation>(
-                task, num_envs, seed,
-            )?)),
-            f if f == Balls::NAME => Ok(AnyVecEnv::Balls(build::<Balls>(task, num_envs, seed)?)),
-            other => Err(unknown_family(other)),
-        }
-    }
-
     /// The family's name.
     pub fn family(&self) -> &'static str {
         with_family_env!(self, _e, F => F::NAME)
@@ -178,24 +226,6 @@ impl AnyVecEnv {
     /// The names of the arrays that describe this family's scenes.
     pub fn scene_array_names(&self) -> &'static [&'static str] {
         with_family_env!(self, _e, F => F::SCENE_ARRAYS)
-    }
-
-    /// The Navigation batch, if this is one (for the planners that need its geometry).
-    pub fn as_navigation_mut(&mut self) -> Option<&mut VecEnv<crate::navigation::NavigationEnv>> {
-        if let AnyVecEnv::Navigation(e) = self {
-            Some(e)
-        } else {
-            None
-        }
-    }
-
-    /// The Ball Rearrangement batch, if this is one.
-    pub fn as_balls_mut(&mut self) -> Option<&mut VecEnv<crate::balls::BallEnv>> {
-        if let AnyVecEnv::Balls(e) = self {
-            Some(e)
-        } else {
-            None
-        }
     }
 
     /// Number of environments `B`.
