@@ -29,6 +29,7 @@ nav:
   - Concepts:
       - Fields that ship, field files, native networks: concepts/fields.md
       - DualGF+: concepts/dualgf-plus.md
+      - State layouts and variable object counts: concepts/state-layout.md
   - Families:
       - Navigation and Tracking: families/navigation.md
       - Ball Rearrangement: families/balls.md

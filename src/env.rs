@@ -46,20 +46,28 @@ fn task_support_group(task: &str) -> CoreResult<usize> {
     Ok(dualgf_sim::task_support_group(task)?)
 }
 
-/// A layout as Python sees it: `([(name, width, is_agent), ...], objects)`.
-type LayoutTuple = (Vec<(String, usize, bool)>, usize);
+/// A layout as Python sees it: `([(name, width, role), ...], objects)`, role `"agent"`,
+/// `"condition"` or `"presence"`.
+type LayoutTuple = (Vec<(String, usize, &'static str)>, usize);
 
 /// A layout as a [`LayoutTuple`].
 fn layout_tuple(layout: &StateLayout) -> LayoutTuple {
     let segments = layout
         .segments
         .iter()
-        .map(|s| (s.name.clone(), s.width, s.role == Role::Agent))
+        .map(|s| {
+            let role = match s.role {
+                Role::Agent => "agent",
+                Role::Condition => "condition",
+                Role::Presence => "presence",
+            };
+            (s.name.clone(), s.width, role)
+        })
         .collect();
     (segments, layout.objects)
 }
 
-/// A task's state layout: `([(name, width, is_agent), ...], objects)`.
+/// A task's state layout: `([(name, width, role), ...], objects)`.
 #[pyfunction]
 fn task_layout(task: &str) -> CoreResult<LayoutTuple> {
     Ok(layout_tuple(&dualgf_sim::task_layout(task)?))
@@ -220,7 +228,7 @@ impl VecEnv {
         self.inner.action_dim()
     }
 
-    /// The state layout: `([(name, width, is_agent), ...], objects)`.
+    /// The state layout: `([(name, width, role), ...], objects)`.
     #[getter]
     fn layout(&self) -> LayoutTuple {
         layout_tuple(self.inner.layout())

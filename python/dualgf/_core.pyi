@@ -16,7 +16,7 @@ __version__: str
 F32 = npt.NDArray[np.float32]
 Field = Callable[[F32], F32]
 
-Layout = tuple[list[tuple[str, int, bool]], int]
+Layout = tuple[list[tuple[str, int, str]], int]
 
 def tasks() -> list[tuple[str, str]]: ...
 def task_config(task: str) -> dict[str, float]: ...

@@ -26,17 +26,22 @@ from dualgf.errors import InvalidInputError
 
 __all__ = ["Segment", "StateLayout"]
 
-_SEGMENT = re.compile(r"^(\*?)([A-Za-z_][A-Za-z0-9_]*):([0-9]+)$")
+_SEGMENT = re.compile(r"^([*?]?)([A-Za-z_][A-Za-z0-9_]*):([0-9]+)$")
 _INDEXED = re.compile(r"^([A-Za-z_]+?)([0-9]+)$")
 
 
 @dataclass(frozen=True)
 class Segment:
-    """A named run of ``width`` entries; ``agent`` marks a part of ``s_a``."""
+    """A named run of ``width`` entries; ``agent`` marks a part of ``s_a``; ``presence`` a
+    one-entry flag, 1 where the object it closes is in the scene and 0 where its slot is
+    padding, gating the agent segments since the previous presence flag (scenes of
+    different object counts then share one layout of the largest count; ``?`` in a
+    signature)."""
 
     name: str
     width: int
     agent: bool = False
+    presence: bool = False
 
 
 @dataclass(frozen=True)
@@ -59,13 +64,22 @@ class StateLayout:
             raise InvalidInputError("every layout segment needs a width >= 1")
         if not any(s.agent for s in self.segments):
             raise InvalidInputError(f"layout {self.signature!r} has no agent segment")
+        if any(s.presence and (s.width != 1 or s.agent) for s in self.segments):
+            raise InvalidInputError("a presence segment is one entry and not an agent one")
 
     # -- construction -------------------------------------------------------------
     @classmethod
-    def from_core(cls, core: tuple[Iterable[tuple[str, int, bool]], int]) -> StateLayout:
-        """From the Rust core's ``([(name, width, is_agent), ...], objects)``."""
+    def from_core(cls, core: tuple[Iterable[tuple[str, int, str]], int]) -> StateLayout:
+        """From the Rust core's ``([(name, width, role), ...], objects)``, role one of
+        ``"agent"``, ``"condition"``, ``"presence"``."""
         segments, objects = core
-        return cls(tuple(Segment(n, int(w), bool(a)) for n, w, a in segments), int(objects))
+        return cls(
+            tuple(
+                Segment(n, int(w), agent=role == "agent", presence=role == "presence")
+                for n, w, role in segments
+            ),
+            int(objects),
+        )
 
     @classmethod
     def parse(cls, signature: str) -> StateLayout:
@@ -74,24 +88,29 @@ class StateLayout:
         agent part."""
         if not isinstance(signature, str) or not signature.strip():
             raise InvalidInputError(f"layout must be a non-empty string, got {signature!r}")
-        parsed: list[tuple[bool, str, int]] = []
+        parsed: list[tuple[str, str, int]] = []
         for part in signature.split(","):
             match = _SEGMENT.match(part.strip())
             if match is None:
                 raise InvalidInputError(
-                    f"malformed layout segment {part!r} in {signature!r} (expected '[*]name:width')"
+                    f"malformed layout segment {part!r} in {signature!r} "
+                    "(expected '[*|?]name:width')"
                 )
-            parsed.append((match.group(1) == "*", match.group(2), int(match.group(3))))
-        if not any(agent for agent, _, _ in parsed):
-            parsed[0] = (True, parsed[0][1], parsed[0][2])
-        segments = tuple(Segment(name, width, agent) for agent, name, width in parsed)
+            parsed.append((match.group(1), match.group(2), int(match.group(3))))
+        if not any(mark == "*" for mark, _, _ in parsed):
+            parsed[0] = ("*", parsed[0][1], parsed[0][2])
+        segments = tuple(
+            Segment(name, width, agent=mark == "*", presence=mark == "?")
+            for mark, name, width in parsed
+        )
         return cls(segments, objects=_count_objects(segments))
 
     # -- derived quantities --------------------------------------------------------
     @property
     def signature(self) -> str:
         """The canonical signature string."""
-        return ",".join(f"{'*' if s.agent else ''}{s.name}:{s.width}" for s in self.segments)
+        marks = {(True, False): "*", (False, True): "?", (False, False): ""}
+        return ",".join(f"{marks[s.agent, s.presence]}{s.name}:{s.width}" for s in self.segments)
 
     @property
     def dim(self) -> int:

@@ -327,6 +327,10 @@ pub fn run_field_planner<E: Environment, F: FieldPair, P: FieldPlanner>(
     agent_part(record.states_at(0), &mut before);
     let support_needed = planner.uses_support();
     let agent_columns = layout.agent_columns();
+    // Padding slots (a presence entry of 0) get no score and no command, so a padded row
+    // plans as the same scene without its padding would (StateLayout::mask_agent).
+    let gates = layout.agent_gates();
+    let padded = layout.has_presence();
     // Work inside a step (the fields, a lookahead) may stop early on an interrupt; this
     // watch is older than theirs, so such a step is never recorded as a result.
     let watch = Watch::start();
@@ -341,10 +345,16 @@ pub fn run_field_planner<E: Environment, F: FieldPair, P: FieldPlanner>(
                 source,
             })?;
         check_output("target", &g_tar, da)?;
-        let g_sup_used = support_needed.then_some(g_sup.as_slice());
-        if let Some(g) = g_sup_used {
-            check_output("support", g, da)?;
+        if support_needed {
+            check_output("support", &g_sup, da)?;
         }
+        if padded {
+            layout.mask_agent(&gates, record.states_at(t), &mut g_tar);
+            if support_needed {
+                layout.mask_agent(&gates, record.states_at(t), &mut g_sup);
+            }
+        }
+        let g_sup_used = support_needed.then_some(g_sup.as_slice());
         planner
             .plan(
                 fields,
@@ -359,6 +369,9 @@ pub fn run_field_planner<E: Environment, F: FieldPair, P: FieldPlanner>(
                 which: "fields",
                 source,
             })?;
+        if padded {
+            layout.mask_agent(&gates, record.states_at(t), &mut actions);
+        }
         record.lambdas.extend_from_slice(planner.lambdas());
         if let Some(modes) = planner.modes() {
             record.modes.extend_from_slice(modes);

@@ -9,6 +9,11 @@ pub enum Role {
     Agent,
     /// Part of `s_c`: observed, fixed during planning (goal, obstacles, class labels).
     Condition,
+    /// One entry, 1 where the object it closes is in the scene and 0 where its slot is
+    /// padding: it gates the agent segments since the previous presence segment. Scenes of
+    /// different object counts then share one layout of the largest count, and a batch mixes
+    /// them (see [`StateLayout::mask_agent`]). Part of `s_c`.
+    Presence,
 }
 
 /// One named, contiguous run of entries of a state vector.
@@ -38,6 +43,15 @@ impl Segment {
             name: name.into(),
             width,
             role: Role::Condition,
+        }
+    }
+
+    /// A presence entry (width 1) gating the agent segments before it.
+    pub fn presence(name: impl Into<String>) -> Self {
+        Segment {
+            name: name.into(),
+            width: 1,
+            role: Role::Presence,
         }
     }
 }
@@ -70,6 +84,15 @@ impl StateLayout {
                     s.name
                 )));
             }
+        }
+        if let Some(s) = segments
+            .iter()
+            .find(|s| s.role == Role::Presence && s.width != 1)
+        {
+            return Err(SimError::InvalidScene(format!(
+                "invalid state layout: presence segment {:?} must have width 1",
+                s.name
+            )));
         }
         if !segments.iter().any(|s| s.role == Role::Agent) {
             return Err(SimError::InvalidScene(
@@ -130,14 +153,67 @@ impl StateLayout {
         }
     }
 
+    /// For each entry of the agent part `s_a`, the state column of the presence entry that
+    /// gates it (`None`: always present).
+    pub fn agent_gates(&self) -> Vec<Option<usize>> {
+        let mut gates = Vec::with_capacity(self.agent_dim());
+        let mut open = 0; // agent entries since the last presence segment
+        let mut column = 0;
+        for s in &self.segments {
+            match s.role {
+                Role::Agent => {
+                    gates.extend(std::iter::repeat_n(None, s.width));
+                    open += s.width;
+                }
+                Role::Presence => {
+                    let n = gates.len();
+                    for g in &mut gates[n - open..] {
+                        *g = Some(column);
+                    }
+                    open = 0;
+                }
+                Role::Condition => {}
+            }
+            column += s.width;
+        }
+        gates
+    }
+
+    /// Whether some agent entries are gated by a presence entry (states of this layout may
+    /// carry padding slots).
+    pub fn has_presence(&self) -> bool {
+        self.segments.iter().any(|s| s.role == Role::Presence)
+    }
+
+    /// Zeroes the entries of `values` (`B × d_a`, agent-part order: scores, steps,
+    /// velocities) that belong to absent objects of the matching rows of `states`
+    /// (`B × d`), so that a padding slot is never moved and never counts in a norm.
+    /// `gates` is [`agent_gates`](Self::agent_gates).
+    pub fn mask_agent(&self, gates: &[Option<usize>], states: &[f32], values: &mut [f32]) {
+        let (d, da) = (self.dim(), gates.len());
+        for (row, out) in states.chunks_exact(d).zip(values.chunks_exact_mut(da)) {
+            for (v, gate) in out.iter_mut().zip(gates) {
+                if let Some(c) = gate
+                    && row[*c] < 0.5
+                {
+                    *v = 0.0;
+                }
+            }
+        }
+    }
+
     /// A compact, stable description such as `*agent:2,goal:2,obstacle0:5,...` (`*` marks
-    /// agent segments), stored with examples and exported fields so that files made for
-    /// another layout are refused.
+    /// agent segments, `?` presence entries), stored with examples and exported fields so
+    /// that files made for another layout are refused.
     pub fn signature(&self) -> String {
         self.segments
             .iter()
             .map(|s| {
-                let mark = if s.role == Role::Agent { "*" } else { "" };
+                let mark = match s.role {
+                    Role::Agent => "*",
+                    Role::Presence => "?",
+                    Role::Condition => "",
+                };
                 format!("{mark}{}:{}", s.name, s.width)
             })
             .collect::<Vec<_>>()
@@ -174,6 +250,61 @@ mod tests {
         assert_eq!(
             layout.signature(),
             "*ball0:2,class0:1,*ball1:2,class1:1,*ball2:2,class2:1"
+        );
+    }
+
+    #[test]
+    fn presence_entries_gate_the_agent_segments_before_them() {
+        let mut segments = vec![Segment::condition("wall", 2)];
+        for i in 0..2 {
+            segments.push(Segment::agent(format!("obj{i}"), 3));
+            segments.push(Segment::condition(format!("size{i}"), 2));
+            segments.push(Segment::presence(format!("present{i}")));
+        }
+        segments.push(Segment::agent("free", 1));
+        let layout = StateLayout::new(segments, 2).unwrap();
+        assert_eq!(layout.dim(), 2 + 2 * 6 + 1);
+        let gates = layout.agent_gates();
+        assert_eq!(
+            gates,
+            vec![
+                Some(7),
+                Some(7),
+                Some(7),
+                Some(13),
+                Some(13),
+                Some(13),
+                None
+            ]
+        );
+        assert!(layout.has_presence());
+        assert_eq!(
+            layout.signature(),
+            "wall:2,*obj0:3,size0:2,?present0:1,*obj1:3,size1:2,?present1:1,*free:1"
+        );
+        // Row 0 has both objects, row 1 only the first.
+        let mut states = vec![0.0; 2 * layout.dim()];
+        states[7] = 1.0;
+        states[13] = 1.0;
+        states[layout.dim() + 7] = 1.0;
+        let mut values = vec![1.0; 2 * 7];
+        layout.mask_agent(&gates, &states, &mut values);
+        assert_eq!(&values[..7], &[1.0; 7]);
+        assert_eq!(&values[7..], &[1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+        assert!(!interleaved().has_presence());
+        assert!(
+            StateLayout::new(
+                vec![
+                    Segment::agent("a", 1),
+                    Segment {
+                        name: "p".into(),
+                        width: 2,
+                        role: Role::Presence
+                    }
+                ],
+                1
+            )
+            .is_err()
         );
     }
 
