@@ -4,7 +4,7 @@ use std::time::Instant;
 
 use dualgf_sim::error::check_finite;
 use dualgf_sim::interrupt::Watch;
-use dualgf_sim::{Environment, VecEnv};
+use dualgf_sim::{Environment, StateLayout, VecEnv};
 
 use crate::dualgf::{DualGfConfig, DualGfState};
 use crate::dualgf_plus::{DualGfPlusConfig, DualGfPlusState};
@@ -327,10 +327,17 @@ pub fn run_field_planner<E: Environment, F: FieldPair, P: FieldPlanner>(
     agent_part(record.states_at(0), &mut before);
     let support_needed = planner.uses_support();
     let agent_columns = layout.agent_columns();
-    // Padding slots (a presence entry of 0) get no score and no command, so a padded row
-    // plans as the same scene without its padding would (StateLayout::mask_agent).
+    // Padding slots (a presence entry of 0) get no score, in the real step and in any
+    // imagined one, and no command, so a padded row plans as the same scene without its
+    // padding would (StateLayout::mask_agent).
     let gates = layout.agent_gates();
     let padded = layout.has_presence();
+    let fields = &mut MaskedFields {
+        inner: fields,
+        layout: &layout,
+        gates: &gates,
+        active: padded,
+    };
     // Work inside a step (the fields, a lookahead) may stop early on an interrupt; this
     // watch is older than theirs, so such a step is never recorded as a result.
     let watch = Watch::start();
@@ -345,16 +352,10 @@ pub fn run_field_planner<E: Environment, F: FieldPair, P: FieldPlanner>(
                 source,
             })?;
         check_output("target", &g_tar, da)?;
-        if support_needed {
-            check_output("support", &g_sup, da)?;
-        }
-        if padded {
-            layout.mask_agent(&gates, record.states_at(t), &mut g_tar);
-            if support_needed {
-                layout.mask_agent(&gates, record.states_at(t), &mut g_sup);
-            }
-        }
         let g_sup_used = support_needed.then_some(g_sup.as_slice());
+        if let Some(g) = g_sup_used {
+            check_output("support", g, da)?;
+        }
         planner
             .plan(
                 fields,
@@ -389,6 +390,42 @@ pub fn run_field_planner<E: Environment, F: FieldPair, P: FieldPlanner>(
     }
     watch.check()?;
     Ok(record)
+}
+
+/// Fields whose scores of padding slots are zero ([`StateLayout::mask_agent`]), when the
+/// layout has presence entries (`active`); otherwise the fields as they are.
+struct MaskedFields<'a, F> {
+    inner: &'a mut F,
+    layout: &'a StateLayout,
+    gates: &'a [Option<usize>],
+    active: bool,
+}
+
+impl<F: FieldPair> FieldPair for MaskedFields<'_, F> {
+    type Error = F::Error;
+
+    fn evaluate(
+        &mut self,
+        states: &[f32],
+        batch: usize,
+        target: &mut [f32],
+        support: Option<&mut [f32]>,
+    ) -> Result<(), F::Error> {
+        match support {
+            Some(support) => {
+                self.inner
+                    .evaluate(states, batch, target, Some(&mut *support))?;
+                if self.active {
+                    self.layout.mask_agent(self.gates, states, support);
+                }
+            }
+            None => self.inner.evaluate(states, batch, target, None)?,
+        }
+        if self.active {
+            self.layout.mask_agent(self.gates, states, target);
+        }
+        Ok(())
+    }
 }
 
 /// A planner that picks each environment's action from the environment itself (the
