@@ -21,8 +21,8 @@ import math
 import numpy as np
 
 from dualgf import _core
-from dualgf.exact import clearance, exact_fields
 from dualgf.examples import sample_support_examples
+from dualgf.families.navigation.exact import clearance, exact_fields
 from dualgf.fields import load_field
 from dualgf.shipped import load_shipped_fields
 from dualgf.tasks import get_task

@@ -18,7 +18,7 @@ import argparse
 import numpy as np
 from common_args import VALIDATION_SEED, add_field_arguments, fields_from
 
-from dualgf.exact import exact_fields
+from dualgf.families.navigation.exact import exact_fields
 from dualgf.planning import plan
 
 TASKS = ("navigation-static", "navigation-dynamic", "tracking")

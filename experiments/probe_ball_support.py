@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 import dualgf
-from dualgf.exact_balls import monte_carlo_pair_repulsion
+from dualgf.families.balls.exact import monte_carlo_pair_repulsion
 from dualgf.fields import load_field
 from dualgf.shipped import load_shipped_fields
 

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 import dualgf
-from dualgf.exact_balls import monte_carlo_pair_repulsion
+from dualgf.families.balls.exact import monte_carlo_pair_repulsion
 from dualgf.fields import FIELD_T, build_network
 from dualgf.fields.ball_network import ball_layout
 from dualgf.fields.loss import dsm_loss

@@ -14,7 +14,7 @@ import argparse
 
 import numpy as np
 
-from dualgf.exact import ExactField, clearance
+from dualgf.families.navigation.exact import ExactField, clearance
 from dualgf.field_quality import held_out_states
 from dualgf.fields import load_field
 from dualgf.fields.sde import marginal_std

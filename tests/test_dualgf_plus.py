@@ -169,7 +169,7 @@ def test_the_support_read_level_is_the_fields_own_by_default_and_checked() -> No
 
 
 def test_a_field_at_another_noise_level_evaluates_there() -> None:
-    from dualgf.exact import ExactField
+    from dualgf.families.navigation.exact import ExactField
     from dualgf.shipped import load_shipped_fields
 
     _, support = load_shipped_fields("navigation-dynamic")

@@ -7,8 +7,8 @@ import pytest
 
 import dualgf
 from dualgf import _core, analytic, errors
-from dualgf.exact import ExactField, clearance, exact_fields
 from dualgf.families.navigation import REACH_RADIUS_M, reaching_metrics
+from dualgf.families.navigation.exact import ExactField, clearance, exact_fields
 from dualgf.field_quality import held_out_states, measure_field_quality
 from dualgf.shipped import load_shipped_fields
 

@@ -1,4 +1,4 @@
-"""The pair-exact ball support field (dualgf.exact_balls)."""
+"""The pair-exact ball support field (dualgf.families.balls.exact)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 import dualgf
 from dualgf import errors
-from dualgf.exact_balls import PairSupportField, monte_carlo_pair_repulsion
+from dualgf.families.balls.exact import PairSupportField, monte_carlo_pair_repulsion
 
 INFO = dualgf.get_task("clustering")
 SCALE = INFO.position_scale

@@ -214,8 +214,8 @@ def test_the_box_network_reads_the_sides_and_refuses_layouts_without_them():
 
 
 def test_the_gated_network_reads_the_clearance_and_vanishes_in_the_open():
-    from dualgf.exact import clearance
     from dualgf.examples import sample_support_examples
+    from dualgf.families.navigation.exact import clearance
 
     torch.manual_seed(0)
     net = build_network("navigation-gated-mlp", "*" + NAV_LAYOUT, "support", hidden_dim=16)

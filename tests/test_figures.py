@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dualgf.cli import main
-from dualgf.navigation_figures import plot_fields, plot_lambda, plot_trajectories
+from dualgf.families.navigation.figures import plot_fields, plot_lambda, plot_trajectories
 
 
 def _is_png(path) -> bool:
@@ -23,7 +23,7 @@ def test_plan_command_writes_the_main_picture(tmp_path) -> None:
 
 
 def test_heuristic_sac_picture_compares_the_shipped_policies_with_dualgf(tmp_path) -> None:
-    from dualgf.ball_figures import plot_heuristic_comparison
+    from dualgf.families.balls.figures import plot_heuristic_comparison
     from dualgf.shipped import runnable_planners
 
     # The Circling policies ship, so Fig. 18 is drawn without training.

@@ -36,8 +36,6 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "engine",
         (
             "dualgf.examples",
-            "dualgf.exact",
-            "dualgf.exact_balls",
             "dualgf.fields",
             "dualgf.planners",
             "dualgf.plotting",
@@ -50,12 +48,13 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     (
         "application",
         (
-            "dualgf.ball_figures",
             "dualgf.demo",
             "dualgf.evaluation",
+            # A family's pictures plan: its slice reaches into this layer.
+            "dualgf.families.balls.figures",
+            "dualgf.families.navigation.figures",
             "dualgf.field_quality",
             "dualgf.figures",
-            "dualgf.navigation_figures",
         ),
     ),
     ("interface", ("dualgf", "dualgf.__main__", "dualgf.cli")),

@@ -128,7 +128,7 @@ ball_positions = arrays(
 
 @pytest.fixture(scope="module")
 def pair_exact():
-    from dualgf.exact_balls import PairSupportField
+    from dualgf.families.balls.exact import PairSupportField
 
     return PairSupportField()
 

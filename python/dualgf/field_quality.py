@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from dualgf._validation import check_count
-from dualgf.exact import clearance, exact_fields
 from dualgf.examples import sample_support_examples, sample_target_examples
+from dualgf.families.navigation.exact import clearance, exact_fields
 from dualgf.tasks import get_task
 
 __all__ = ["BANDS", "HELD_OUT_SEED", "FieldQuality", "held_out_states", "measure_field_quality"]

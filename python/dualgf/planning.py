@@ -194,7 +194,8 @@ def plan(
         fields: ``(target, support)`` fields for the DualGF planners: ScoreFields, paths
             to field files, or callables ``float32[B, d] -> float32[B, d_a]``; or
             ``"exact"``: the exact smoothed fields of the scenes (App. D.8; Navigation and
-            Tracking, :mod:`dualgf.exact`). Default: the fields that ship with the package.
+            Tracking, :mod:`dualgf.families.navigation.exact`). Default: the fields that ship
+            with the package.
         params: planner settings; default :func:`dualgf.planners.default_params`.
         horizon: steps per episode (default: the task's).
         num_episodes: episodes when ``scene`` is a task name or a single scene.

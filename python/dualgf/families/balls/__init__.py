@@ -20,6 +20,7 @@ import numpy as np
 from dualgf import _core
 from dualgf._validation import as_float32
 from dualgf.errors import DTypeError, InvalidInputError
+from dualgf.families.base import ReferencePlan, TaskFamily
 from dualgf.layout import StateLayout
 from dualgf.planners import (
     LEARNED_PLANNERS,
@@ -31,8 +32,6 @@ from dualgf.planners import (
     plus_ablation,
 )
 from dualgf.tasks import TaskInfo, get_task
-
-from .base import ReferencePlan, TaskFamily
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -152,11 +151,11 @@ class BallFamily(TaskFamily):
         "circling-clustering": "dualgf/CirclingClustering-v0",
     }
     #: The Oracle (§5.3), and DualGF with the support field of hard balls smoothed exactly
-    #: for isolated pairs (:mod:`dualgf.exact_balls`; the shipped target fields, same
+    #: for isolated pairs (:mod:`dualgf.families.balls.exact`; the shipped target fields, same
     #: settings and episodes): what DualGF achieves when the support field has no learning
     #: error.
     references = ("oracle", "dualgf-pair-exact")
-    figures = "dualgf.ball_figures"
+    figures = "dualgf.families.balls.figures"
     policy_features = "balls"
     curve_metrics = (("log_pl_final", "log PL (last step)"), ("cs", "CS"), ("acn", "ACN"))
     tables = (
@@ -334,7 +333,7 @@ class BallFamily(TaskFamily):
         """DualGF with the shipped target field and the pair-exact support field."""
         if name != "dualgf-pair-exact":
             return None
-        from dualgf.exact_balls import PairSupportField
+        from dualgf.families.balls.exact import PairSupportField
         from dualgf.shipped import shipped_field_path
 
         fields = (shipped_field_path(task, "target"), PairSupportField(task))

@@ -15,6 +15,7 @@ import numpy as np
 from dualgf import _core
 from dualgf._validation import as_float32
 from dualgf.errors import DTypeError, InvalidInputError
+from dualgf.families.base import ReferencePlan, TaskFamily
 from dualgf.planners import (
     LEARNED_PLANNERS,
     PLANNERS,
@@ -27,8 +28,6 @@ from dualgf.planners import (
     plus_ablation,
 )
 from dualgf.tasks import TaskInfo
-
-from .base import ReferencePlan, TaskFamily
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -289,11 +288,12 @@ class NavigationFamily(TaskFamily):
     #: App. A.1: 1000 agents per layout (200 layouts).
     policy_features = "navigation"
     curve_metrics = (("trs", "TRS"), ("sr", "SR"), ("sr_reached", "SR ∧ reached"))
+    figures = "dualgf.families.navigation.figures"
     #: DualGF, DualGF-settle and DualGF+ with the exact fields of App. D.8
-    #: (:mod:`dualgf.exact`), same settings and episodes: what each planner achieves when the
-    #: fields are perfect; and DualGF+ with the exact fields at the settings chosen for them
-    #: (``_DUALGF_PLUS_EXACT``: the support read at a lower noise level).
-    figures = "dualgf.navigation_figures"
+    #: (:mod:`dualgf.families.navigation.exact`), same settings and episodes: what each
+    #: planner achieves when the fields are perfect; and DualGF+ with the exact fields at
+    #: the settings chosen for them (``_DUALGF_PLUS_EXACT``: the support read at a lower
+    #: noise level).
     references = (
         "dualgf-exact",
         "dualgf-settle-exact",
@@ -356,7 +356,7 @@ class NavigationFamily(TaskFamily):
         return ReferencePlan(planner, "exact", params)
 
     def reference_settings(self, name: str, task: str) -> dict[str, Any]:
-        from dualgf.exact import DEFAULT_CELL_M
+        from dualgf.families.navigation.exact import DEFAULT_CELL_M
 
         _, params = self._reference_planner(name, task)
         return {"params": repr(params), "cell_m": DEFAULT_CELL_M}
@@ -371,7 +371,7 @@ class NavigationFamily(TaskFamily):
         return planner, self.default_params(planner, task)
 
     def exact_fields(self, task: str) -> tuple[Any, Any]:
-        from dualgf.exact import exact_fields
+        from dualgf.families.navigation.exact import exact_fields
 
         return exact_fields()
 
