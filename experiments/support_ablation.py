@@ -25,8 +25,8 @@ import torch
 
 import dualgf
 from dualgf.families.balls.exact import monte_carlo_pair_repulsion
+from dualgf.families.balls.networks import ball_layout
 from dualgf.fields import FIELD_T, build_network
-from dualgf.fields.ball_network import ball_layout
 from dualgf.fields.loss import dsm_loss
 
 sys.path.insert(0, str(Path(__file__).parent))

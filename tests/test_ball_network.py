@@ -1,4 +1,4 @@
-"""The graph score network for Ball Rearrangement (``dualgf.fields.ball_network``)."""
+"""The graph score network for Ball Rearrangement (``dualgf.families.balls.networks``)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from dualgf.errors import InvalidInputError
-from dualgf.fields.ball_network import (
+from dualgf.families.balls.networks import (
     BallScoreNet,
     DenseEdgeConv,
     ball_layout,

@@ -9,8 +9,9 @@ import torch
 import dualgf
 from dualgf.errors import InvalidInputError
 from dualgf.families import FAMILIES
-from dualgf.fields import BallPairNet, build_network, train_field_from_examples
-from dualgf.fields.ball_network import ball_layout
+from dualgf.families.balls.networks import ball_layout
+from dualgf.families.balls.pair_network import BallPairNet
+from dualgf.fields import build_network, train_field_from_examples
 from dualgf.fields.loss import dsm_loss
 
 torch.set_num_threads(1)

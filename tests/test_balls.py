@@ -108,8 +108,8 @@ def test_a_field_that_returns_the_wrong_ball_count_is_a_field_output_error() -> 
 
 
 def _ball_field(tmp_path, kind: str, balls: int, task: str) -> str:
-    from dualgf.fields import BallScoreNet, export_field
-    from dualgf.fields.ball_network import ball_layout
+    from dualgf.families.balls.networks import BallScoreNet, ball_layout
+    from dualgf.fields import export_field
 
     net = BallScoreNet(kind, hidden_dim=8, embed_dim=4)
     path = tmp_path / f"{task}-{kind}-{balls}.safetensors"

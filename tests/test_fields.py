@@ -20,10 +20,15 @@ from dualgf.errors import (
     NonFiniteError,
     ShapeError,
 )
+from dualgf.families.navigation.networks import (
+    NavigationScoreNet,
+    box_offset,
+    navigation_box_half_side,
+    navigation_free_space,
+)
 from dualgf.fields import (
     FIELD_T,
     SIGMA,
-    NavigationScoreNet,
     ScoreField,
     build_network,
     diffusion,
@@ -37,7 +42,6 @@ from dualgf.fields import (
     train_field_from_examples,
 )
 from dualgf.fields.constants import T_EPS
-from dualgf.fields.networks import box_offset, navigation_box_half_side, navigation_free_space
 
 NAV_LAYOUT = "agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
 # A smaller layout for the training tests: same network structure, less compute.

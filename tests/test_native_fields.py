@@ -21,6 +21,12 @@ from dualgf.errors import (
     UnsupportedError,
 )
 from dualgf.examples import sample_support_examples
+from dualgf.families.navigation.networks import (
+    NAVIGATION_GATE_WIDTH,
+    navigation_box_half_side,
+    navigation_free_space,
+    navigation_target_std,
+)
 from dualgf.fields import build_network, export_field, load_field
 from dualgf.fields.native import (
     NATIVE_TOLERANCE,
@@ -28,12 +34,6 @@ from dualgf.fields.native import (
     native_fields,
     network_parameters,
     probe_states,
-)
-from dualgf.fields.networks import (
-    NAVIGATION_GATE_WIDTH,
-    navigation_box_half_side,
-    navigation_free_space,
-    navigation_target_std,
 )
 from dualgf.fields.sde import marginal_std_tensor
 from dualgf.shipped import load_shipped_fields
@@ -98,8 +98,8 @@ def test_a_row_gives_the_same_bits_in_any_batch(shipped) -> None:
 
 
 def test_networks_the_core_does_not_implement_stay_python_callbacks(tmp_path) -> None:
+    from dualgf.families.navigation.networks import NavigationScoreNet
     from dualgf.fields import register_network
-    from dualgf.fields.networks import NavigationScoreNet
 
     class Scaled(NavigationScoreNet):
         NETWORK_NAME = "test-scaled-navigation"

@@ -197,7 +197,8 @@ def test_bad_scenes_and_arguments() -> None:
 
 
 def test_fields_for_another_layout_are_refused(tmp_path) -> None:
-    from dualgf.fields import NavigationScoreNet, export_field
+    from dualgf.families.navigation.networks import NavigationScoreNet
+    from dualgf.fields import export_field
 
     layout = "agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5"
     net = NavigationScoreNet.from_layout(layout, "target", hidden_dim=8)

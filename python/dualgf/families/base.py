@@ -59,6 +59,9 @@ class TaskFamily(ABC):
     #: Column title and decimals of each metric.
     metric_titles: Mapping[str, str] = MappingProxyType({})
     metric_digits: Mapping[str, int] = MappingProxyType({})
+    #: The modules that register the family's score networks (``dualgf.fields.NETWORKS``
+    #: imports them when it is first read).
+    network_modules: tuple[str, ...] = ()
     #: The module of the family's pictures (``dualgf figures``, ``plan --out``), named, not
     #: imported: it plans, a layer above the family. It has ``plot_plan(result, target,
     #: support, path, **options)`` and ``make_figures(out, seed=...)``.

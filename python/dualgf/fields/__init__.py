@@ -11,13 +11,11 @@ Public API::
     scores = field(states_batch)                    # float32 (B, d) -> (B, d_a)
 """
 
-from .ball_network import BallScoreNet
-from .ball_pair_network import BallPairNet
 from .constants import FIELD_T, SIGMA, T_EPS
 from .export import export_field, load_field, read_field_metadata
 from .field import ScoreField
+from .layers import GaussianFourierProjection
 from .loss import dsm_loss, dsm_loss_with_noise, sample_noise
-from .networks import GaussianFourierProjection, NavigationScoreNet
 from .registry import NETWORKS, build_network, register_network
 from .sde import diffusion, marginal_std
 from .training import TrainResult, train_field, train_field_from_examples
@@ -27,10 +25,7 @@ __all__ = [
     "NETWORKS",
     "SIGMA",
     "T_EPS",
-    "BallPairNet",
-    "BallScoreNet",
     "GaussianFourierProjection",
-    "NavigationScoreNet",
     "ScoreField",
     "TrainResult",
     "build_network",

@@ -1,7 +1,9 @@
 """Score networks found by name (the pattern of score_sde's model registry).
 
 A field file and a training run record the network's name; a family names its network
-(``TaskFamily.network``). Each builder takes ``(layout, kind, **options)``::
+(``TaskFamily.network``). The networks live in their families' folders
+(``TaskFamily.network_modules``), imported the first time the registry is read, so that
+this layer imports no family. Each builder takes ``(layout, kind, **options)``::
 
     from dualgf.fields import build_network
     net = build_network("navigation-mlp", "*agent:2,goal:2,obstacle0:5,...", "target")
@@ -9,7 +11,8 @@ A field file and a training run record the network's name; a family names its ne
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
+from importlib import import_module
 from typing import Any
 
 from torch import nn
@@ -19,17 +22,56 @@ from dualgf.layout import StateLayout
 
 __all__ = ["NETWORKS", "build_network", "register_network"]
 
-#: ``name -> builder(layout, kind, **options)``.
-NETWORKS: dict[str, Callable[..., nn.Module]] = {}
+_BUILDERS: dict[str, Callable[..., nn.Module]] = {}
+_LOADED = False
+
+
+def _load_family_networks() -> None:
+    """Imports every registered family's network modules once (each registers its builders
+    with :func:`register_network`)."""
+    global _LOADED
+    if _LOADED:
+        return
+    _LOADED = True
+    from dualgf.registry import FAMILIES
+
+    for family in FAMILIES.values():
+        for module in family.network_modules:
+            import_module(module)
+
+
+class _Networks(Mapping[str, Callable[..., nn.Module]]):
+    """``name -> builder``: the builders registered, every family's loaded first."""
+
+    def __getitem__(self, name: str) -> Callable[..., nn.Module]:
+        _load_family_networks()
+        return _BUILDERS[name]
+
+    def __iter__(self) -> Iterator[str]:
+        _load_family_networks()
+        return iter(dict(_BUILDERS))
+
+    def __len__(self) -> int:
+        _load_family_networks()
+        return len(_BUILDERS)
+
+    def __contains__(self, name: object) -> bool:
+        _load_family_networks()
+        return name in _BUILDERS
+
+
+#: ``name -> builder(layout, kind, **options)`` (read-only; add with
+#: :func:`register_network`).
+NETWORKS: Mapping[str, Callable[..., nn.Module]] = _Networks()
 
 
 def register_network(name: str) -> Callable[[Callable[..., nn.Module]], Callable[..., nn.Module]]:
     """Registers a builder under ``name`` (a decorator)."""
 
     def register(builder: Callable[..., nn.Module]) -> Callable[..., nn.Module]:
-        if name in NETWORKS:
+        if name in _BUILDERS:
             raise InvalidInputError(f"a network called {name!r} is registered already")
-        NETWORKS[name] = builder
+        _BUILDERS[name] = builder
         return builder
 
     return register

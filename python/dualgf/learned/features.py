@@ -24,7 +24,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
 from dualgf.errors import InvalidInputError, UnsupportedError
-from dualgf.fields.ball_network import BALL_NUM_CLASSES, DenseEdgeConv, parse_ball_layout
+from dualgf.families.balls.networks import BALL_NUM_CLASSES, DenseEdgeConv, parse_ball_layout
 from dualgf.layout import StateLayout
 
 __all__ = [

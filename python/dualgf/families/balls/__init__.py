@@ -134,7 +134,7 @@ class BallFamily(TaskFamily):
 
     name = "balls"
     network = "ball-gnn"
-    # Pair terms learn the exclusion that ball-gnn does not (fields/ball_pair_network.py).
+    # Pair terms learn the exclusion that ball-gnn does not (families/balls/pair_network.py).
     support_network = "ball-pair"
     planners = (
         "dualgf",
@@ -156,6 +156,7 @@ class BallFamily(TaskFamily):
     #: error.
     references = ("oracle", "dualgf-pair-exact")
     figures = "dualgf.families.balls.figures"
+    network_modules = ("dualgf.families.balls.networks", "dualgf.families.balls.pair_network")
     policy_features = "balls"
     curve_metrics = (("log_pl_final", "log PL (last step)"), ("cs", "CS"), ("acn", "ACN"))
     tables = (
@@ -206,7 +207,7 @@ class BallFamily(TaskFamily):
 
     def field_fits(self, field_layout: StateLayout, info: TaskInfo, kind: str) -> bool:
         """The support field reads any ball count; a target field its own count only."""
-        from dualgf.fields.ball_network import parse_ball_layout
+        from dualgf.families.balls.networks import parse_ball_layout
 
         if kind == "support":
             try:

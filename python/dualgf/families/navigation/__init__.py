@@ -289,6 +289,7 @@ class NavigationFamily(TaskFamily):
     policy_features = "navigation"
     curve_metrics = (("trs", "TRS"), ("sr", "SR"), ("sr_reached", "SR ∧ reached"))
     figures = "dualgf.families.navigation.figures"
+    network_modules = ("dualgf.families.navigation.networks",)
     #: DualGF, DualGF-settle and DualGF+ with the exact fields of App. D.8
     #: (:mod:`dualgf.families.navigation.exact`), same settings and episodes: what each
     #: planner achieves when the fields are perfect; and DualGF+ with the exact fields at

@@ -27,13 +27,13 @@ import torch
 from torch import Tensor, nn
 
 from dualgf.errors import InvalidInputError
+from dualgf.fields.constants import FOURIER_SCALE, SIGMA, STD_EPS
+from dualgf.fields.layers import GaussianFourierProjection
+from dualgf.fields.registry import register_network
+from dualgf.fields.sde import marginal_std_tensor
 from dualgf.layout import StateLayout
 
-from .ball_network import BALL_EMBED_DIM, BALL_HIDDEN_DIM, parse_ball_layout
-from .constants import FOURIER_SCALE, SIGMA, STD_EPS
-from .networks import GaussianFourierProjection
-from .registry import register_network
-from .sde import marginal_std_tensor
+from .networks import BALL_EMBED_DIM, BALL_HIDDEN_DIM, parse_ball_layout
 
 __all__ = ["BallPairNet"]
 

@@ -48,9 +48,7 @@ import torch
 from torch import Tensor, nn
 
 from dualgf.errors import InvalidInputError
-from dualgf.layout import StateLayout
-
-from .constants import (
+from dualgf.fields.constants import (
     BOX_DISTANCE_EPS,
     FOURIER_DIM,
     FOURIER_SCALE,
@@ -59,8 +57,10 @@ from .constants import (
     SIGMA,
     STD_EPS,
 )
-from .registry import register_network
-from .sde import marginal_std_tensor
+from dualgf.fields.layers import GaussianFourierProjection
+from dualgf.fields.registry import register_network
+from dualgf.fields.sde import marginal_std_tensor
+from dualgf.layout import StateLayout
 
 __all__ = [
     "GaussianFourierProjection",
@@ -71,22 +71,6 @@ __all__ = [
 ]
 
 _OBSTACLE = re.compile(r"^obstacle([0-9]+)$")
-
-
-class GaussianFourierProjection(nn.Module):
-    """``t -> [sin(2π t W), cos(2π t W)]`` with fixed W ~ N(0, scale²) (reference code)."""
-
-    def __init__(self, embed_dim: int = FOURIER_DIM, scale: float = FOURIER_SCALE) -> None:
-        super().__init__()
-        if embed_dim < 2 or embed_dim % 2:
-            raise InvalidInputError(f"embed_dim must be even and >= 2, got {embed_dim}")
-        # A buffer, not a parameter: the frequencies are never trained.
-        self.register_buffer("W", torch.randn(embed_dim // 2) * scale)
-
-    def forward(self, t: Tensor) -> Tensor:
-        """``t`` [B] -> features [B, embed_dim]."""
-        proj = t[:, None] * self.W[None, :] * (2.0 * math.pi)
-        return torch.cat([torch.sin(proj), torch.cos(proj)], dim=-1)
 
 
 def box_offset(

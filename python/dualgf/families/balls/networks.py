@@ -29,12 +29,11 @@ import torch
 from torch import Tensor, nn
 
 from dualgf.errors import InvalidInputError
+from dualgf.fields.constants import FOURIER_SCALE, KINDS, SIGMA, STD_EPS
+from dualgf.fields.layers import GaussianFourierProjection
+from dualgf.fields.registry import register_network
+from dualgf.fields.sde import marginal_std_tensor
 from dualgf.layout import StateLayout
-
-from .constants import FOURIER_SCALE, KINDS, SIGMA, STD_EPS
-from .networks import GaussianFourierProjection
-from .registry import register_network
-from .sde import marginal_std_tensor
 
 __all__ = [
     "BALL_ACTIVATIONS",
