@@ -44,7 +44,18 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         ),
     ),
     ("families", ("dualgf.families", "dualgf.scenes")),
-    ("orchestration", ("dualgf.envs", "dualgf.learned", "dualgf.planning", "dualgf.runners")),
+    (
+        "orchestration",
+        (
+            "dualgf.envs",
+            # A family's policy features need Stable-Baselines3 (dualgf.learned).
+            "dualgf.families.balls.features",
+            "dualgf.families.navigation.features",
+            "dualgf.learned",
+            "dualgf.planning",
+            "dualgf.runners",
+        ),
+    ),
     (
         "application",
         (

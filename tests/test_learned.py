@@ -161,7 +161,7 @@ def test_families_set_the_collision_penalty() -> None:
 
 def test_ball_features_keep_every_ball_apart_and_read_the_layout() -> None:
     from dualgf.envs import task_spaces
-    from dualgf.learned.features import BallFeatures
+    from dualgf.families.balls.features import BallFeatures
 
     info = dualgf.get_task("circling")
     space, _ = task_spaces(info)

@@ -66,7 +66,8 @@ class TaskFamily(ABC):
     #: imported: it plans, a layer above the family. It has ``plot_plan(result, target,
     #: support, path, **options)`` and ``make_figures(out, seed=...)``.
     figures: str = ""
-    #: The learned baselines' SB3 features extractor (a name in ``dualgf.learned.FEATURES``).
+    #: The learned baselines' SB3 features extractor, ``"module:class"`` (the family's
+    #: ``features.py``; it needs Stable-Baselines3, a layer above the family).
     policy_features: str = ""
     #: A learned baseline's learning curve: ``(summary key, title)`` per panel.
     curve_metrics: tuple[tuple[str, str], ...] = ()

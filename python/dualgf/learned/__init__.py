@@ -18,7 +18,6 @@ from typing import Any
 #: Each public name and the submodule that defines it: loaded on first use, so importing
 #: one part (``dualgf.learned.policy``, which ``plan`` reads) does not import training.
 _EXPORTS: dict[str, str] = {
-    "NavigationFeatures": "features",
     "METHODS": "methods",
     "SAC_SETTINGS": "methods",
     "Method": "methods",
@@ -40,7 +39,6 @@ __all__ = [
     "SAC_SETTINGS",
     "LoadedPolicy",
     "Method",
-    "NavigationFeatures",
     "RustVecEnv",
     "TarGFReward",
     "TaskReward",

@@ -1,7 +1,7 @@
 """The learned baselines, one entry each: how to build, reward and re-attach them.
 
 Every method is SB3's SAC (or a subclass of it) on a :class:`~dualgf.learned.RustVecEnv`, with
-the task family's features extractor (:data:`~dualgf.learned.FEATURES`) in the actor and the
+the task family's features extractor (``TaskFamily.policy_features``) in the actor and the
 critics. A family serves the methods its ``planners`` list (Navigation: the first four;
 Ball Rearrangement: ``targf-sac`` and ``heuristic-sac``):
 

@@ -157,7 +157,7 @@ class BallFamily(TaskFamily):
     references = ("oracle", "dualgf-pair-exact")
     figures = "dualgf.families.balls.figures"
     network_modules = ("dualgf.families.balls.networks", "dualgf.families.balls.pair_network")
-    policy_features = "balls"
+    policy_features = "dualgf.families.balls.features:BallFeatures"
     curve_metrics = (("log_pl_final", "log PL (last step)"), ("cs", "CS"), ("acn", "ACN"))
     tables = (
         ("Ball Rearrangement: pseudo-likelihood (Fig. 5)", ("pl_final", "log_pl_final")),

@@ -286,7 +286,7 @@ class NavigationFamily(TaskFamily):
         "tracking": "dualgf/Tracking-v0",
     }
     #: App. A.1: 1000 agents per layout (200 layouts).
-    policy_features = "navigation"
+    policy_features = "dualgf.families.navigation.features:NavigationFeatures"
     curve_metrics = (("trs", "TRS"), ("sr", "SR"), ("sr_reached", "SR ∧ reached"))
     figures = "dualgf.families.navigation.figures"
     network_modules = ("dualgf.families.navigation.networks",)
