@@ -43,7 +43,7 @@ def ompl_solve(planner_name: str, obstacles: np.ndarray, start, goal, timeout: f
 
     def valid(state) -> bool:
         point[0, 0], point[0, 1] = state[0], state[1]
-        return bool(_core.navigation_collision_free(obstacles, point)[0])
+        return bool(_core.navigation.collision_free(obstacles, point)[0])
 
     setup.setStateValidityChecker(valid)
     # States along an edge are checked every 0.5 % of the space's extent (1.1 mm).

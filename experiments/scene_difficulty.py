@@ -41,7 +41,7 @@ def main() -> None:
     print("| task | straight segment free | straight agent SR | wo Sup SR | PRM (2000) solves |")
     print("|---|---|---|---|---|")
     for task in TASKS:
-        free = _core.navigation_straight_line_free(task, n, seed).mean()
+        free = _core.navigation.straight_line_free(task, n, seed).mean()
         straight = plan(
             task,
             planner="dualgf-wo-sup",

@@ -6,7 +6,71 @@ use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntyp
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use pyo3_stub_gen::{PyStubType, TypeInfo};
+
 use crate::errors::{CoreError, CoreResult, DTypeError, InvalidInputError, ShapeError};
+
+/// The stub type of the float arrays the bindings read.
+const F32_ARRAY: &str = "numpy.typing.NDArray[numpy.float32]";
+
+/// A float32 array argument, taken as any object so that [`f32_array`] can name what is
+/// wrong with it (a wrong dtype, shape or layout) instead of PyO3's generic message.
+#[derive(FromPyObject)]
+#[pyo3(transparent)]
+pub struct F32Input<'py>(pub Bound<'py, PyAny>);
+
+impl<'py> std::ops::Deref for F32Input<'py> {
+    type Target = Bound<'py, PyAny>;
+    fn deref(&self) -> &Self::Target {
+        &self.0
+    }
+}
+
+impl PyStubType for F32Input<'_> {
+    fn type_output() -> TypeInfo {
+        stub_type(F32_ARRAY.to_string(), &["numpy", "numpy.typing"])
+    }
+}
+
+/// A score field from Python: `f(states: float32[B, d]) -> float32[B, d_a]` (or both
+/// fields side by side, when fused).
+#[derive(FromPyObject)]
+#[pyo3(transparent)]
+pub struct FieldCallable(pub Py<PyAny>);
+
+impl PyStubType for FieldCallable {
+    fn type_output() -> TypeInfo {
+        stub_type(
+            format!("collections.abc.Callable[[{F32_ARRAY}], {F32_ARRAY}]"),
+            &["collections.abc", "numpy", "numpy.typing"],
+        )
+    }
+}
+
+/// A dict of numpy arrays by name: scenes (float32 or int64) and network weights.
+#[derive(FromPyObject, IntoPyObject)]
+#[pyo3(transparent)]
+pub struct ArrayDict<'py>(pub Bound<'py, PyDict>);
+
+impl PyStubType for ArrayDict<'_> {
+    fn type_output() -> TypeInfo {
+        stub_type(
+            "dict[str, numpy.typing.NDArray[typing.Any]]".into(),
+            &["numpy", "numpy.typing", "typing"],
+        )
+    }
+}
+
+/// A stub type written out in full (`name`), with the modules it needs imported.
+/// (`TypeInfo::with_module` would prefix the name with the module's last component.)
+pub fn stub_type(name: String, modules: &[&str]) -> TypeInfo {
+    TypeInfo {
+        name,
+        source_module: None,
+        import: modules.iter().map(|&m| m.into()).collect(),
+        type_refs: Default::default(),
+    }
+}
 
 /// A read-only view of a C-contiguous `f32` array of shape `shape` (`None` = any size on
 /// that axis), or an exception naming `what` and the expected shape and dtype.
@@ -80,7 +144,7 @@ pub fn to_numpy<'py, T: numpy::Element>(
 }
 
 /// Scene arrays as a dict of numpy arrays (float32 or int64).
-pub fn scenes_to_dict<'py>(py: Python<'py>, scenes: SceneArrays) -> PyResult<Bound<'py, PyDict>> {
+pub fn scenes_to_dict<'py>(py: Python<'py>, scenes: SceneArrays) -> PyResult<ArrayDict<'py>> {
     let dict = PyDict::new(py);
     for a in scenes.arrays {
         match a.values {
@@ -88,7 +152,7 @@ pub fn scenes_to_dict<'py>(py: Python<'py>, scenes: SceneArrays) -> PyResult<Bou
             ArrayValues::I64(v) => dict.set_item(a.name, to_numpy(py, &a.shape, v)?)?,
         }
     }
-    Ok(dict)
+    Ok(ArrayDict(dict))
 }
 
 /// A dict of numpy arrays as scene arrays: float32 arrays stay real, int64 arrays are

@@ -2,11 +2,12 @@
 //! over every family.
 
 use dualgf_sim::{AnyVecEnv, ExampleKind, ExampleSet, Role, StateLayout, SupportProcedure};
-use numpy::{PyArray1, PyArrayDyn};
+use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use pyo3_stub_gen::derive::*;
 
-use crate::arrays::{f32_array, scenes_from_dict, scenes_to_dict, to_numpy};
+use crate::arrays::{ArrayDict, F32Input, f32_array, scenes_from_dict, scenes_to_dict, to_numpy};
 use crate::errors::{CoreResult, detach_interruptible, invalid_input};
 
 /// Registers this module's classes and functions.
@@ -18,19 +19,20 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(task_layout, m)?)?;
     m.add_function(wrap_pyfunction!(sample_examples, m)?)?;
     m.add_function(wrap_pyfunction!(decode_states, m)?)?;
-    m.add_function(wrap_pyfunction!(navigation_collision_free, m)?)?;
-    m.add_function(wrap_pyfunction!(navigation_straight_line_free, m)?)?;
     Ok(())
 }
 
 /// `(family, task)` of every task, in the paper's order.
+#[gen_stub_pyfunction]
 #[pyfunction]
 fn tasks() -> Vec<(&'static str, &'static str)> {
     dualgf_sim::all_tasks()
 }
 
 /// A task's constants (SI units) as a dict of floats.
+#[gen_stub_pyfunction]
 #[pyfunction]
+#[gen_stub(override_return_type(type_repr = "dict[str, float]"))]
 fn task_config<'py>(py: Python<'py>, task: &str) -> CoreResult<Bound<'py, PyDict>> {
     let dict = PyDict::new(py);
     for (name, value) in dualgf_sim::task_config(task)? {
@@ -41,6 +43,7 @@ fn task_config<'py>(py: Python<'py>, task: &str) -> CoreResult<Bound<'py, PyDict
 
 /// The support examples drawn per shared condition in `task`'s family (Navigation: agents
 /// per obstacle layout; 1 where states share no condition).
+#[gen_stub_pyfunction]
 #[pyfunction]
 fn task_support_group(task: &str) -> CoreResult<usize> {
     Ok(dualgf_sim::task_support_group(task)?)
@@ -68,6 +71,7 @@ fn layout_tuple(layout: &StateLayout) -> LayoutTuple {
 }
 
 /// A task's state layout: `([(name, width, role), ...], objects)`.
+#[gen_stub_pyfunction]
 #[pyfunction]
 fn task_layout(task: &str) -> CoreResult<LayoutTuple> {
     Ok(layout_tuple(&dualgf_sim::task_layout(task)?))
@@ -81,6 +85,7 @@ fn rows<'py>(py: Python<'py>, set: ExampleSet) -> PyResult<Bound<'py, PyArrayDyn
 /// Examples `(count, d)` of `kind` (`target`, `support`, `initial`) for `task`; support
 /// examples come in groups of `group` sharing their condition (Navigation: one layout) and
 /// are drawn by `procedure` (`uniform` or `paper`). Returns the states and their layout.
+#[gen_stub_pyfunction]
 #[pyfunction]
 #[pyo3(signature = (task, kind, count, seed, group=1, procedure="uniform"))]
 fn sample_examples<'py>(
@@ -111,56 +116,22 @@ fn sample_examples<'py>(
 }
 
 /// Decodes normalised states `(N, d)` of `task` into scenes (dict of arrays, SI units).
+#[gen_stub_pyfunction]
 #[pyfunction]
 fn decode_states<'py>(
     py: Python<'py>,
     task: &str,
-    states: &Bound<'py, PyAny>,
-) -> CoreResult<Bound<'py, PyDict>> {
+    states: F32Input<'py>,
+) -> CoreResult<ArrayDict<'py>> {
     let d = dualgf_sim::task_layout(task)?.dim();
-    let view = f32_array("states", states, &[None, Some(d)])?;
+    let view = f32_array("states", &states, &[None, Some(d)])?;
     let scenes = dualgf_sim::decode_states(task, view.as_slice()?)?;
     Ok(scenes_to_dict(py, scenes)?)
 }
 
-/// Whether the Navigation agent disc at each of `points` `(N, 2)` touches none of the
-/// boxes `obstacles` `(n, 4)` (rows `[x, y, yaw, side]`) nor a wall; metres.
-#[pyfunction]
-fn navigation_collision_free<'py>(
-    py: Python<'py>,
-    obstacles: &Bound<'py, PyAny>,
-    points: &Bound<'py, PyAny>,
-) -> CoreResult<Bound<'py, PyArray1<bool>>> {
-    use dualgf_sim::navigation::{self, BOX_ROW, NavigationConfig};
-    let boxes = f32_array("obstacles", obstacles, &[None, Some(BOX_ROW)])?;
-    let points = f32_array("points", points, &[None, Some(2)])?;
-    let free = navigation::collision_free(
-        &NavigationConfig::default(),
-        boxes.as_slice()?,
-        points.as_slice()?,
-    );
-    Ok(numpy::IntoPyArray::into_pyarray(free, py))
-}
-
-/// For each of the `count` initial scenes of a Navigation task from `seed`, whether the disc
-/// swept straight from the start to the (first) goal touches nothing.
-#[pyfunction]
-fn navigation_straight_line_free<'py>(
-    py: Python<'py>,
-    task: &str,
-    count: usize,
-    seed: u64,
-) -> CoreResult<Bound<'py, PyArray1<bool>>> {
-    use dualgf_sim::navigation::{NavigationConfig, NavigationTask, samplers};
-    let task = NavigationTask::from_name(task)?;
-    let free = detach_interruptible(py, || {
-        samplers::straight_line_free(&NavigationConfig::default(), task, count, seed)
-    })??;
-    Ok(numpy::IntoPyArray::into_pyarray(free, py))
-}
-
 /// `B` environments of one task of any family, stepped together in Rust with the GIL
 /// released. Environment `i` is seeded with `seed + i` (Gymnasium's convention).
+#[gen_stub_pyclass]
 #[pyclass(name = "VecEnv", module = "dualgf._core")]
 pub struct VecEnv {
     pub(crate) inner: AnyVecEnv,
@@ -181,6 +152,7 @@ impl VecEnv {
     }
 }
 
+#[gen_stub_pymethods]
 #[pymethods]
 impl VecEnv {
     #[new]
@@ -264,10 +236,10 @@ impl VecEnv {
     fn reset_to_scenes<'py>(
         &mut self,
         py: Python<'py>,
-        scenes: &Bound<'py, PyDict>,
+        scenes: ArrayDict<'py>,
         seeds: Option<Vec<u64>>,
     ) -> CoreResult<Bound<'py, PyArrayDyn<f32>>> {
-        let arrays = scenes_from_dict(scenes, self.inner.scene_array_names())?;
+        let arrays = scenes_from_dict(&scenes.0, self.inner.scene_array_names())?;
         let inner = &mut self.inner;
         let states = py.detach(|| -> CoreResult<Vec<f32>> {
             inner.reset_to_scenes(&arrays, seeds.as_deref())?;
@@ -283,7 +255,7 @@ impl VecEnv {
     }
 
     /// The current scenes (dict of arrays, SI units).
-    fn scenes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    fn scenes<'py>(&self, py: Python<'py>) -> PyResult<ArrayDict<'py>> {
         scenes_to_dict(py, self.inner.scenes())
     }
 
@@ -293,10 +265,14 @@ impl VecEnv {
     /// terminated, truncated)`.
     #[allow(clippy::type_complexity)]
     #[pyo3(signature = (actions, active=None))]
+    #[gen_stub(override_return_type(
+        type_repr = "tuple[numpy.typing.NDArray[numpy.float32], numpy.typing.NDArray[numpy.float32], numpy.typing.NDArray[numpy.uint32], numpy.typing.NDArray[numpy.bool_], numpy.typing.NDArray[numpy.bool_]]",
+        imports = ("numpy", "numpy.typing")
+    ))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        actions: &Bound<'py, PyAny>,
+        actions: F32Input<'py>,
         active: Option<Vec<bool>>,
     ) -> CoreResult<(
         Bound<'py, PyArrayDyn<f32>>,
@@ -306,7 +282,7 @@ impl VecEnv {
         Bound<'py, PyArrayDyn<bool>>,
     )> {
         let shape = [Some(self.inner.num_envs()), Some(self.inner.action_dim())];
-        let actions = f32_array("actions", actions, &shape)?;
+        let actions = f32_array("actions", &actions, &shape)?;
         let actions = actions.as_slice()?;
         let inner = &mut self.inner;
         let out = py.detach(|| inner.step_where(actions, active.as_deref()))?;

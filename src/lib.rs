@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 mod arrays;
 mod env;
 mod errors;
-mod exact;
+mod families;
 pub mod networks;
 pub mod planning;
 
@@ -21,7 +21,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     dualgf_sim::interrupt::set_hook(errors::python_signal_pending);
     env::register(m)?;
     planning::register(m)?;
-    exact::register(m)?;
+    families::register(m)?;
     networks::register(m)?;
     Ok(())
 }
+// The type stubs: `cargo run --bin stub_gen` writes python/dualgf/_core/ from these.
+pyo3_stub_gen::define_stub_info_gatherer!(stub_info);
+pyo3_stub_gen::module_variable!("dualgf._core", "__version__", &str);

@@ -9,8 +9,9 @@ use dualgf_core::networks::{
 use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use pyo3_stub_gen::derive::*;
 
-use crate::arrays::{f32_array, to_numpy};
+use crate::arrays::{ArrayDict, F32Input, f32_array, to_numpy};
 use crate::errors::{
     CoreError, CoreResult, FieldFileError, UnsupportedError, detach_interruptible,
 };
@@ -31,6 +32,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// network the core does not implement and `FieldFileError` for a malformed description.
 /// Called on `float32 (B, d)` it returns `float32 (B, 2·d_a)`, `[g_tar | g_sup]` per row;
 /// the planner bindings evaluate it without calling back into Python.
+#[gen_stub_pyclass]
 #[pyclass(name = "NativeFields", module = "dualgf._core", frozen)]
 pub struct NativeFields {
     pub(crate) target: Arc<NativeNetwork>,
@@ -45,22 +47,28 @@ impl NativeFields {
     }
 }
 
+#[gen_stub_pymethods]
 #[pymethods]
 impl NativeFields {
     #[new]
     fn new(
         py: Python<'_>,
         target_metadata: &str,
-        target_parameters: &Bound<'_, PyDict>,
+        target_parameters: ArrayDict<'_>,
         support_metadata: &str,
-        support_parameters: &Bound<'_, PyDict>,
+        support_parameters: ArrayDict<'_>,
     ) -> CoreResult<Self> {
-        let target = Arc::new(network(py, "target", target_metadata, target_parameters)?);
+        let target = Arc::new(network(
+            py,
+            "target",
+            target_metadata,
+            &target_parameters.0,
+        )?);
         let support = Arc::new(network(
             py,
             "support",
             support_metadata,
-            support_parameters,
+            &support_parameters.0,
         )?);
         CoreNativeFields::new(target.clone(), support.clone())?;
         Ok(NativeFields { target, support })
@@ -77,9 +85,9 @@ impl NativeFields {
     fn __call__<'py>(
         &self,
         py: Python<'py>,
-        states: &Bound<'py, PyAny>,
+        states: F32Input<'py>,
     ) -> CoreResult<Bound<'py, PyArrayDyn<f32>>> {
-        let view = f32_array("states", states, &[None, self.dim()])?;
+        let view = f32_array("states", &states, &[None, self.dim()])?;
         let (batch, d) = (view.shape()[0], view.shape()[1]);
         let mut fields = self.core();
         if !fields.reads(d) {

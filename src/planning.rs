@@ -16,8 +16,9 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use pyo3_stub_gen::derive::*;
 
-use crate::arrays::{f32_array, to_numpy};
+use crate::arrays::{F32Input, FieldCallable, f32_array, to_numpy};
 use crate::env::VecEnv;
 use crate::errors::{
     CoreError, CoreResult, FieldOutputError, detach_interruptible, invalid_input, unsupported,
@@ -32,8 +33,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_potential_field_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(run_targf_orca_rollout, m)?)?;
     m.add_function(wrap_pyfunction!(summarize_episodes, m)?)?;
-    m.add_function(wrap_pyfunction!(ball_likelihoods, m)?)?;
-    m.add_function(wrap_pyfunction!(ball_coverage, m)?)?;
     m.add_function(wrap_pyfunction!(support_clearance, m)?)?;
     Ok(())
 }
@@ -208,6 +207,12 @@ struct LambdaSettings {
     step_norm: String,
 }
 
+impl pyo3_stub_gen::PyStubType for LambdaSettings {
+    fn type_output() -> pyo3_stub_gen::TypeInfo {
+        crate::arrays::stub_type("planners.DualGFParams".into(), &["dualgf.planners"])
+    }
+}
+
 /// DualGF+'s own settings, read by attribute from `dualgf.planners.DualGFPlusParams`.
 #[derive(FromPyObject)]
 struct PlusSettings {
@@ -232,14 +237,15 @@ struct PlusSettings {
 /// whole batch (with `fused`, `target` alone returns both, `[g_tar | g_sup]` per row).
 /// `settle` is `(σ(t)², position_scale / Δt)` when settling is on. A callback's exception
 /// propagates unchanged; the loop stops cleanly at that step.
+#[gen_stub_pyfunction]
 #[pyfunction]
 #[pyo3(signature = (env, target, support, params, *, steps, v_max, settle=None, fused=false))]
 #[allow(clippy::too_many_arguments)]
 fn run_dualgf_rollout<'py>(
     py: Python<'py>,
     mut env: PyRefMut<'py, VecEnv>,
-    target: Py<PyAny>,
-    support: Py<PyAny>,
+    target: FieldCallable,
+    support: FieldCallable,
     params: LambdaSettings,
     steps: usize,
     v_max: f32,
@@ -247,7 +253,7 @@ fn run_dualgf_rollout<'py>(
     fused: bool,
 ) -> CoreResult<Bound<'py, PyDict>> {
     let config = dual_config(&params, v_max, settle)?;
-    let mut fields = py_fields(py, &env, target, support, fused)?;
+    let mut fields = py_fields(py, &env, target.0, support.0, fused)?;
     let inner = &mut env.inner;
     let record = detach_interruptible(
         py,
@@ -261,6 +267,7 @@ fn run_dualgf_rollout<'py>(
 /// [`run_dualgf_rollout`]. `noise_std` is the support field's σ(t) (the barrier's unit),
 /// `step_length` one step at v_max in state units, `object_dim` the width of one object for
 /// the per-object barrier (0: the joint one). The record gains `modes` and `imagined_rows`.
+#[gen_stub_pyfunction]
 #[pyfunction]
 #[pyo3(signature = (env, target, support, params, *, steps, v_max, noise_std, step_length,
                     object_dim=0, settle=None, fused=false))]
@@ -268,8 +275,9 @@ fn run_dualgf_rollout<'py>(
 fn run_dualgf_plus_rollout<'py>(
     py: Python<'py>,
     mut env: PyRefMut<'py, VecEnv>,
-    target: Py<PyAny>,
-    support: Py<PyAny>,
+    target: FieldCallable,
+    support: FieldCallable,
+    #[gen_stub(override_type(type_repr = "planners.DualGFPlusParams", imports = ("dualgf.planners")))]
     params: &Bound<'py, PyAny>,
     steps: usize,
     v_max: f32,
@@ -303,7 +311,7 @@ fn run_dualgf_plus_rollout<'py>(
             circling_ratio: plus.circling_ratio,
         }),
     };
-    let mut fields = py_fields(py, &env, target, support, fused)?;
+    let mut fields = py_fields(py, &env, target.0, support.0, fused)?;
     let inner = &mut env.inner;
     let record = detach_interruptible(
         py,
@@ -426,6 +434,7 @@ fn run_baseline<'py, P: EnvPolicy<NavigationEnv>>(
 
 /// Runs the PRM baseline (one re-planning policy per environment) for `steps` steps.
 /// Episode `i`'s roadmaps are seeded from `seed + i`.
+#[gen_stub_pyfunction]
 #[pyfunction]
 #[pyo3(signature = (env, *, steps, num_samples, k_neighbours, max_edge_length, seed))]
 fn run_prm_rollout<'py>(
@@ -462,6 +471,7 @@ fn run_prm_rollout<'py>(
 }
 
 /// Runs the artificial potential field baseline for `steps` steps.
+#[gen_stub_pyfunction]
 #[pyfunction]
 #[pyo3(signature = (env, *, steps, zeta, eta, q_star))]
 fn run_potential_field_rollout<'py>(
@@ -486,6 +496,7 @@ fn run_potential_field_rollout<'py>(
 
 /// Runs TarGF(ORCA) (App. C.3) on a Ball Rearrangement batch for `steps` steps, calling
 /// `target` once per step on the whole batch.
+#[gen_stub_pyfunction]
 #[pyfunction]
 #[pyo3(signature = (env, target, *, steps, neighbours, time_horizon, radius, max_speed,
                     least_violation))]
@@ -493,7 +504,7 @@ fn run_potential_field_rollout<'py>(
 fn run_targf_orca_rollout<'py>(
     py: Python<'py>,
     mut env: PyRefMut<'py, VecEnv>,
-    target: Py<PyAny>,
+    target: FieldCallable,
     steps: usize,
     neighbours: usize,
     time_horizon: f32,
@@ -521,21 +532,23 @@ fn run_targf_orca_rollout<'py>(
         },
     })?;
     let layout = inner.layout();
-    let mut fields = PyFields::target_only(target, layout.dim(), layout.agent_dim());
+    let mut fields = PyFields::target_only(target.0, layout.dim(), layout.agent_dim());
     let record = detach_interruptible(py, || run_targf_orca(inner, &mut fields, &orca, steps))??;
     Ok(record_dict(py, record)?)
 }
 
 /// TRS, SR, TR and ACN (§5.2, App. D.10) of episodes given `rewards` and `collisions`
 /// `(T, B)`.
+#[gen_stub_pyfunction]
 #[pyfunction]
+#[gen_stub(override_return_type(type_repr = "dict[str, float | int | None]"))]
 fn summarize_episodes<'py>(
     py: Python<'py>,
-    rewards: &Bound<'py, PyAny>,
+    rewards: F32Input<'py>,
     collisions: numpy::PyReadonlyArray2<'py, u32>,
 ) -> CoreResult<Bound<'py, PyDict>> {
     let shape = collisions.shape().to_vec();
-    let rewards = f32_array("rewards", rewards, &[Some(shape[0]), Some(shape[1])])?;
+    let rewards = f32_array("rewards", &rewards, &[Some(shape[0]), Some(shape[1])])?;
     let summary =
         EpisodeMetrics::from_steps(rewards.as_slice()?, collisions.as_slice()?, shape[1]).summary();
     let dict = PyDict::new(py);
@@ -547,50 +560,14 @@ fn summarize_episodes<'py>(
     Ok(dict)
 }
 
-/// The pseudo-likelihood of ball task `task` (App. B.1) of each state of `states` `(N, d)`.
-#[pyfunction]
-fn ball_likelihoods<'py>(
-    py: Python<'py>,
-    task: &str,
-    states: &Bound<'py, PyAny>,
-) -> CoreResult<Bound<'py, numpy::PyArrayDyn<f64>>> {
-    let task_id = dualgf_sim::balls::BallTask::from_name(task)?;
-    let d = dualgf_sim::task_layout(task)?.dim();
-    let view = f32_array("states", states, &[None, Some(d)])?;
-    let rows = view.as_slice()?;
-    let values = py.detach(|| dualgf_core::metrics::task_likelihoods(task_id, rows, d));
-    Ok(to_numpy(py, &[values.len()], values)?)
-}
-
-/// The coverage score of ball task `task` (App. B.2) between terminal states
-/// `final_states` `(B, d)` and fixed target examples `reference` `(M, d)`.
-#[pyfunction]
-fn ball_coverage<'py>(
-    py: Python<'py>,
-    task: &str,
-    final_states: &Bound<'py, PyAny>,
-    reference: &Bound<'py, PyAny>,
-) -> CoreResult<f64> {
-    let task_id = dualgf_sim::balls::BallTask::from_name(task)?;
-    let d = dualgf_sim::task_layout(task)?.dim();
-    let finals = f32_array("final_states", final_states, &[None, Some(d)])?;
-    let refs = f32_array("reference", reference, &[None, Some(d)])?;
-    let (finals, refs) = (finals.as_slice()?, refs.as_slice()?);
-    if finals.is_empty() || refs.is_empty() {
-        return Err(invalid_input(
-            "coverage needs at least one final and one reference state",
-        ));
-    }
-    Ok(py.detach(|| dualgf_core::metrics::task_coverage(task_id, finals, refs, d)))
-}
-
 /// DualGF+'s clearance reading `d̂ = s · r⁻¹(s ‖g‖)` of each support score row of `g_sup`
 /// `(B, d_a)` at noise standard deviation `noise_std` (normalised units, the same as the
 /// scores'), as the planner reads it (`dualgf_core::dualgf_plus::boundary_estimate`).
+#[gen_stub_pyfunction]
 #[pyfunction]
 fn support_clearance<'py>(
     py: Python<'py>,
-    g_sup: &Bound<'py, PyAny>,
+    g_sup: F32Input<'py>,
     noise_std: f32,
 ) -> CoreResult<Bound<'py, numpy::PyArrayDyn<f32>>> {
     if !(noise_std.is_finite() && noise_std > 0.0) {
@@ -598,7 +575,7 @@ fn support_clearance<'py>(
             "noise_std must be a positive finite number, got {noise_std}"
         )));
     }
-    let view = f32_array("g_sup", g_sup, &[None, None])?;
+    let view = f32_array("g_sup", &g_sup, &[None, None])?;
     let da = view.shape()[1];
     if da == 0 {
         return Err(invalid_input("g_sup must have at least one column"));

@@ -157,4 +157,4 @@ def test_render_mode_is_checked() -> None:
 def test_collision_free_takes_any_number_of_boxes() -> None:
     boxes = np.tile(np.array([[0.05, 0.05, 0.0, 0.02]], dtype=np.float32), (100, 1))
     points = np.array([[0.05, 0.05], [-0.05, -0.05]], dtype=np.float32)
-    np.testing.assert_array_equal(_core.navigation_collision_free(boxes, points), [False, True])
+    np.testing.assert_array_equal(_core.navigation.collision_free(boxes, points), [False, True])

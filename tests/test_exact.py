@@ -51,7 +51,7 @@ def test_exact_target_points_at_the_goal_in_the_open() -> None:
 
 
 def test_plan_with_exact_fields_reaches_goals_on_free_straight_paths() -> None:
-    free = _core.navigation_straight_line_free("navigation-dynamic", 40, 0)
+    free = _core.navigation.straight_line_free("navigation-dynamic", 40, 0)
     r = dualgf.plan("navigation-dynamic", fields="exact", num_episodes=40, seed=0)
     assert r.info["fields"]["target"]["field"] == "exact"
     end = np.linalg.norm(r.positions()[-1] - r.goals()[-1], axis=1)
@@ -130,7 +130,7 @@ def test_scenes_are_as_hard_as_the_papers_and_solvable() -> None:
     # A straight-to-goal agent succeeds in 5–15 % of episodes of each task (measured over
     # 1000 scenes by experiments/scene_difficulty.py; here 300, with a margin for the sample).
     for task in ("navigation-static", "navigation-dynamic"):
-        free = _core.navigation_straight_line_free(task, 300, 0).mean()
+        free = _core.navigation.straight_line_free(task, 300, 0).mean()
         assert 0.03 <= free <= 0.2, (task, free)
     straight = dualgf.plan(
         "tracking",

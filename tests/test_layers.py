@@ -16,7 +16,8 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "python" / "dualgf"
 
-#: Layers from the bottom up; a module is in the layer of its longest listed prefix.
+#: Layers from the bottom up; a module is in the layer of its longest listed prefix (``*``
+#: matches one name: every family's slice follows the same rule, so a new family adds none).
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     (
         "base",
@@ -49,8 +50,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         (
             "dualgf.envs",
             # A family's policy features need Stable-Baselines3 (dualgf.learned).
-            "dualgf.families.balls.features",
-            "dualgf.families.navigation.features",
+            "dualgf.families.*.features",
             "dualgf.learned",
             "dualgf.planning",
             "dualgf.runners",
@@ -62,8 +62,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "dualgf.demo",
             "dualgf.evaluation",
             # A family's pictures plan: its slice reaches into this layer.
-            "dualgf.families.balls.figures",
-            "dualgf.families.navigation.figures",
+            "dualgf.families.*.figures",
             "dualgf.field_quality",
             "dualgf.figures",
         ),
@@ -79,11 +78,18 @@ def _module_name(path: Path) -> str:
     return ".".join(parts)
 
 
+def _matches(module: str, prefix: str) -> bool:
+    parts, wanted = module.split("."), prefix.split(".")
+    return len(parts) >= len(wanted) and all(
+        w in ("*", p) for w, p in zip(wanted, parts, strict=False)
+    )
+
+
 def _layer(module: str) -> int:
     best, level = -1, None
     for index, (_, prefixes) in enumerate(LAYERS):
         for prefix in prefixes:
-            if (module == prefix or module.startswith(prefix + ".")) and len(prefix) > best:
+            if _matches(module, prefix) and len(prefix) > best:
                 best, level = len(prefix), index
     assert level is not None, f"{module} is in no layer: add it to LAYERS"
     return level
@@ -91,7 +97,7 @@ def _layer(module: str) -> int:
 
 def _modules() -> dict[str, Path]:
     found = {_module_name(p): p for p in PACKAGE.rglob("*.py")}
-    found["dualgf._core"] = PACKAGE / "_core.pyi"
+    found["dualgf._core"] = PACKAGE / "_core" / "__init__.pyi"
     return found
 
 

@@ -142,7 +142,7 @@ def test_heuristic_reward_is_the_normalised_pseudo_likelihood_increment() -> Non
         np.array([0, 1, 0, 3], np.uint32),
     )
     values = reward(batch)
-    increment = _core.ball_likelihoods("circling", after) - _core.ball_likelihoods(
+    increment = _core.balls.likelihoods("circling", after) - _core.balls.likelihoods(
         "circling", before
     )
     assert (increment > 0).all()  # circles are likelier circles than random starts

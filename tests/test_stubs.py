@@ -1,37 +1,52 @@
 """The type stubs of ``dualgf._core`` agree with the compiled module.
 
-Every function, class and method the bindings define is declared in ``_core.pyi`` and
-nothing else is, each with the parameters PyO3 reports (``__text_signature__``: names,
-order, positional or keyword-only, defaults), so the stubs cannot drift from the Rust
-source unnoticed.
+The stubs (``python/dualgf/_core/``, one ``__init__.pyi`` per module: ``_core`` and each
+family's submodule) are generated from the bindings' source by ``cargo run --bin stub_gen``
+(pyo3-stub-gen), and ``.ci/run`` fails when the committed ones differ from what it writes.
+These tests check what generation cannot: every function, class and method the compiled
+module defines is declared and nothing else is, each with the parameters PyO3 reports
+(``__text_signature__``: names, order, positional or keyword-only, defaults).
 """
 
 from __future__ import annotations
 
 import ast
+import importlib
 import inspect
+import types
 from pathlib import Path
 
 import pytest
 
 from dualgf import _core
 
-STUBS = Path(_core.__file__).with_name("_core.pyi")
-#: Names the stub file defines for its own annotations.
-STUB_ALIASES = {"F32", "Field", "Layout"}
+STUB_ROOT = Path(_core.__file__).with_name("_core")
+#: The family submodules of ``_core`` (``src/families/``).
+SUBMODULES = sorted(
+    name for name, value in vars(_core).items() if isinstance(value, types.ModuleType)
+)
+MODULES = ["", *SUBMODULES]
 
 
-def _stub_tree() -> dict[str, ast.FunctionDef | ast.ClassDef]:
-    tree = ast.parse(STUBS.read_text())
+def _module(sub: str) -> types.ModuleType:
+    return getattr(_core, sub) if sub else _core
+
+
+def _stub_file(sub: str) -> Path:
+    return STUB_ROOT / sub / "__init__.pyi" if sub else STUB_ROOT / "__init__.pyi"
+
+
+def _stub_tree(sub: str) -> dict[str, ast.FunctionDef | ast.ClassDef]:
+    tree = ast.parse(_stub_file(sub).read_text())
     return {
         node.name: node for node in tree.body if isinstance(node, ast.FunctionDef | ast.ClassDef)
     }
 
 
-def _runtime() -> dict[str, object]:
+def _runtime(sub: str) -> dict[str, object]:
     return {
         name: value
-        for name, value in vars(_core).items()
+        for name, value in vars(_module(sub)).items()
         if not name.startswith("_") and (callable(value) or isinstance(value, type))
     }
 
@@ -71,15 +86,26 @@ def _normalise(params: list[tuple[str, str, str | None]]) -> list[tuple[str, str
     return [(n, k, None if d is None else d.replace('"', "'")) for n, k, d in params]
 
 
-def test_every_binding_has_a_stub_and_every_stub_a_binding() -> None:
-    stubs, runtime = set(_stub_tree()), set(_runtime())
-    assert runtime - stubs == set(), "not declared in _core.pyi"
-    assert stubs - runtime - STUB_ALIASES == set(), "declared in _core.pyi, not in the module"
+def test_the_family_submodules_import_by_name() -> None:
+    assert SUBMODULES == ["balls", "navigation"]
+    for sub in SUBMODULES:
+        assert importlib.import_module(f"dualgf._core.{sub}") is getattr(_core, sub)
+        assert _stub_file(sub).is_file()
 
 
-@pytest.mark.parametrize("name", sorted(_runtime()))
-def test_the_stub_has_the_bindings_parameters(name: str) -> None:
-    node, obj = _stub_tree()[name], _runtime()[name]
+@pytest.mark.parametrize("sub", MODULES)
+def test_every_binding_has_a_stub_and_every_stub_a_binding(sub: str) -> None:
+    stubs, runtime = set(_stub_tree(sub)), set(_runtime(sub))
+    assert runtime - stubs == set(), "not declared in the stubs"
+    assert stubs - runtime == set(), "declared in the stubs, not in the module"
+
+
+BINDINGS = [(sub, name) for sub in MODULES for name in sorted(_runtime(sub))]
+
+
+@pytest.mark.parametrize(("sub", "name"), BINDINGS)
+def test_the_stub_has_the_bindings_parameters(sub: str, name: str) -> None:
+    node, obj = _stub_tree(sub)[name], _runtime(sub)[name]
     if isinstance(node, ast.FunctionDef):
         assert _normalise(_stub_params(node, drop_self=False)) == _normalise(_runtime_params(obj))
         return

@@ -23,21 +23,20 @@ from dualgf.layout import StateLayout
 __all__ = ["NETWORKS", "build_network", "register_network"]
 
 _BUILDERS: dict[str, Callable[..., nn.Module]] = {}
-_LOADED = False
+#: The families whose network modules are imported (a family registered later is loaded
+#: when the registry is next read).
+_LOADED: set[str] = set()
 
 
 def _load_family_networks() -> None:
-    """Imports every registered family's network modules once (each registers its builders
-    with :func:`register_network`)."""
-    global _LOADED
-    if _LOADED:
-        return
-    _LOADED = True
-    from dualgf.registry import FAMILIES
+    """Imports the network modules of every registered family not loaded yet (each module
+    registers its builders with :func:`register_network`)."""
+    from dualgf.registry import ENTRY_POINTS, get_family
 
-    for family in FAMILIES.values():
-        for module in family.network_modules:
+    for name in [n for n in ENTRY_POINTS if n not in _LOADED]:
+        for module in get_family(name).network_modules:
             import_module(module)
+        _LOADED.add(name)
 
 
 class _Networks(Mapping[str, Callable[..., nn.Module]]):

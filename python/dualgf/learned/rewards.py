@@ -153,6 +153,6 @@ class PseudoLikelihoodReward(_NormalisedIncrement):
 
     def increment(self, batch: Transitions) -> np.ndarray:
         """``F(s') − F(s)``."""
-        before = _core.ball_likelihoods(self.task, np.ascontiguousarray(batch.states))
-        after = _core.ball_likelihoods(self.task, np.ascontiguousarray(batch.next_states))
+        before = _core.balls.likelihoods(self.task, np.ascontiguousarray(batch.states))
+        after = _core.balls.likelihoods(self.task, np.ascontiguousarray(batch.next_states))
         return np.asarray(after, dtype=np.float64) - np.asarray(before, dtype=np.float64)

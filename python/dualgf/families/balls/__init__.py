@@ -284,7 +284,7 @@ class BallFamily(TaskFamily):
         """``(T + 1, B)``: the task's pseudo-likelihood of every state (App. B.1)."""
         t1, b, d = result.states.shape
         flat = np.ascontiguousarray(result.states.reshape(t1 * b, d))
-        return _core.ball_likelihoods(result.task, flat).reshape(t1, b)
+        return _core.balls.likelihoods(result.task, flat).reshape(t1, b)
 
     def summarize(self, result: PlanResult) -> dict[str, float | None]:
         """PL at the first and last step (mean over episodes; App. B.1), the coverage score
@@ -301,7 +301,7 @@ class BallFamily(TaskFamily):
             # so its mean is dominated by the best episode: the mean log PL shows more.
             "log_pl_start": float(np.log(pl[0] + 1e-300).mean()),
             "log_pl_final": float(np.log(pl[-1] + 1e-300).mean()),
-            "cs": float(_core.ball_coverage(result.task, final, coverage_reference(result.task))),
+            "cs": float(_core.balls.coverage(result.task, final, coverage_reference(result.task))),
             "acn": float(result.collisions.mean()),
             "sr": float((per_episode < result.task_info.layout.objects).mean()),
             "episodes": float(result.num_episodes),
@@ -323,11 +323,11 @@ class BallFamily(TaskFamily):
         columns = info.layout.agent_columns
         states[:, columns] += rng.normal(0.0, ORACLE_NOISE, (episodes, columns.size))
         states = np.ascontiguousarray(states, dtype=np.float32)
-        pl = _core.ball_likelihoods(task, states)
+        pl = _core.balls.likelihoods(task, states)
         return {
             "pl_final": float(pl.mean()),
             "log_pl_final": float(np.log(pl + 1e-300).mean()),
-            "cs": float(_core.ball_coverage(task, states, coverage_reference(task))),
+            "cs": float(_core.balls.coverage(task, states, coverage_reference(task))),
         }
 
     def reference_plan(self, name: str, task: str) -> ReferencePlan | None:

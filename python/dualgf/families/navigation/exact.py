@@ -47,7 +47,7 @@ class ExactField:
         self.kind = kind
         self.t = t
         self.noise_std = float(marginal_std(t))
-        self._score = _core.ExactNavigationScore(kind, self.noise_std, float(cell))
+        self._score = _core.navigation.ExactScore(kind, self.noise_std, float(cell))
         self.metadata: dict[str, Any] = {
             "field": "exact",
             "kind": kind,
@@ -76,4 +76,4 @@ def exact_fields(
 
 def clearance(states: np.ndarray) -> np.ndarray:
     """``(B,)`` gap in metres between the agent disc and the nearest box or wall."""
-    return _core.navigation_clearance(as_float32(states, "states", (None, None)))
+    return _core.navigation.clearance(as_float32(states, "states", (None, None)))

@@ -107,7 +107,7 @@ PLANNER_COLORS = {
 def _free_mask(obstacles: np.ndarray, points: np.ndarray) -> np.ndarray:
     from dualgf import _core
 
-    return _core.navigation_collision_free(
+    return _core.navigation.collision_free(
         np.ascontiguousarray(obstacles, dtype=np.float32),
         np.ascontiguousarray(points, dtype=np.float32),
     )
