@@ -51,3 +51,4 @@ nav:
       - Planners: api/planners.md
       - Fields: api/fields.md
       - Families: api/families.md
+      - The compiled core: api/core.md

@@ -360,18 +360,24 @@ def test_setup_draws_the_shipped_fields_example_sets() -> None:
     )
 
 
-#: A committed target field other than the shipped one (README, "Fields that ship").
-OTHER_TARGET = (
-    Path(__file__).parents[1] / "training" / "navigation-target128" / "target.safetensors"
-)
+def _other_target(folder: Path) -> Path:
+    """A target field other than the shipped one: the shipped file with its weights scaled."""
+    from dualgf.fields.field_file import read_field_file, write_field_file
+    from dualgf.shipped import shipped_field_path
+
+    meta, tensors = read_field_file(shipped_field_path("navigation-static", "target"))
+    return write_field_file(
+        folder / "target.safetensors", meta, {k: 1.5 * v for k, v in tensors.items()}
+    )
 
 
 def test_targf_sac_carries_the_target_field_it_was_trained_with(tmp_path) -> None:
+    other_target = _other_target(tmp_path / "other")
     kwargs = dict(eval_every=1000, checkpoint_every=160, progress=False, settings=QUICK)
     result = train_baseline(
-        "targf-sac", "navigation-static", steps=160, out=tmp_path, target=OTHER_TARGET, **kwargs
+        "targf-sac", "navigation-static", steps=160, out=tmp_path, target=other_target, **kwargs
     )
-    digest = hashlib.sha256(OTHER_TARGET.read_bytes()).hexdigest()
+    digest = hashlib.sha256(other_target.read_bytes()).hexdigest()
     policy = load_policy(result.policy, method="targf-sac", task="navigation-static")
     assert policy.metadata["target_field"] == {"sha256": digest, "source": "target.safetensors"}
     # Its base action reads that field, not the shipped one.
@@ -379,7 +385,7 @@ def test_targf_sac_carries_the_target_field_it_was_trained_with(tmp_path) -> Non
         "navigation-static", 8, VALIDATION_SEED
     ).states  # near goals: tanh unsaturated
     info = dualgf.get_task("navigation-static")
-    own = info.v_max * np.tanh(load_field(OTHER_TARGET)(states))
+    own = info.v_max * np.tanh(load_field(other_target)(states))
     shipped = info.v_max * np.tanh(dualgf.load_shipped_fields("navigation-static")[0](states))
     np.testing.assert_allclose(policy.base_action(states), own, rtol=1e-5, atol=1e-6)
     assert np.abs(own - shipped).max() > 1e-3

@@ -200,9 +200,12 @@ def _eval(args: argparse.Namespace) -> None:
         step_norm=args.step_norm,
         references=not args.no_references,
         field_backend=args.field_backend,
+        pages=args.pages,
     )
     print(report.markdown_path.read_text())
     print(f"wrote {report.markdown_path} and {report.csv_path}")
+    for page in report.pages:
+        print(f"wrote the tables of {page}")
 
 
 def _figures(args: argparse.Namespace) -> None:
@@ -348,6 +351,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--horizon", type=int, default=None)
     ev.add_argument("--out", default="out/eval")
     ev.add_argument("--no-resume", action="store_true", help="re-run finished runs too")
+    ev.add_argument(
+        "--pages",
+        default=None,
+        help="folder of results pages (docs/reproduction): writes each fully run family's "
+        "tables into <family>.md",
+    )
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.add_argument(
         "--step-norm",

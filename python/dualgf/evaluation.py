@@ -18,7 +18,7 @@ import tempfile
 import time
 import warnings
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +28,7 @@ from dualgf._files import atomic_output
 from dualgf._validation import check_count, check_field_backend, check_seed
 from dualgf.errors import DTypeError, FieldFileError, InvalidInputError, UnsupportedError
 from dualgf.families import FAMILIES, family_of
+from dualgf.families.base import TaskFamily
 from dualgf.planners import (
     LEARNED_PLANNERS,
     PLANNERS,
@@ -91,6 +92,8 @@ class EvalReport:
     runs: list[RunMetrics]
     markdown_path: Path
     csv_path: Path
+    #: The results pages written (``evaluate(..., pages=...)``).
+    pages: list[Path] = field(default_factory=list)
 
     def aggregate(self, task: str, planner: str, metric: str) -> tuple[float, float, int]:
         """``(mean, std, seeds)`` of a metric over the seeds (TR over seeds where defined)."""
@@ -226,6 +229,7 @@ def evaluate(
     step_norm: str | None = None,
     references: bool = True,
     field_backend: str = "auto",
+    pages: str | os.PathLike[str] | None = None,
 ) -> EvalReport:
     """Runs every planner on every task for every seed and writes the tables.
 
@@ -234,7 +238,10 @@ def evaluate(
     ``step_norm`` (``"l2"`` or ``"inf"``) overrides the DualGF planners' controller (see
     :class:`dualgf.planners.DualGFParams`); by default each family's setting is used.
     ``references`` adds each family's reference rows (Navigation: DualGF with exact fields;
-    Ball Rearrangement: the Oracle). ``field_backend`` is :func:`dualgf.plan`'s.
+    Ball Rearrangement: the Oracle). ``field_backend`` is :func:`dualgf.plan`'s. With
+    ``pages`` (a folder of results pages, ``docs/reproduction``), each family whose every
+    task ran has its tables, and the paper's beside them, written into ``<family>.md``
+    there (:func:`write_pages`).
     """
     if step_norm not in (None, "l2", "inf"):
         raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {step_norm!r}")
@@ -254,6 +261,12 @@ def evaluate(
     episodes = check_count(episodes, "episodes")
     if horizon is not None:
         horizon = check_count(horizon, "horizon")
+    if pages is not None:
+        # Checked before any work: a page that cannot take the tables fails now.
+        for _, page in _pages(tasks, pages):
+            _page_parts(page)
+            if not os.access(page, os.W_OK) or not os.access(page.parent, os.W_OK):
+                raise InvalidInputError(f"cannot write the results page {str(page)!r}")
     out = Path(out)
     _check_writable(out)
     # A learned baseline runs where its policy ships; asked for by name, a missing one is
@@ -347,7 +360,8 @@ def evaluate(
     if bar is not None:
         bar.close()
     md, csv_path = _write_tables(runs, tasks, planners, out)
-    return EvalReport(runs=runs, markdown_path=md, csv_path=csv_path)
+    written = [] if pages is None else write_pages(runs, tasks, planners, pages)
+    return EvalReport(runs=runs, markdown_path=md, csv_path=csv_path, pages=written)
 
 
 def _cell(runs: Sequence[RunMetrics], task: str, planner: str, metric: str, digits: int) -> str:
@@ -357,37 +371,111 @@ def _cell(runs: Sequence[RunMetrics], task: str, planner: str, metric: str, digi
     return f"{mean:.{digits}f} ± {std:.{digits}f}"
 
 
+#: The lines around the tables ``dualgf eval --pages`` writes into a family's page.
+PAGE_BEGIN = "<!-- dualgf eval: begin (written by `dualgf eval --pages`; do not edit) -->"
+PAGE_END = "<!-- dualgf eval: end -->"
+
+
+def _paper_cell(family: TaskFamily, planner: str, task: str, metric: str) -> str:
+    value = family.paper_results[planner][1].get((task, metric))
+    if value is None:
+        return ""
+    digits = family.metric_digits[metric]
+    return f"*{value[0]:.{digits}f} ± {value[1]:.{digits}f}*"
+
+
+def family_tables(
+    runs: Sequence[RunMetrics],
+    family: TaskFamily,
+    tasks: Sequence[str],
+    planners: Sequence[str],
+    *,
+    paper: bool = False,
+) -> list[str]:
+    """The markdown lines of ``family``'s evaluation tables over ``runs`` (its tasks among
+    ``tasks``, its planners among ``planners``, then its reference rows that ran); with
+    ``paper``, each planner the paper reports is followed by the paper's row, in italics."""
+    ftasks = [t for t in tasks if t in family.tasks]
+    fplanners = [p for p in planners if p in family.planners] + [
+        p for p in family.references if any(r.planner == p for r in runs)
+    ]
+    lines = []
+    for title, metrics in family.tables:
+        header = ["planner"] + [f"{t} {family.metric_titles[m]}" for t in ftasks for m in metrics]
+        lines += [f"### {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for p in fplanners:
+            cells = [_cell(runs, t, p, m, family.metric_digits[m]) for t in ftasks for m in metrics]
+            lines.append(f"| {p} | " + " | ".join(cells) + " |")
+            if paper and p in family.paper_results:
+                papers = [_paper_cell(family, p, t, m) for t in ftasks for m in metrics]
+                if any(papers):
+                    name = family.paper_results[p][0]
+                    lines.append(f"| *paper {name}* | " + " | ".join(papers) + " |")
+        lines.append("")
+    return lines
+
+
+def _summary_line(runs: Sequence[RunMetrics]) -> str:
+    n_seeds = len({r.seed for r in runs})
+    n_eps = runs[0].episodes if runs else 0
+    return (
+        f"Mean ± std over {n_seeds} seeds × {n_eps} episodes. ms per step: the planner's wall "
+        "time per step of a batch of all episodes, divided by the batch size."
+    )
+
+
+def _pages(tasks: Sequence[str], pages: str | os.PathLike[str]) -> list[tuple[TaskFamily, Path]]:
+    """The families whose every task is in ``tasks``, each with its results page."""
+    return [
+        (family, Path(pages) / f"{family.name}.md")
+        for family in FAMILIES.values()
+        if all(t in tasks for t in family.tasks)
+    ]
+
+
+def _page_parts(page: Path) -> tuple[str, str]:
+    """The text of ``page`` before its generated block and after it."""
+    try:
+        text = page.read_text()
+    except OSError as err:
+        raise InvalidInputError(f"cannot read the results page {str(page)!r}: {err}") from err
+    if text.count(PAGE_BEGIN) != 1 or text.count(PAGE_END) != 1:
+        raise InvalidInputError(
+            f"the results page {str(page)!r} must hold the lines {PAGE_BEGIN!r} and "
+            f"{PAGE_END!r} once each"
+        )
+    head, rest = text.split(PAGE_BEGIN)
+    _, tail = rest.split(PAGE_END)
+    return head, tail
+
+
+def write_pages(
+    runs: Sequence[RunMetrics],
+    tasks: Sequence[str],
+    planners: Sequence[str],
+    pages: str | os.PathLike[str],
+) -> list[Path]:
+    """Writes each family's tables, the paper's beside them, into its results page
+    ``pages/<family>.md``, between :data:`PAGE_BEGIN` and :data:`PAGE_END`. A family is
+    written only when every one of its tasks ran; returns the pages written."""
+    written = []
+    for family, page in _pages(tasks, pages):
+        head, tail = _page_parts(page)
+        body = [_summary_line(runs), "", *family_tables(runs, family, tasks, planners, paper=True)]
+        with atomic_output(page) as tmp:
+            tmp.write_text(head + PAGE_BEGIN + "\n" + "\n".join(body) + PAGE_END + tail)
+        written.append(page)
+    return written
+
+
 def _write_tables(
     runs: Sequence[RunMetrics], tasks: Sequence[str], planners: Sequence[str], out: Path
 ) -> tuple[Path, Path]:
     """One set of tables per family (each family names its tables and metrics)."""
-    n_seeds = len({r.seed for r in runs})
-    n_eps = runs[0].episodes if runs else 0
-    lines = [
-        f"Mean ± std over {n_seeds} seeds × {n_eps} episodes. ms per step: the planner's wall "
-        "time per step of a batch of all episodes, divided by the batch size.",
-        "",
-    ]
-    families = [f for f in FAMILIES.values() if any(t in f.tasks for t in tasks)]
-    for family in families:
-        ftasks = [t for t in tasks if t in family.tasks]
-        fplanners = [p for p in planners if p in family.planners] + [
-            p for p in family.references if any(r.planner == p for r in runs)
-        ]
-        for title, metrics in family.tables:
-            header = ["planner"] + [
-                f"{t} {family.metric_titles[m]}" for t in ftasks for m in metrics
-            ]
-            lines.append(f"### {title}")
-            lines.append("")
-            lines.append("| " + " | ".join(header) + " |")
-            lines.append("|" + "---|" * len(header))
-            for p in fplanners:
-                cells = [
-                    _cell(runs, t, p, m, family.metric_digits[m]) for t in ftasks for m in metrics
-                ]
-                lines.append(f"| {p} | " + " | ".join(cells) + " |")
-            lines.append("")
+    lines = [_summary_line(runs), ""]
+    for family in FAMILIES.values():
+        if any(t in family.tasks for t in tasks):
+            lines += family_tables(runs, family, tasks, planners)
     md = out / "results.md"
     with atomic_output(md) as tmp:
         tmp.write_text("\n".join(lines))

@@ -69,6 +69,11 @@ class TaskFamily(ABC):
     #: The learned baselines' SB3 features extractor, ``"module:class"`` (the family's
     #: ``features.py``; it needs Stable-Baselines3, a layer above the family).
     policy_features: str = ""
+    #: The paper's numbers for the evaluation tables, written beside ours by ``dualgf eval
+    #: --pages``: ``planner -> (the paper's name, {(task, metric): (mean, std)})``.
+    paper_results: Mapping[str, tuple[str, Mapping[tuple[str, str], tuple[float, float]]]] = (
+        MappingProxyType({})
+    )
     #: A learned baseline's learning curve: ``(summary key, title)`` per panel.
     curve_metrics: tuple[tuple[str, str], ...] = ()
 

@@ -16,6 +16,7 @@ from dualgf import _core
 from dualgf._validation import as_float32
 from dualgf.errors import DTypeError, InvalidInputError
 from dualgf.families.base import ReferencePlan, TaskFamily
+from dualgf.families.navigation.paper import PAPER_RESULTS
 from dualgf.planners import (
     LEARNED_PLANNERS,
     PLANNERS,
@@ -301,6 +302,7 @@ class NavigationFamily(TaskFamily):
         "dualgf-plus-exact",
         "dualgf-plus-exact-tuned",
     )
+    paper_results = PAPER_RESULTS
     tables = (
         ("Table 1", ("trs", "sr")),
         ("Table 4", ("tr", "sr")),
