@@ -12,6 +12,7 @@ from dualgf import errors
 from dualgf.evaluation import evaluate
 from dualgf.planning import plan
 
+NAVIGATION_TASKS = ["navigation-static", "navigation-dynamic", "tracking"]
 SMALL = {
     "tasks": ["tracking"],
     "planners": ["prm", "dualgf-wo-sup"],
@@ -168,11 +169,10 @@ def test_the_results_pages_take_the_tables_and_the_papers(tmp_path) -> None:
     pages.mkdir()
     page = pages / "navigation.md"
     page.write_text(f"# Results\n\nprose before\n\n{PAGE_BEGIN}\nold tables\n{PAGE_END}\n\nafter\n")
-    tasks = ["navigation-static", "navigation-dynamic", "tracking"]
-    report = evaluate(
-        tasks,
-        ["dualgf-wo-sup"],
-        [0],
+    run = dict(
+        tasks=NAVIGATION_TASKS,
+        planners=["dualgf-wo-sup"],
+        seeds=[0],
         episodes=2,
         horizon=5,
         out=tmp_path / "out",
@@ -180,6 +180,7 @@ def test_the_results_pages_take_the_tables_and_the_papers(tmp_path) -> None:
         references=False,
         pages=pages,
     )
+    report = evaluate(**run)
     assert report.pages == [page]
     text = page.read_text()
     assert text.startswith("# Results\n\nprose before\n\n" + PAGE_BEGIN + "\n")
@@ -188,10 +189,7 @@ def test_the_results_pages_take_the_tables_and_the_papers(tmp_path) -> None:
     # The paper's row follows ours (Table 1: TRS, SR of DualGF wo Sup, each task).
     assert "| *paper DualGF (wo Sup)* | *0.0 ± 0.0* | *0.07 ± 0.01* | *0.9 ± 0.1* |" in text
     # Written again from the kept runs, the page is the same but for the timings.
-    evaluate(
-        tasks, ["dualgf-wo-sup"], [0], episodes=2, horizon=5, out=tmp_path / "out",
-        progress=False, references=False, pages=pages,
-    )  # fmt: skip
+    evaluate(**run)
     same = [line for line in page.read_text().splitlines() if "ms per step" not in line]
     assert same[:12] == [line for line in text.splitlines() if "ms per step" not in line][:12]
 
@@ -200,24 +198,9 @@ def test_a_page_without_its_markers_fails_before_any_work(tmp_path) -> None:
     pages = tmp_path / "pages"
     pages.mkdir()
     (pages / "navigation.md").write_text("# Results\n\nno markers\n")
+    run = dict(episodes=2, out=tmp_path / "out", progress=False)
     with pytest.raises(errors.InvalidInputError, match="must hold the lines"):
-        evaluate(
-            ["navigation-static", "navigation-dynamic", "tracking"],
-            ["dualgf-wo-sup"],
-            [0],
-            episodes=2,
-            out=tmp_path / "out",
-            progress=False,
-            pages=pages,
-        )
-    assert not (tmp_path / "out" / "runs").exists()
+        evaluate(NAVIGATION_TASKS, ["dualgf-wo-sup"], [0], **run, pages=pages)
+    assert not (tmp_path / "out").exists()
     with pytest.raises(errors.InvalidInputError, match="cannot read the results page"):
-        evaluate(
-            ["navigation-static", "navigation-dynamic", "tracking"],
-            ["dualgf-wo-sup"],
-            [0],
-            episodes=2,
-            out=tmp_path / "out",
-            progress=False,
-            pages=tmp_path / "nowhere",
-        )
+        evaluate(NAVIGATION_TASKS, ["dualgf-wo-sup"], [0], **run, pages=tmp_path / "nowhere")

@@ -11,7 +11,9 @@
 use std::sync::Arc;
 
 use dualgf_core::metrics::EpisodeMetrics;
-use dualgf_core::{DualGfConfig, FieldPair, LambdaRule, StepNorm, run_dualgf};
+mod common;
+
+use dualgf_core::{DualGfConfig, FieldPair, run_dualgf};
 use dualgf_sim::seeding::{Rng, reseed, stream};
 use dualgf_sim::{
     ArrayValues, Environment, ExampleKind, ExampleSet, Family, FamilyEnv, NamedArray, SceneArrays,
@@ -325,16 +327,7 @@ impl FieldPair for TowardsGoal {
 }
 
 fn config() -> DualGfConfig {
-    DualGfConfig {
-        v_max: 0.5,
-        lambda0: 0.0,
-        mu_lambda: 0.01,
-        c_prime: 0.0,
-        lambda_grad_clip: 10.0,
-        rule: LambdaRule::Zero,
-        step_norm: StepNorm::Euclidean,
-        settle: None,
-    }
+    common::target_only_config(0.5)
 }
 
 #[test]

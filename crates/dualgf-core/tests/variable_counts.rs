@@ -3,7 +3,9 @@
 //! points on a line: each row must plan exactly as the same scene alone without padding,
 //! and a padding slot must never move.
 
-use dualgf_core::{DualGfConfig, FieldPair, LambdaRule, StepNorm, run_dualgf};
+mod common;
+
+use dualgf_core::{DualGfConfig, FieldPair, run_dualgf};
 use dualgf_sim::{Environment, Segment, SimResult, StateLayout, Transition, VecEnv};
 
 const DT: f32 = 0.1;
@@ -120,16 +122,7 @@ fn fields(padded: bool) -> PullToHalf {
 }
 
 fn config() -> DualGfConfig {
-    DualGfConfig {
-        v_max: 0.3,
-        lambda0: 0.0,
-        mu_lambda: 0.01,
-        c_prime: 0.0,
-        lambda_grad_clip: 10.0,
-        rule: LambdaRule::Zero,
-        step_norm: StepNorm::Euclidean,
-        settle: None,
-    }
+    common::target_only_config(0.3)
 }
 
 #[test]
