@@ -204,3 +204,12 @@ def test_a_page_without_its_markers_fails_before_any_work(tmp_path) -> None:
     assert not (tmp_path / "out").exists()
     with pytest.raises(errors.InvalidInputError, match="cannot read the results page"):
         evaluate(NAVIGATION_TASKS, ["dualgf-wo-sup"], [0], **run, pages=tmp_path / "nowhere")
+
+
+def test_the_progress_bar_takes_a_reference_row_without_sr(tmp_path) -> None:
+    # The Oracle plans no episode, so it has no SR to show.
+    report = evaluate(
+        ["circling"], ["dualgf-wo-sup"], [0], episodes=2, horizon=3, out=tmp_path, progress=True
+    )
+    assert {"dualgf-wo-sup", "oracle"} <= {r.planner for r in report.runs}
+    assert "sr" not in next(r for r in report.runs if r.planner == "oracle").metrics

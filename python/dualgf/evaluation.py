@@ -356,7 +356,9 @@ def evaluate(
         runs.append(run)
         if bar is not None:
             bar.update(1)
-            bar.set_postfix_str(f"{task} {planner} SR {run.sr:.2f}")
+            # A reference row may have no SR (the Oracle plans no episode).
+            sr = run.metrics.get("sr")
+            bar.set_postfix_str(f"{task} {planner}" + ("" if sr is None else f" SR {sr:.2f}"))
     if bar is not None:
         bar.close()
     md, csv_path = _write_tables(runs, tasks, planners, out)
