@@ -32,6 +32,7 @@ pub mod family;
 pub mod interrupt;
 pub mod layout;
 pub mod navigation;
+pub mod rooms;
 pub mod seeding;
 pub mod vec_env;
 
