@@ -87,7 +87,7 @@ def _normalise(params: list[tuple[str, str, str | None]]) -> list[tuple[str, str
 
 
 def test_the_family_submodules_import_by_name() -> None:
-    assert SUBMODULES == ["balls", "navigation"]
+    assert SUBMODULES == ["balls", "navigation", "rooms"]
     for sub in SUBMODULES:
         assert importlib.import_module(f"dualgf._core.{sub}") is getattr(_core, sub)
         assert _stub_file(sub).is_file()

@@ -29,6 +29,14 @@ def _sample(args: argparse.Namespace) -> None:
     from dualgf import examples
 
     start = time.perf_counter()
+    if args.kind == "rooms":
+        from dualgf.families.rooms.dataset import load_room_set
+
+        rooms = load_room_set(args.seed)
+        path = rooms.save(args.out)
+        elapsed = time.perf_counter() - start
+        print(f"wrote {len(rooms)} rooms ({rooms.test.sum()} held out) to {path} ({elapsed:.2f} s)")
+        return
     if args.kind == "target":
         ex = examples.sample_target_examples(args.task, args.count, args.seed)
     elif args.kind == "support":
@@ -287,8 +295,8 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="out/navigation.png")
     demo.set_defaults(run=_demo)
 
-    sample = sub.add_parser("sample", help="sample examples into an .npz file")
-    sample.add_argument("kind", choices=["target", "support", "initial"])
+    sample = sub.add_parser("sample", help="sample examples (or the room set) into an .npz file")
+    sample.add_argument("kind", choices=["target", "support", "initial", "rooms"])
     sample.add_argument("--task", choices=TASKS, default="navigation-dynamic")
     sample.add_argument("--count", type=int, default=100_000, help="target / initial count")
     sample.add_argument(

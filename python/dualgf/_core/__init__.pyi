@@ -9,12 +9,14 @@ import numpy.typing
 import typing
 from . import balls
 from . import navigation
+from . import rooms
 __all__ = [
     "NativeFields",
     "VecEnv",
     "balls",
     "decode_states",
     "navigation",
+    "rooms",
     "run_dualgf_plus_rollout",
     "run_dualgf_rollout",
     "run_potential_field_rollout",

@@ -13,6 +13,9 @@ use crate::{SimError, SimResult};
 pub const ROOMS: usize = 839;
 /// Rooms held out for testing (`split_dataset`, ratio 0.1).
 pub const TEST_ROOMS: usize = 83;
+/// The most rooms one set may hold (a bound on memory and time: about 2 kB and 20 µs a
+/// room).
+pub const MAX_ROOMS: usize = 100_000;
 /// The seed of the shipped set.
 pub const DEFAULT_SEED: u64 = 0;
 /// Salts of the set's streams: one per room, one for the split.
@@ -103,10 +106,17 @@ impl RoomSet {
     /// The set of `count` rooms from `seed`, `test` of them held out (chosen by a seeded
     /// permutation). [`RoomSet::shipped`] is the one the family uses.
     pub fn generate(seed: u64, count: usize, test: usize) -> SimResult<RoomSet> {
-        if count == 0 || test >= count {
+        if count == 0 || count > MAX_ROOMS {
+            return Err(SimError::out_of_range(
+                "rooms",
+                &format!("1..={MAX_ROOMS}"),
+                count,
+            ));
+        }
+        if test >= count {
             return Err(SimError::out_of_range(
                 "test rooms",
-                &format!("fewer than the {count} rooms (and rooms >= 1)"),
+                &format!("fewer than the {count} rooms"),
                 test,
             ));
         }

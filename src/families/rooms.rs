@@ -1,0 +1,63 @@
+//! `_core.rooms`: Room Rearrangement's own bindings: the generated bedroom set.
+
+use dualgf_sim::rooms::dataset::{DEFAULT_SEED, ROOMS, TEST_ROOMS};
+use dualgf_sim::rooms::generator::OBJECT_COUNTS;
+use dualgf_sim::rooms::{RoomSet, Split};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use pyo3_stub_gen::derive::*;
+
+use crate::arrays::{ArrayDict, to_numpy};
+use crate::errors::{CoreResult, detach_interruptible};
+
+const _: () = assert!(DEFAULT_SEED == 0 && ROOMS == 839 && TEST_ROOMS == 83);
+
+/// Registers the family's functions.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(room_set, m)?)?;
+    Ok(())
+}
+
+/// The generated bedrooms of `seed` (`dualgf_sim::rooms`): `count` rooms, `test` of them
+/// held out. Arrays, room first, objects padded to the most a room holds (8) with label
+/// −1: `half_extents` `(N, 2)` (m), `counts` `(N,)`, `labels` `(N, 8)` (the class index),
+/// `poses` `(N, 8, 3)` (`x, y` in m, yaw in rad), `sizes` `(N, 8, 2)` (width, depth, m),
+/// `test` `(N,)` (1 for a held-out room).
+#[gen_stub_pyfunction(module = "dualgf._core.rooms")]
+#[pyfunction]
+// Literal defaults, so that the stubs show them; they are the set's constants (checked).
+#[pyo3(signature = (seed = 0, count = 839, test = 83))]
+fn room_set<'py>(
+    py: Python<'py>,
+    seed: u64,
+    count: usize,
+    test: usize,
+) -> CoreResult<ArrayDict<'py>> {
+    let set = detach_interruptible(py, || RoomSet::generate(seed, count, test))??;
+    let k = OBJECT_COUNTS.1;
+    let n = set.rooms.len();
+    let (mut half, mut counts, mut labels) = (vec![], vec![], vec![-1i64; n * k]);
+    let (mut poses, mut sizes) = (vec![0f32; n * k * 3], vec![0f32; n * k * 2]);
+    for (i, room) in set.rooms.iter().enumerate() {
+        half.extend([room.half_width, room.half_depth]);
+        counts.push(room.objects.len() as i64);
+        for (j, o) in room.objects.iter().enumerate() {
+            labels[i * k + j] = o.label.index() as i64;
+            poses[(i * k + j) * 3..][..3].copy_from_slice(&[o.x, o.y, o.yaw]);
+            sizes[(i * k + j) * 2..][..2].copy_from_slice(&[o.width, o.depth]);
+        }
+    }
+    let test: Vec<i64> = set
+        .splits
+        .iter()
+        .map(|s| i64::from(*s == Split::Test))
+        .collect();
+    let dict = PyDict::new(py);
+    dict.set_item("half_extents", to_numpy(py, &[n, 2], half)?)?;
+    dict.set_item("counts", to_numpy(py, &[n], counts)?)?;
+    dict.set_item("labels", to_numpy(py, &[n, k], labels)?)?;
+    dict.set_item("poses", to_numpy(py, &[n, k, 3], poses)?)?;
+    dict.set_item("sizes", to_numpy(py, &[n, k, 2], sizes)?)?;
+    dict.set_item("test", to_numpy(py, &[n], test)?)?;
+    Ok(ArrayDict(dict))
+}
