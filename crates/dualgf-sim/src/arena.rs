@@ -1,4 +1,5 @@
-//! Geometry shared by every family's arena: a square floor between four fixed walls.
+//! Geometry shared by every family's arena: a square or rectangular floor between four
+//! fixed walls.
 
 /// The four wall boxes outside a square arena `[−half_extent, half_extent]²`, as
 /// `(centre, half-extents)` in metres, in the order `+x`, `−x`, `+y`, `−y`.
@@ -6,13 +7,18 @@
 /// Each wall is `2·half_thickness` thick with its inner face on the arena's edge, and long
 /// enough (`half_extent + 2·half_thickness` each way) to close the corners.
 pub fn wall_boxes(half_extent: f32, half_thickness: f32) -> [([f32; 2], [f32; 2]); 4] {
-    let (h, t) = (half_extent, half_thickness);
-    let long = h + 2.0 * t;
+    rectangle_walls(half_extent, half_extent, half_thickness)
+}
+
+/// The four wall boxes outside a rectangle `[−half_x, half_x] × [−half_y, half_y]`, as
+/// [`wall_boxes`] gives them for a square.
+pub fn rectangle_walls(half_x: f32, half_y: f32, half_thickness: f32) -> [([f32; 2], [f32; 2]); 4] {
+    let t = half_thickness;
     [
-        ([h + t, 0.0], [t, long]),
-        ([-(h + t), 0.0], [t, long]),
-        ([0.0, h + t], [long, t]),
-        ([0.0, -(h + t)], [long, t]),
+        ([half_x + t, 0.0], [t, half_y + 2.0 * t]),
+        ([-(half_x + t), 0.0], [t, half_y + 2.0 * t]),
+        ([0.0, half_y + t], [half_x + 2.0 * t, t]),
+        ([0.0, -(half_y + t)], [half_x + 2.0 * t, t]),
     ]
 }
 

@@ -10,11 +10,15 @@
 //! - [`generator`]: the procedural bedroom;
 //! - [`dataset`]: the fixed set of 839 rooms, split by room, and its 8 augmentations.
 
+pub mod config;
 pub mod dataset;
 pub mod generator;
 pub mod label;
 pub mod scene;
+pub mod world;
 
+pub use config::RoomConfig;
 pub use dataset::{AUGMENTATIONS, Augmentation, RoomSet, Split};
 pub use label::{Label, NUM_LABELS};
 pub use scene::{Room, RoomObject};
+pub use world::RoomWorld;
