@@ -39,6 +39,13 @@ pub struct RoomConfig {
     pub overlap_tolerance: f32,
     /// Sub-steps overlap removal may take before it gives up. TarGF: 10 000.
     pub max_overlap_substeps: usize,
+    /// Sub-steps of the Brownian shuffle that makes an initial state from a test room.
+    /// A.3 and TarGF d62e96c: 1000 (`main`: 10 000).
+    pub shuffle_substeps: usize,
+    /// Standard deviation of the shuffle's velocities per axis, m/s. TarGF: 5.
+    pub shuffle_linear_std: f32,
+    /// Standard deviation of the shuffle's turning rates, rad/s. TarGF: 2.
+    pub shuffle_angular_std: f32,
 }
 
 impl Default for RoomConfig {
@@ -57,6 +64,9 @@ impl Default for RoomConfig {
             contact_tolerance: 1e-3,
             overlap_tolerance: 1e-4,
             max_overlap_substeps: 10_000,
+            shuffle_substeps: 1000,
+            shuffle_linear_std: 5.0,
+            shuffle_angular_std: 2.0,
         }
     }
 }

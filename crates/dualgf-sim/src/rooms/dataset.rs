@@ -5,6 +5,7 @@
 use rayon::prelude::*;
 
 use super::generator::generate_room;
+use super::scene::wrap_angle;
 use super::{Room, RoomObject};
 use crate::seeding::stream;
 use crate::{SimError, SimResult};
@@ -68,26 +69,17 @@ impl Augmentation {
         if self.flip {
             for o in &mut out.objects {
                 o.y = -o.y;
-                o.yaw = wrap(std::f32::consts::PI - o.yaw);
+                o.yaw = wrap_angle(std::f32::consts::PI - o.yaw);
             }
         }
         for _ in 0..self.quarter_turns {
             std::mem::swap(&mut out.half_width, &mut out.half_depth);
             for o in &mut out.objects {
                 (o.x, o.y) = (o.y, -o.x);
-                o.yaw = wrap(o.yaw - std::f32::consts::FRAC_PI_2);
+                o.yaw = wrap_angle(o.yaw - std::f32::consts::FRAC_PI_2);
             }
         }
         out
-    }
-}
-
-fn wrap(angle: f32) -> f32 {
-    let a = angle.rem_euclid(2.0 * std::f32::consts::PI);
-    if a > std::f32::consts::PI {
-        a - 2.0 * std::f32::consts::PI
-    } else {
-        a
     }
 }
 
@@ -146,6 +138,13 @@ impl RoomSet {
     /// The shipped set: [`ROOMS`] rooms, [`TEST_ROOMS`] held out, seed [`DEFAULT_SEED`].
     pub fn shipped() -> SimResult<RoomSet> {
         RoomSet::generate(DEFAULT_SEED, ROOMS, TEST_ROOMS)
+    }
+
+    /// The shipped set, generated once per process (20 ms) and shared.
+    pub fn shared() -> &'static RoomSet {
+        static SHIPPED: std::sync::OnceLock<RoomSet> = std::sync::OnceLock::new();
+        // Every room of seed 0 comes out (a test checks it): this cannot fail.
+        SHIPPED.get_or_init(|| RoomSet::shipped().expect("the shipped room set generates"))
     }
 
     /// The indices of the rooms of `split`, in order.

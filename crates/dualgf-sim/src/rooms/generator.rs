@@ -13,6 +13,7 @@ use std::f32::consts::{FRAC_PI_2, PI};
 
 use rand::RngExt;
 
+use super::scene::wrap_angle;
 use super::{Label, Room, RoomObject};
 use crate::seeding::Rng;
 
@@ -231,16 +232,10 @@ fn against(
         label,
         x: tangent.0 * along + inward.0 * off,
         y: tangent.1 * along + inward.1 * off,
-        yaw: wrap(yaw),
+        yaw: wrap_angle(yaw),
         width,
         depth,
     }
-}
-
-/// An angle in `(−π, π]`.
-fn wrap(angle: f32) -> f32 {
-    let a = angle.rem_euclid(2.0 * PI);
-    if a > PI { a - 2.0 * PI } else { a }
 }
 
 /// Where a box of `width` may stand along `wall`: `|along| ≤` this.
@@ -411,7 +406,7 @@ fn seat_for(rng: &mut Rng, table: &RoomObject, label: Label, sizes: Sizes) -> Ro
         label,
         x: table.x - s * reach,
         y: table.y + c * reach,
-        yaw: wrap(table.yaw + PI + uniform(rng, (-CHAIR_TURN, CHAIR_TURN))),
+        yaw: wrap_angle(table.yaw + PI + uniform(rng, (-CHAIR_TURN, CHAIR_TURN))),
         width,
         depth,
     }
@@ -501,7 +496,7 @@ fn place_optional(
                     label: Label::SofaChair,
                     x: uniform(rng, (-hw, hw)),
                     y: uniform(rng, (-hd, hd)),
-                    yaw: wrap(
+                    yaw: wrap_angle(
                         Wall(rng.random_range(0..4)).yaw()
                             + uniform(rng, (-CHAIR_TURN, CHAIR_TURN)),
                     ),

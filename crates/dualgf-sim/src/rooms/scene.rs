@@ -11,6 +11,13 @@ use crate::{SimError, SimResult};
 /// touch a wall or each other exactly (a nightstand against the bed) is not an overlap.
 pub const TOLERANCE: f32 = 1e-4;
 
+/// An angle in `(−π, π]`.
+pub fn wrap_angle(angle: f32) -> f32 {
+    use std::f32::consts::PI;
+    let a = angle.rem_euclid(2.0 * PI);
+    if a > PI { a - 2.0 * PI } else { a }
+}
+
 /// One object: a box of `width × depth` metres (its local x and y extents) at `(x, y)`,
 /// turned by `yaw` radians. Its front is its local +y axis, `(−sin yaw, cos yaw)` in the
 /// room: an object against the wall at `y = −half_depth` faces the room at `yaw = 0`.

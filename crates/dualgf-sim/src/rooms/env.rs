@@ -1,0 +1,136 @@
+//! The episode logic of Room Rearrangement.
+
+use std::sync::Arc;
+
+use rand::{RngExt, SeedableRng};
+
+use super::encoding::{self, MAX_OBJECTS};
+use super::{Room, RoomConfig, RoomSet, RoomWorld, Split};
+use crate::seeding::{self, Rng};
+use crate::{Environment, FamilyEnv, SimError, SimResult, StateLayout, Transition};
+
+/// One room environment (App. A.3).
+///
+/// A reset takes one of the test rooms in one of its 8 views, drawn from the
+/// environment's stream, shuffles it by Brownian motion and removes overlaps by simulation
+/// ([`shuffled_test_room`]); a step sets every object's velocity from its `(vx, vy, ω)` in
+/// the padded action (padding slots' entries are ignored) and runs the physics sub-steps,
+/// counting the object pairs that touched. The task has no reward of its own (the paper
+/// scores rooms by coverage and collisions); episodes are truncated at the horizon.
+pub struct RoomEnv {
+    config: Arc<RoomConfig>,
+    layout: StateLayout,
+    rng: Rng,
+    world: RoomWorld,
+    elapsed: usize,
+}
+
+/// A test room of `set` in one of its views, drawn from `rng`, shuffled by
+/// [`RoomConfig::shuffle_substeps`] Brownian sub-steps (drawing from `rng`), then with
+/// overlaps removed.
+pub fn shuffled_test_room(config: &RoomConfig, set: &RoomSet, rng: &mut Rng) -> SimResult<Room> {
+    let test = set.indices(Split::Test);
+    let k = rng.random_range(0..test.len() * super::AUGMENTATIONS.len());
+    let view = super::AUGMENTATIONS[k % super::AUGMENTATIONS.len()];
+    let room = view.apply(&set.rooms[test[k / super::AUGMENTATIONS.len()]]);
+    shuffle(config, &room, rng)
+}
+
+/// `room` shuffled by Brownian motion from `rng`, then with overlaps removed.
+pub fn shuffle(config: &RoomConfig, room: &Room, rng: &mut Rng) -> SimResult<Room> {
+    let mut world = RoomWorld::new(config, room);
+    world.brownian(
+        rng,
+        config.shuffle_substeps,
+        config.shuffle_linear_std,
+        config.shuffle_angular_std,
+    );
+    world.remove_overlaps()?;
+    Ok(world.room().clone())
+}
+
+impl RoomEnv {
+    /// A new environment, reset with `seed`.
+    pub fn new(config: Arc<RoomConfig>, seed: u64) -> SimResult<Self> {
+        let mut rng = Rng::seed_from_u64(seed);
+        let room = shuffled_test_room(&config, RoomSet::shared(), &mut rng)?;
+        Ok(RoomEnv {
+            world: RoomWorld::new(&config, &room),
+            layout: encoding::layout(),
+            config,
+            rng,
+            elapsed: 0,
+        })
+    }
+
+    /// The physics world.
+    pub fn world(&self) -> &RoomWorld {
+        &self.world
+    }
+
+    fn start(&mut self, room: &Room) {
+        self.world = RoomWorld::new(&self.config, room);
+        self.elapsed = 0;
+    }
+}
+
+impl FamilyEnv for RoomEnv {
+    type Scene = Room;
+
+    /// The current room, every object where it is now.
+    fn scene(&self) -> Room {
+        self.world.room().clone()
+    }
+
+    /// Starts an episode in a given room (checked first, never changed: overlapping objects
+    /// are refused, not separated). It may hold at most [`MAX_OBJECTS`] objects.
+    fn reset_to_scene(&mut self, room: Room, seed: Option<u64>) -> SimResult<()> {
+        if room.objects.is_empty() || room.objects.len() > MAX_OBJECTS {
+            return Err(SimError::InvalidScene(format!(
+                "a room holds 1 to {MAX_OBJECTS} objects, got {}",
+                room.objects.len()
+            )));
+        }
+        room.check()?;
+        seeding::reseed(&mut self.rng, seed);
+        self.start(&room);
+        Ok(())
+    }
+}
+
+impl Environment for RoomEnv {
+    fn layout(&self) -> &StateLayout {
+        &self.layout
+    }
+
+    fn action_dim(&self) -> usize {
+        3 * MAX_OBJECTS
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> SimResult<()> {
+        seeding::reseed(&mut self.rng, seed);
+        let room = shuffled_test_room(&self.config, RoomSet::shared(), &mut self.rng)?;
+        self.start(&room);
+        Ok(())
+    }
+
+    fn observe(&self, out: &mut [f32]) {
+        encoding::encode(self.world.room(), out);
+    }
+
+    fn step(&mut self, action: &[f32]) -> Transition {
+        let n = self.world.room().objects.len();
+        let collisions = self.world.step(&action[..3 * n]);
+        self.elapsed += 1;
+        Transition {
+            reward: 0.0,
+            collisions,
+            terminated: false,
+            truncated: self.elapsed >= self.config.horizon,
+        }
+    }
+
+    fn elapsed(&self) -> usize {
+        self.elapsed
+    }
+}
