@@ -10,6 +10,8 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use dualgf_sim::VecEnv;
 use dualgf_sim::balls::{BallConfig, BallWorld, env::draw_initial_scene};
 use dualgf_sim::navigation::{NavigationConfig, NavigationEnv, NavigationTask, samplers};
+use dualgf_sim::rooms::env::shuffle;
+use dualgf_sim::rooms::{RoomConfig, RoomSet, RoomWorld, Split};
 use dualgf_sim::seeding;
 
 fn support_examples(c: &mut Criterion) {
@@ -140,5 +142,52 @@ fn ball_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, support_examples, env_steps, fast_path, ball_step);
+/// One environment step (8 sub-steps) of an 8-object room, shuffled from the first 8-object
+/// test room; each 100-step episode restarts from it (rebuilding the world is not timed).
+fn room_step(c: &mut Criterion) {
+    let cfg = RoomConfig::default();
+    let set = RoomSet::shared();
+    let test = set.indices(Split::Test);
+    let eight = test
+        .iter()
+        .find(|&&i| set.rooms[i].objects.len() == 8)
+        .expect("a test room of 8 objects");
+    let room = shuffle(&cfg, &set.rooms[*eight], &mut seeding::stream(0, 0, 0)).unwrap();
+    let commands: Vec<Vec<f32>> = (0..100)
+        .map(|k| {
+            (0..24)
+                .map(|i| ((k * 97 + i * 31) as f32 * 0.377).sin() * cfg.v_max)
+                .collect()
+        })
+        .collect();
+    let mut group = c.benchmark_group("room_step");
+    group.throughput(Throughput::Elements(1));
+    group.bench_function("8_objects", |bench| {
+        let mut world = RoomWorld::new(&cfg, &room);
+        let mut elapsed = 0;
+        bench.iter_custom(|iters| {
+            let mut total = std::time::Duration::ZERO;
+            for _ in 0..iters {
+                if elapsed % 100 == 0 {
+                    world = RoomWorld::new(&cfg, &room);
+                }
+                let start = std::time::Instant::now();
+                black_box(world.step(&commands[elapsed % 100]));
+                total += start.elapsed();
+                elapsed += 1;
+            }
+            total
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    support_examples,
+    env_steps,
+    fast_path,
+    ball_step,
+    room_step
+);
 criterion_main!(benches);
