@@ -107,6 +107,30 @@ fn fast_path(c: &mut Criterion) {
 /// One Ball Rearrangement env step (21 balls, 4 sub-steps, contacts counted after each) of
 /// a bare [`BallWorld`], under random velocity commands in ±v_max (the commands of
 /// `benches/bench_balls.py`, which times the same step from Python against PyBullet).
+/// Times single steps of 100-step episodes, each episode from a fresh world (`make`; its
+/// building is not timed); `step(world, k)` runs step `k` of an episode.
+fn time_episode_steps<W, R>(
+    bench: &mut criterion::Bencher<'_>,
+    make: impl Fn() -> W,
+    mut step: impl FnMut(&mut W, usize) -> R,
+) {
+    let mut world = make();
+    let mut elapsed = 0;
+    bench.iter_custom(|iters| {
+        let mut total = std::time::Duration::ZERO;
+        for _ in 0..iters {
+            if elapsed % 100 == 0 {
+                world = make();
+            }
+            let start = std::time::Instant::now();
+            black_box(step(&mut world, elapsed % 100));
+            total += start.elapsed();
+            elapsed += 1;
+        }
+        total
+    })
+}
+
 /// Each 100-step episode restarts from the same settled scene (rebuilding the world is
 /// not timed).
 fn ball_step(c: &mut Criterion) {
@@ -123,21 +147,11 @@ fn ball_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("ball_step");
     group.throughput(Throughput::Elements(1));
     group.bench_function("21_balls", |bench| {
-        let mut world = BallWorld::new(&cfg, &scene.positions, &scene.classes);
-        let mut elapsed = 0;
-        bench.iter_custom(|iters| {
-            let mut total = std::time::Duration::ZERO;
-            for _ in 0..iters {
-                if elapsed % 100 == 0 {
-                    world = BallWorld::new(&cfg, &scene.positions, &scene.classes);
-                }
-                let start = std::time::Instant::now();
-                black_box(world.step(&commands[elapsed % 100]));
-                total += start.elapsed();
-                elapsed += 1;
-            }
-            total
-        })
+        time_episode_steps(
+            bench,
+            || BallWorld::new(&cfg, &scene.positions, &scene.classes),
+            |world, k| world.step(&commands[k]),
+        )
     });
     group.finish();
 }
@@ -163,21 +177,11 @@ fn room_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("room_step");
     group.throughput(Throughput::Elements(1));
     group.bench_function("8_objects", |bench| {
-        let mut world = RoomWorld::new(&cfg, &room);
-        let mut elapsed = 0;
-        bench.iter_custom(|iters| {
-            let mut total = std::time::Duration::ZERO;
-            for _ in 0..iters {
-                if elapsed % 100 == 0 {
-                    world = RoomWorld::new(&cfg, &room);
-                }
-                let start = std::time::Instant::now();
-                black_box(world.step(&commands[elapsed % 100]));
-                total += start.elapsed();
-                elapsed += 1;
-            }
-            total
-        })
+        time_episode_steps(
+            bench,
+            || RoomWorld::new(&cfg, &room),
+            |world, k| world.step(&commands[k]),
+        )
     });
     group.finish();
 }

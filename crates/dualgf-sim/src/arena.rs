@@ -22,6 +22,28 @@ pub fn rectangle_walls(half_x: f32, half_y: f32, half_thickness: f32) -> [([f32;
     ]
 }
 
+/// Inserts `walls` (as [`wall_boxes`] or [`rectangle_walls`] give them) into `world` as
+/// fixed cuboids of `friction` and `restitution`, both combined by product as Bullet does.
+pub fn insert_walls(
+    world: &mut rapier2d::prelude::PhysicsWorld,
+    walls: [([f32; 2], [f32; 2]); 4],
+    friction: f32,
+    restitution: f32,
+) {
+    use rapier2d::prelude::{CoefficientCombineRule, ColliderBuilder, Vector};
+    for (center, half) in walls {
+        world.insert_collider(
+            ColliderBuilder::cuboid(half[0], half[1])
+                .translation(Vector::new(center[0], center[1]))
+                .friction(friction)
+                .friction_combine_rule(CoefficientCombineRule::Multiply)
+                .restitution(restitution)
+                .restitution_combine_rule(CoefficientCombineRule::Multiply),
+            None,
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

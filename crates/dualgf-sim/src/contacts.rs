@@ -9,9 +9,25 @@
 //! Which pairs are watched is the family's choice: the agent against every obstacle and
 //! wall in Navigation, every ball pair (walls excluded) in Ball Rearrangement.
 
-use rapier2d::prelude::{ColliderHandle, PhysicsWorld};
+use rapier2d::prelude::{ColliderHandle, PhysicsWorld, RigidBodyHandle};
 
 use crate::parry::query;
+
+/// Every pair `(i, j)`, `i < j` in lexicographic order, of the first colliders of `bodies`.
+pub fn body_pairs(
+    world: &PhysicsWorld,
+    bodies: &[RigidBodyHandle],
+) -> Vec<(ColliderHandle, ColliderHandle)> {
+    let colliders: Vec<ColliderHandle> = bodies
+        .iter()
+        .map(|&b| world.bodies[b].colliders()[0])
+        .collect();
+    colliders
+        .iter()
+        .enumerate()
+        .flat_map(|(i, &a)| colliders[i + 1..].iter().map(move |&b| (a, b)))
+        .collect()
+}
 
 /// Counts, per environment step, the watched collider pairs that touched.
 #[derive(Debug, Clone)]

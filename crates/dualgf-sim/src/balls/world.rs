@@ -4,7 +4,8 @@ use rapier2d::prelude::*;
 
 use super::BallConfig;
 use super::scene::{closest_pair, has_overlap};
-use crate::arena::wall_boxes;
+use crate::arena::{insert_walls, wall_boxes};
+use crate::contacts::body_pairs;
 use crate::{ContactCounter, SimError, SimResult};
 
 /// The physics of one ball scene.
@@ -109,28 +110,15 @@ impl BallWorld {
                 handle
             })
             .collect();
-        for (center, half) in wall_boxes(config.wall_bound, config.wall_half_thickness) {
-            world.insert_collider(
-                ColliderBuilder::cuboid(half[0], half[1])
-                    .translation(Vector::new(center[0], center[1]))
-                    .friction(config.wall_friction)
-                    .friction_combine_rule(CoefficientCombineRule::Multiply)
-                    .restitution(config.wall_restitution)
-                    .restitution_combine_rule(CoefficientCombineRule::Multiply),
-                None,
-            );
-        }
+        insert_walls(
+            &mut world,
+            wall_boxes(config.wall_bound, config.wall_half_thickness),
+            config.wall_friction,
+            config.wall_restitution,
+        );
         // Every ball pair (i, j), i < j, in lexicographic order; walls are not watched
         // (EbOR counts ball–ball contacts only, reference §5).
-        let colliders: Vec<ColliderHandle> = balls
-            .iter()
-            .map(|&b| world.bodies[b].colliders()[0])
-            .collect();
-        let pairs = colliders
-            .iter()
-            .enumerate()
-            .flat_map(|(i, &a)| colliders[i + 1..].iter().map(move |&b| (a, b)))
-            .collect();
+        let pairs = body_pairs(&world, &balls);
         let contacts = ContactCounter::new(&world, pairs, config.contact_tolerance);
         BallWorld {
             world,

@@ -4,7 +4,8 @@ use rand_distr::{Distribution, Normal};
 use rapier2d::prelude::*;
 
 use super::{Room, RoomConfig, RoomObject};
-use crate::arena::rectangle_walls;
+use crate::arena::{insert_walls, rectangle_walls};
+use crate::contacts::body_pairs;
 use crate::parry::query;
 use crate::seeding::Rng;
 use crate::{ContactCounter, SimError, SimResult};
@@ -62,28 +63,13 @@ impl RoomWorld {
                 handle
             })
             .collect();
-        for (center, half) in
-            rectangle_walls(room.half_width, room.half_depth, config.wall_half_thickness)
-        {
-            world.insert_collider(
-                ColliderBuilder::cuboid(half[0], half[1])
-                    .translation(Vector::new(center[0], center[1]))
-                    .friction(config.friction)
-                    .friction_combine_rule(CoefficientCombineRule::Multiply)
-                    .restitution(1.0)
-                    .restitution_combine_rule(CoefficientCombineRule::Multiply),
-                None,
-            );
-        }
-        let colliders: Vec<ColliderHandle> = bodies
-            .iter()
-            .map(|&b| world.bodies[b].colliders()[0])
-            .collect();
-        let pairs = colliders
-            .iter()
-            .enumerate()
-            .flat_map(|(i, &a)| colliders[i + 1..].iter().map(move |&b| (a, b)))
-            .collect();
+        insert_walls(
+            &mut world,
+            rectangle_walls(room.half_width, room.half_depth, config.wall_half_thickness),
+            config.friction,
+            1.0,
+        );
+        let pairs = body_pairs(&world, &bodies);
         let contacts = ContactCounter::new(&world, pairs, config.contact_tolerance);
         RoomWorld {
             world,
