@@ -12,9 +12,13 @@ from typing import Any
 
 from dualgf.fields import load_field
 from dualgf.shipped import load_shipped_fields
+from dualgf.tasks import tasks_of
 
 #: The first validation seed; the evaluation's seeds lie below it.
 VALIDATION_SEED = 1_000_000
+
+#: The Navigation family's tasks, in the paper's order (the studies here run on them).
+NAVIGATION_TASKS: tuple[str, ...] = tasks_of("navigation")
 
 
 def add_field_arguments(parser: argparse.ArgumentParser) -> None:

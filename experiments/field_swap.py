@@ -16,12 +16,12 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from common_args import VALIDATION_SEED, add_field_arguments, fields_from
+from common_args import NAVIGATION_TASKS, VALIDATION_SEED, add_field_arguments, fields_from
 
 from dualgf.families.navigation.exact import exact_fields
 from dualgf.planning import plan
 
-TASKS = ("navigation-static", "navigation-dynamic", "tracking")
+TASKS = NAVIGATION_TASKS
 #: Bands of the agent's distance to its goal, in the state's position units.
 DISTANCE_BANDS = ((0.0, 0.05), (0.05, 0.1), (0.1, 0.2), (0.2, 0.4), (0.4, 0.8), (0.8, 3.0))
 

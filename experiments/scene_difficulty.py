@@ -23,12 +23,13 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from common_args import NAVIGATION_TASKS
 
 from dualgf import _core, plan
 from dualgf.analytic import navigation_goal_score, zero_score
 from dualgf.planners import PRMParams
 
-TASKS = ("navigation-static", "navigation-dynamic", "tracking")
+TASKS = NAVIGATION_TASKS
 
 
 def main() -> None:

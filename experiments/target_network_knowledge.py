@@ -23,12 +23,13 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+from common_args import NAVIGATION_TASKS
 
 from dualgf.evaluation import DEFAULT_SEEDS
 from dualgf.planning import plan
 from dualgf.shipped import load_shipped_fields, shipped_field_path
 
-TASKS = ("navigation-static", "navigation-dynamic", "tracking")
+TASKS = NAVIGATION_TASKS
 PLANNERS = ("dualgf", "dualgf-plus")
 METRICS = ("trs", "sr", "acn", "reached")
 

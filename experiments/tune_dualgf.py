@@ -19,6 +19,7 @@ import argparse
 import itertools
 
 from common_args import (
+    NAVIGATION_TASKS,
     add_field_arguments,
     add_seed_argument,
     fields_from,
@@ -28,7 +29,7 @@ from common_args import (
 from dualgf.planners import DualGFParams
 from dualgf.planning import plan
 
-TASKS = ("navigation-static", "navigation-dynamic", "tracking")
+TASKS = NAVIGATION_TASKS
 
 
 def main() -> None:

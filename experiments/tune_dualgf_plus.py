@@ -69,6 +69,7 @@ import argparse
 import itertools
 
 from common_args import (
+    NAVIGATION_TASKS,
     add_field_arguments,
     add_seed_argument,
     fields_from,
@@ -78,7 +79,7 @@ from common_args import (
 from dualgf.planners import DualGFPlusParams
 from dualgf.planning import plan
 
-TASKS = ("navigation-static", "navigation-dynamic", "tracking")
+TASKS = NAVIGATION_TASKS
 
 
 def main() -> None:
