@@ -133,6 +133,26 @@ class StateLayout:
             start += s.width
         return np.asarray(columns, dtype=np.int64)
 
+    @cached_property
+    def agent_gates(self) -> np.ndarray:
+        """For each agent column (in :attr:`agent_columns` order), the state column of the
+        presence entry that gates it, −1 where none does (int64; the core's
+        ``StateLayout::agent_gates``): a presence entry gates the agent segments since the
+        previous one."""
+        gates: list[int] = []
+        pending: list[int] = []
+        start = 0
+        for s in self.segments:
+            if s.agent:
+                pending.extend(range(len(gates), len(gates) + s.width))
+                gates.extend([-1] * s.width)
+            elif s.presence:
+                for i in pending:
+                    gates[i] = start
+                pending = []
+            start += s.width
+        return np.asarray(gates, dtype=np.int64)
+
     @property
     def agent_segment_width(self) -> int | None:
         """The width shared by every agent segment (a ball's 2), or ``None`` if they differ."""

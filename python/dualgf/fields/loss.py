@@ -104,6 +104,7 @@ def dsm_loss_with_noise(
     sigma: float = SIGMA,
     agent_columns: Tensor | None = None,
     references: tuple[Tensor, Tensor] | None = None,
+    agent_gates: Tensor | None = None,
 ) -> Tensor:
     """The σ²-weighted DSM loss for given times ``t`` [B] and agent noise ``z`` [B, d_a].
 
@@ -111,11 +112,21 @@ def dsm_loss_with_noise(
     the agent part (default: the leading ``z.shape[1]``).  With ``references`` (the clean
     agent parts of each row's group [B, M, d_a] and their squared norms [B, M], ``+inf`` on
     padding) the target is the posterior one (:func:`posterior_noise`) instead of ``z``.
-    Returns a scalar: the batch mean of the per-sample squared error.
+    With ``agent_gates`` (int64 [d_a]: the column of the presence entry that gates each agent
+    entry, −1 where none does; :attr:`dualgf.layout.StateLayout.agent_gates`) a padding
+    slot is neither perturbed nor scored, so a batch may mix object counts. Returns a
+    scalar: the batch mean of the per-sample squared error.
     """
     std = marginal_std_tensor(t, sigma)[:, None]
+    mask = None
+    if agent_gates is not None:
+        present = states[:, agent_gates.clamp(min=0)]
+        mask = torch.where(agent_gates >= 0, present, torch.ones_like(present))
+        z = z * mask
     perturbed = perturb(states, std * z, agent_columns)
     score = score_fn(perturbed, t)
+    if mask is not None:
+        score = score * mask
     if references is not None:
         columns = torch.arange(z.shape[1]) if agent_columns is None else agent_columns
         agents, squared_norms = references
@@ -134,9 +145,10 @@ def dsm_loss(
     t_max: float = 1.0,
     agent_columns: Tensor | None = None,
     references: tuple[Tensor, Tensor] | None = None,
+    agent_gates: Tensor | None = None,
 ) -> Tensor:
     """The DSM loss of Eq. 16 on a batch, with ``t ~ U(t_eps, t_max)`` and ``z`` drawn
-    from ``generator`` (``references``: see :func:`dsm_loss_with_noise`)."""
+    from ``generator`` (``references``, ``agent_gates``: see :func:`dsm_loss_with_noise`)."""
     t, z = sample_noise(
         states.shape[0], agent_dim, generator, t_eps=t_eps, t_max=t_max, dtype=states.dtype
     )
@@ -148,4 +160,5 @@ def dsm_loss(
         sigma=sigma,
         agent_columns=agent_columns,
         references=references,
+        agent_gates=agent_gates,
     )

@@ -159,13 +159,20 @@ def _held_out_loss(
     t: torch.Tensor,
     z: torch.Tensor,
     columns: torch.Tensor | None,
+    gates: torch.Tensor | None = None,
 ) -> float:
     total = 0.0
     with torch.no_grad():
         for start in range(0, states.shape[0], EVAL_CHUNK):
             sl = slice(start, start + EVAL_CHUNK)
             loss = dsm_loss_with_noise(
-                model, states[sl], t[sl], z[sl], sigma=SIGMA, agent_columns=columns
+                model,
+                states[sl],
+                t[sl],
+                z[sl],
+                sigma=SIGMA,
+                agent_columns=columns,
+                agent_gates=gates,
             )
             total += loss.item() * (min(states.shape[0], start + EVAL_CHUNK) - start)
     return total / states.shape[0]
@@ -188,6 +195,8 @@ def run_training(
     agent_dim = config["agent_dim"]
     layout = StateLayout.parse(config["layout"])
     columns = None if layout.agent_leads else torch.from_numpy(layout.agent_columns)
+    # Padded layouts (a presence role): padding slots are neither perturbed nor scored.
+    gates = torch.from_numpy(layout.agent_gates) if (layout.agent_gates >= 0).any() else None
 
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seeds["init"])
@@ -286,6 +295,7 @@ def run_training(
                 t_max=config["t_max"],
                 agent_columns=columns,
                 references=None if references is None else references.of(rows),
+                agent_gates=gates,
             )
             optimiser.zero_grad(set_to_none=True)
             loss.backward()
@@ -302,7 +312,7 @@ def run_training(
             step += 1
             if n_held and (step % eval_every == 0 or step == steps):
                 scored = model if averaged is None else averaged
-                held = _held_out_loss(scored, held_states, held_t, held_z, columns)
+                held = _held_out_loss(scored, held_states, held_t, held_z, columns, gates)
                 held_losses.append((step, held))
                 postfix["held_out"] = f"{held_losses[-1][1]:.4f}"
             if checkpoint_path is not None and (step % checkpoint_every == 0 or step == steps):
