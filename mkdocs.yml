@@ -42,6 +42,7 @@ nav:
       - Field quality: reproduction/field-quality.md
       - Ball fields: reproduction/ball-fields.md
       - Ball Rearrangement: reproduction/balls.md
+      - Room Rearrangement: reproduction/rooms.md
       - Pictures: reproduction/pictures.md
   - Benchmarks: benchmarks.md
   - Architecture: architecture.md

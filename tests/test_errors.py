@@ -106,7 +106,7 @@ def test_bad_counts_and_task_names() -> None:
     with pytest.raises(errors.UnknownTaskError, match="tracking"):
         NavigationEnv("Navigation")
     with pytest.raises(errors.UnknownTaskError):
-        sample_target_examples("room", count=10)
+        sample_target_examples("kitchen", count=10)
 
 
 def test_bad_vector_seeds(vec: NavigationVectorEnv) -> None:

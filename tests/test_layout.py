@@ -42,4 +42,7 @@ def test_the_core_reports_roles_for_every_task() -> None:
     for task in dualgf.TASKS:
         layout = dualgf.get_task(task).layout
         assert StateLayout.parse(layout.signature) == layout
-        assert not any(s.presence for s in layout.segments)
+        # Only rooms pad their objects: one presence entry per slot, gating its pose.
+        padded = dualgf.get_task(task).family == "rooms"
+        assert sum(s.presence for s in layout.segments) == (layout.objects if padded else 0)
+        assert (layout.agent_gates >= 0).all() if padded else (layout.agent_gates < 0).all()

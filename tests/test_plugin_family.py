@@ -47,7 +47,7 @@ def test_one_line_registers_the_family_and_it_loads_when_first_asked_for(rail_co
     assert "plugin_family" not in sys.modules
     registry.register_family("rail", "plugin_family:RAIL")
     assert "plugin_family" not in sys.modules, "registering must not import the plug-in"
-    assert list(registry.FAMILIES) == ["navigation", "balls", "rail"]
+    assert list(registry.FAMILIES) == ["navigation", "balls", "rooms", "rail"]
     family = registry.get_family("rail")
     assert family.name == "rail" and family.planners == ("dualgf",)
     assert registry.FAMILIES["rail"] is family
@@ -68,11 +68,11 @@ def test_its_network_joins_the_registry_even_after_the_registry_was_read(
 def test_registration_is_checked(rail_core: None) -> None:
     with pytest.raises(InvalidInputError, match="registered already"):
         registry.register_family("balls", "plugin_family:RAIL")
-    with pytest.raises(InvalidInputError, match="the core has no family 'rooms'"):
-        registry.register_family("rooms", "plugin_family:RAIL")
+    with pytest.raises(InvalidInputError, match="the core has no family 'kitchens'"):
+        registry.register_family("kitchens", "plugin_family:RAIL")
     with pytest.raises(InvalidInputError, match="module:attribute"):
         registry.register_family("rail", "plugin_family.RAIL")
-    with pytest.raises(UnknownTaskError, match="known families: navigation, balls"):
+    with pytest.raises(UnknownTaskError, match="known families: navigation, balls, rooms"):
         registry.get_family("rail")
 
 

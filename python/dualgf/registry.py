@@ -31,6 +31,7 @@ __all__ = ["FAMILIES", "family_of", "get_family", "register_family"]
 ENTRY_POINTS: dict[str, str] = {
     "navigation": "dualgf.families.navigation:NAVIGATION",
     "balls": "dualgf.families.balls:BALLS",
+    "rooms": "dualgf.families.rooms:ROOMS",
 }
 
 _LOADED: dict[str, TaskFamily] = {}

@@ -2,7 +2,8 @@
 
 use dualgf_sim::rooms::dataset::{DEFAULT_SEED, ROOMS, TEST_ROOMS};
 use dualgf_sim::rooms::generator::OBJECT_COUNTS;
-use dualgf_sim::rooms::{RoomSet, Split};
+use dualgf_sim::rooms::{RoomSet, Split, encoding};
+use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use pyo3_stub_gen::derive::*;
@@ -15,6 +16,7 @@ const _: () = assert!(DEFAULT_SEED == 0 && ROOMS == 839 && TEST_ROOMS == 83);
 /// Registers the family's functions.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(room_set, m)?)?;
+    m.add_function(wrap_pyfunction!(test_views, m)?)?;
     Ok(())
 }
 
@@ -60,4 +62,20 @@ fn room_set<'py>(
     dict.set_item("sizes", to_numpy(py, &[n, k, 2], sizes)?)?;
     dict.set_item("test", to_numpy(py, &[n], test)?)?;
     Ok(ArrayDict(dict))
+}
+
+/// The states `(664, d)` of the shipped set's test rooms in each of their 8 views, unshuffled,
+/// in the order of the test starts (start `k`: test room `k / 8`, view `k % 8`; an
+/// environment reset with seed `s` starts from start `s mod 664`, shuffled): the references
+/// of the coverage score.
+#[gen_stub_pyfunction(module = "dualgf._core.rooms")]
+#[pyfunction]
+fn test_views<'py>(py: Python<'py>) -> CoreResult<Bound<'py, PyArrayDyn<f32>>> {
+    let views = RoomSet::shared().augmented(Split::Test);
+    let d = encoding::dim();
+    let mut states = vec![0.0f32; views.len() * d];
+    for (room, out) in views.iter().zip(states.chunks_exact_mut(d)) {
+        encoding::encode(room, out);
+    }
+    Ok(to_numpy(py, &[views.len(), d], states)?)
 }

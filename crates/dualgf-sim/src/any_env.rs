@@ -21,6 +21,7 @@ macro_rules! family_table {
             Navigation: $crate::navigation::Navigation, $crate::navigation::NavigationEnv,
                 as_navigation_mut;
             Balls: $crate::balls::Balls, $crate::balls::BallEnv, as_balls_mut;
+            Rooms: $crate::rooms::Rooms, $crate::rooms::RoomEnv, as_rooms_mut;
         }
     };
 }

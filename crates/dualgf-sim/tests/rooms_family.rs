@@ -93,8 +93,9 @@ fn scenes_cross_as_arrays_and_bad_ones_are_named() {
 #[test]
 fn a_batch_of_mixed_counts_steps_and_padding_never_moves() {
     let c = Arc::new(config());
+    // Seeds 8 apart start from different test rooms (a seed's start is seed mod 664).
     let envs: Vec<_> = (0..16)
-        .map(|s| Rooms::new_env(c.clone(), RoomTask::Room, s).unwrap())
+        .map(|s| Rooms::new_env(c.clone(), RoomTask::Room, 8 * s).unwrap())
         .collect();
     let counts: Vec<usize> = envs.iter().map(|e| e.scene().objects.len()).collect();
     assert!(

@@ -11,8 +11,7 @@ use crate::{Environment, FamilyEnv, SimError, SimResult, StateLayout, Transition
 
 /// One room environment (App. A.3).
 ///
-/// A reset takes one of the test rooms in one of its 8 views, drawn from the
-/// environment's stream, shuffles it by Brownian motion and removes overlaps by simulation
+/// A reset takes one of the test rooms in one of its 8 views (by the seed, [`start_of`]), shuffles it by Brownian motion and removes overlaps by simulation
 /// ([`shuffled_test_room`]); a step sets every object's velocity from its `(vx, vy, ω)` in
 /// the padded action (padding slots' entries are ignored) and runs the physics sub-steps,
 /// counting the object pairs that touched. The task has no reward of its own (the paper
@@ -25,15 +24,37 @@ pub struct RoomEnv {
     elapsed: usize,
 }
 
-/// A test room of `set` in one of its views, drawn from `rng`, shuffled by
-/// [`RoomConfig::shuffle_substeps`] Brownian sub-steps (drawing from `rng`), then with
-/// overlaps removed.
-pub fn shuffled_test_room(config: &RoomConfig, set: &RoomSet, rng: &mut Rng) -> SimResult<Room> {
+/// The test starts of `set`: every test room in each of its 8 views, room-major (83 × 8 =
+/// 664 for the shipped set).
+pub fn test_starts(set: &RoomSet) -> usize {
+    set.indices(Split::Test).len() * super::AUGMENTATIONS.len()
+}
+
+/// Test start `start` of `set` (mod [`test_starts`]; room `start / 8`, view `start % 8`),
+/// shuffled by [`RoomConfig::shuffle_substeps`] Brownian sub-steps drawn from `rng`, then
+/// with overlaps removed.
+pub fn shuffled_test_room(
+    config: &RoomConfig,
+    set: &RoomSet,
+    start: usize,
+    rng: &mut Rng,
+) -> SimResult<Room> {
     let test = set.indices(Split::Test);
-    let k = rng.random_range(0..test.len() * super::AUGMENTATIONS.len());
-    let view = super::AUGMENTATIONS[k % super::AUGMENTATIONS.len()];
-    let room = view.apply(&set.rooms[test[k / super::AUGMENTATIONS.len()]]);
+    let k = start % test_starts(set);
+    let views = super::AUGMENTATIONS.len();
+    let room = super::AUGMENTATIONS[k % views].apply(&set.rooms[test[k / views]]);
     shuffle(config, &room, rng)
+}
+
+/// The test start of a reset: `seed mod 664` when seeded (so seeds `s .. s + 663` start
+/// from every test room in every view once, the evaluation's 83 × 8 starts), else drawn
+/// from the environment's stream.
+fn start_of(seed: Option<u64>, rng: &mut Rng) -> usize {
+    let n = test_starts(RoomSet::shared());
+    match seed {
+        Some(s) => (s % n as u64) as usize,
+        None => rng.random_range(0..n),
+    }
 }
 
 /// `room` shuffled by Brownian motion from `rng`, then with overlaps removed.
@@ -53,7 +74,8 @@ impl RoomEnv {
     /// A new environment, reset with `seed`.
     pub fn new(config: Arc<RoomConfig>, seed: u64) -> SimResult<Self> {
         let mut rng = Rng::seed_from_u64(seed);
-        let room = shuffled_test_room(&config, RoomSet::shared(), &mut rng)?;
+        let start = start_of(Some(seed), &mut rng);
+        let room = shuffled_test_room(&config, RoomSet::shared(), start, &mut rng)?;
         Ok(RoomEnv {
             world: RoomWorld::new(&config, &room),
             layout: encoding::layout(),
@@ -109,7 +131,8 @@ impl Environment for RoomEnv {
 
     fn reset(&mut self, seed: Option<u64>) -> SimResult<()> {
         seeding::reseed(&mut self.rng, seed);
-        let room = shuffled_test_room(&self.config, RoomSet::shared(), &mut self.rng)?;
+        let start = start_of(seed, &mut self.rng);
+        let room = shuffled_test_room(&self.config, RoomSet::shared(), start, &mut self.rng)?;
         self.start(&room);
         Ok(())
     }

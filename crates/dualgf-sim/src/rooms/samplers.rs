@@ -6,7 +6,7 @@ use rand::SeedableRng;
 use rayon::prelude::*;
 
 use super::encoding::{self, dim};
-use super::env::{shuffle, shuffled_test_room};
+use super::env::{shuffle, shuffled_test_room, test_starts};
 use super::{Room, RoomConfig, RoomSet, RoomWorld, Split};
 use crate::seeding::{self, stream};
 use crate::{ExampleSet, SimResult};
@@ -39,8 +39,10 @@ pub fn initial_states(config: &RoomConfig, count: usize, seed: u64) -> SimResult
         .into_par_iter()
         .map(|i| {
             watch.check()?;
-            let mut rng = seeding::Rng::seed_from_u64(seed.wrapping_add(i));
-            shuffled_test_room(config, set, &mut rng)
+            let seed = seed.wrapping_add(i);
+            let mut rng = seeding::Rng::seed_from_u64(seed);
+            let start = (seed % test_starts(set) as u64) as usize;
+            shuffled_test_room(config, set, start, &mut rng)
         })
         .collect::<SimResult<Vec<_>>>()?;
     Ok(states(&rooms))

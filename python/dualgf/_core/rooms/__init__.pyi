@@ -7,6 +7,7 @@ import numpy.typing
 import typing
 __all__ = [
     "room_set",
+    "test_views",
 ]
 
 def room_set(seed: builtins.int = 0, count: builtins.int = 839, test: builtins.int = 83) -> dict[str, numpy.typing.NDArray[typing.Any]]:
@@ -16,5 +17,13 @@ def room_set(seed: builtins.int = 0, count: builtins.int = 839, test: builtins.i
     −1: `half_extents` `(N, 2)` (m), `counts` `(N,)`, `labels` `(N, 8)` (the class index),
     `poses` `(N, 8, 3)` (`x, y` in m, yaw in rad), `sizes` `(N, 8, 2)` (width, depth, m),
     `test` `(N,)` (1 for a held-out room).
+    """
+
+def test_views() -> numpy.typing.NDArray[numpy.float32]:
+    r"""
+    The states `(664, d)` of the shipped set's test rooms in each of their 8 views, unshuffled,
+    in the order of the test starts (start `k`: test room `k / 8`, view `k % 8`; an
+    environment reset with seed `s` starts from start `s mod 664`, shuffled): the references
+    of the coverage score.
     """
 
