@@ -67,3 +67,52 @@ def test_the_command_line_writes_the_set(tmp_path, rooms) -> None:
     with np.load(out, allow_pickle=False) as saved:
         np.testing.assert_array_equal(saved["poses"], rooms.poses)
         assert int(saved["seed"]) == 0
+
+
+def _user_room() -> dict[str, np.ndarray]:
+    """A room of a user's own: 3 × 4 m with a bed, a nightstand and a wardrobe."""
+    labels = np.full((1, 8), -1, np.int64)
+    labels[0, :3] = [LABELS.index("bed"), LABELS.index("bottom_cabinet"), 1]
+    poses = np.zeros((1, 8, 3), np.float32)
+    sizes = np.zeros((1, 8, 2), np.float32)
+    poses[0, :3] = [[0.0, -1.0, 0.0], [1.0, -1.7, 0.0], [-0.8, 1.6, np.pi]]
+    sizes[0, :3] = [[1.4, 1.8], [0.5, 0.4], [1.2, 0.6]]
+    return {
+        "half_extents": np.array([[1.5, 2.0]], np.float32),
+        "counts": np.array([3]),
+        "labels": labels,
+        "poses": poses,
+        "sizes": sizes,
+    }
+
+
+def test_a_users_room_plans_with_the_shipped_fields() -> None:
+    import dualgf
+
+    result = dualgf.plan(_user_room(), task="room", num_episodes=2, seed=0, horizon=5)
+    assert result.states.shape == (6, 2, 59)
+    summary = result.summary()
+    assert summary["cs"] is None, "a room not in the test set has no coverage reference"
+    # The padding slots never move.
+    assert np.all(result.states[:, :, 3 + 3 * 7 :] == 0)
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        (lambda r: r["poses"].__setitem__((0, 1, 0), 0.2), "overlap"),
+        (lambda r: r["poses"].__setitem__((0, 0, 0), 5.0), "past the walls"),
+        (lambda r: r["sizes"].__setitem__((0, 2, 0), 0.0), "size"),
+        (lambda r: r["labels"].__setitem__((0, 1), 12), "label 12"),
+        (lambda r: r["counts"].__setitem__(0, 9), "1 to 8 objects"),
+        (lambda r: r["poses"].__setitem__((0, 0, 2), np.nan), "finite"),
+    ],
+)
+def test_a_bad_room_is_named(change, match) -> None:
+    import dualgf
+    from dualgf.errors import DualGFError
+
+    room = _user_room()
+    change(room)
+    with pytest.raises(DualGFError, match=match):
+        dualgf.plan(room, task="room", num_episodes=1, seed=0, horizon=2)
