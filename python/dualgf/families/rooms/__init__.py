@@ -53,11 +53,14 @@ class RoomFamily(TaskFamily):
     references = ("oracle",)
     tables = (
         ("Room Rearrangement: coverage and collisions", ("cs", "cs_average", "acn", "sr")),
+        ("Room Rearrangement: the shuffled starts", ("cs_start", "cs_average_start")),
         ("Room Rearrangement: time", ("ms_per_step",)),
     )
     metric_titles: ClassVar[Mapping[str, str]] = {
         "cs": "CS (reference code: min of mins, squared L2)",
         "cs_average": "CS (B.2: average L2)",
+        "cs_start": "CS of the starts (reference code)",
+        "cs_average_start": "CS of the starts (B.2)",
         "acn": "ACN (object pairs)",
         "sr": "SR (< objects collisions)",
         "ms_per_step": "ms per step",
@@ -65,6 +68,8 @@ class RoomFamily(TaskFamily):
     metric_digits: ClassVar[Mapping[str, int]] = {
         "cs": 3,
         "cs_average": 3,
+        "cs_start": 3,
+        "cs_average_start": 3,
         "acn": 3,
         "sr": 2,
         "ms_per_step": 3,
@@ -124,16 +129,20 @@ class RoomFamily(TaskFamily):
         return replace(DualGFParams(lambda0=1.0, c_prime=8.0), rule=rule)
 
     def summarize(self, result: PlanResult) -> dict[str, float | None]:
-        """The coverage score in both readings (:func:`coverage_scores`; ``None`` when no
-        episode started from a test room), ACN (colliding object pairs per step), SR (App.
-        D.5: fewer collisions in an episode than the room has objects), and ms per step."""
+        """The coverage score in both readings of the final states and of the starts
+        (:func:`coverage_scores`; ``None`` when no episode started from a test room), ACN
+        (colliding object pairs per step), SR (App. D.5: fewer collisions in an episode than
+        the room has objects), and ms per step."""
         info = result.task_info
         counts = result.states[0][:, _presence_columns(info)].sum(axis=1)
         per_episode = result.collisions.sum(axis=0)
         cs, cs_average = coverage_scores(info, result.states[0], result.states[-1])
+        cs_start, cs_average_start = coverage_scores(info, result.states[0], result.states[0])
         return {
             "cs": cs,
             "cs_average": cs_average,
+            "cs_start": cs_start,
+            "cs_average_start": cs_average_start,
             "acn": float(result.collisions.mean()),
             "sr": float((per_episode < counts).mean()),
             "episodes": float(result.num_episodes),
