@@ -136,6 +136,8 @@ fn decode_states<'py>(
 pub struct VecEnv {
     pub(crate) inner: AnyVecEnv,
     task: String,
+    /// The contact events of the last step, per environment.
+    contact_events: Vec<u32>,
 }
 
 impl VecEnv {
@@ -158,9 +160,11 @@ impl VecEnv {
     #[new]
     fn new(py: Python<'_>, task: &str, num_envs: usize, seed: u64) -> CoreResult<Self> {
         let inner = detach_interruptible(py, || AnyVecEnv::new(task, num_envs, seed))??;
+        let contact_events = vec![0; inner.num_envs()];
         Ok(VecEnv {
             inner,
             task: task.to_string(),
+            contact_events,
         })
     }
 
@@ -211,6 +215,19 @@ impl VecEnv {
     fn elapsed<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<u64>>> {
         let v: Vec<u64> = self.inner.elapsed().into_iter().map(|e| e as u64).collect();
         to_numpy(py, &[v.len()], v)
+    }
+
+    /// Contact events of the last step per environment, `(B,)`: pairs that touched during
+    /// it and not during the step before (a lasting contact counts once; `step`'s
+    /// `collisions` count every touching pair at every step); 0 before any step and for
+    /// environments the last step left out.
+    #[getter]
+    fn contact_events<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<u32>>> {
+        to_numpy(
+            py,
+            &[self.contact_events.len()],
+            self.contact_events.clone(),
+        )
     }
 
     /// Resets the environments where `mask` is true (all by default); `seeds` gives one seed
@@ -287,6 +304,7 @@ impl VecEnv {
         let inner = &mut self.inner;
         let out = py.detach(|| inner.step_where(actions, active.as_deref()))?;
         let b = out.rewards.len();
+        self.contact_events = out.contact_events;
         Ok((
             self.state_array(py, out.states)?,
             to_numpy(py, &[b], out.rewards)?,

@@ -168,7 +168,7 @@ impl FieldPair for PyFields {
 }
 
 /// The arrays of a rollout record, step-major: `states (T+1, B, d)`, `actions (T, B, a)`,
-/// `rewards (T, B)`, `collisions (T, B)`, `lambdas (T, B)`, `modes (T, B)` and
+/// `rewards (T, B)`, `collisions (T, B)`, `contact_events (T, B)`, `lambdas (T, B)`, `modes (T, B)` and
 /// `imagined_rows (T,)` (when recorded), and the per-step wall times `policy_seconds`,
 /// `simulation_seconds` (T,).
 pub fn record_dict(py: Python<'_>, r: RolloutRecord) -> PyResult<Bound<'_, PyDict>> {
@@ -178,6 +178,7 @@ pub fn record_dict(py: Python<'_>, r: RolloutRecord) -> PyResult<Bound<'_, PyDic
     dict.set_item("actions", to_numpy(py, &[t, b, r.action_dim], r.actions)?)?;
     dict.set_item("rewards", to_numpy(py, &[t, b], r.rewards)?)?;
     dict.set_item("collisions", to_numpy(py, &[t, b], r.collisions)?)?;
+    dict.set_item("contact_events", to_numpy(py, &[t, b], r.contact_events)?)?;
     if !r.lambdas.is_empty() {
         dict.set_item("lambdas", to_numpy(py, &[t, b], r.lambdas)?)?;
     }

@@ -73,7 +73,7 @@ def test_task_reward_subtracts_the_collision_penalty() -> None:
 METHOD_TASKS = [
     (method, task)
     for method in METHODS
-    for task in ("navigation-static", "circling")
+    for task in ("navigation-static", "circling", "room")
     if method in family_of(task).planners
 ]
 
@@ -85,7 +85,11 @@ def test_every_method_serves_a_family() -> None:
 
 
 @pytest.mark.parametrize(("method", "task"), METHOD_TASKS)
-def test_every_method_trains_saves_and_plans(method: str, task: str, tmp_path) -> None:
+def test_every_method_trains_saves_and_plans(method: str, task: str, tmp_path, monkeypatch) -> None:
+    if task == "room":  # a few examples for GAIL and RCE (drawing 20 000 takes a minute)
+        monkeypatch.setattr(
+            family_of(task), "learned_example_counts", {"target": 64, "support": 64}
+        )
     result = train_baseline(
         method,
         task,
@@ -157,6 +161,8 @@ def test_families_set_the_collision_penalty() -> None:
     # The reference SAC's λ_col per ball collision, 3 (Circling) and 5, per pair of 21 balls.
     assert family_of("circling").collision_penalty("circling") == pytest.approx(6 / 21)
     assert family_of("clustering").collision_penalty("clustering") == pytest.approx(10 / 21)
+    # TarGF's room SAC: λ_col / λ_sim = 1 / 5 per object collision, per pair of 8 slots.
+    assert family_of("room").collision_penalty("room") == pytest.approx(2 / 40)
 
 
 def test_ball_features_keep_every_ball_apart_and_read_the_layout() -> None:
@@ -175,6 +181,34 @@ def test_ball_features_keep_every_ball_apart_and_read_the_layout() -> None:
     assert not torch.allclose(features(moved)[:, 42 : 42 + 16], out[:, 42 : 42 + 16])
     with pytest.raises(InvalidInputError, match="ball layout"):
         BallFeatures(space, dualgf.get_task("tracking").layout.signature)
+
+
+def test_room_features_read_present_objects_only_and_keep_slots_apart() -> None:
+    from dualgf.envs import task_spaces
+    from dualgf.families.rooms.features import RoomFeatures
+
+    info = dualgf.get_task("room")
+    space, _ = task_spaces(info)
+    features = RoomFeatures(space, info.layout.signature)
+    states = torch.as_tensor(dualgf.sample_initial_states("room", 16, 0).states)
+    out = features(states)
+    assert out.shape == (16, features.features_dim) and torch.isfinite(out).all()
+    # Whatever a padding slot holds (its presence entry 0), the features are the same.
+    present = states[:, 3 + 6 :: 7]
+    assert (present < 0.5).any(), "some rooms have fewer than 8 objects"
+    noisy = states.clone()
+    for slot in range(8):
+        columns = slice(3 + 7 * slot, 3 + 7 * slot + 6)
+        pad = present[:, slot] < 0.5
+        noisy[pad, columns] = torch.rand(int(pad.sum()), 6)
+    torch.testing.assert_close(features(noisy), out)
+    # Moving one object changes its own slot's features.
+    moved = states.clone()
+    moved[:, 3] += 0.1
+    slot0 = slice(3 + 8 * 5, 3 + 8 * 5 + 16)
+    assert not torch.allclose(features(moved)[:, slot0], out[:, slot0])
+    with pytest.raises(InvalidInputError, match="room"):
+        RoomFeatures(space, dualgf.get_task("tracking").layout.signature)
 
 
 def _sign(out: Path) -> None:

@@ -116,3 +116,86 @@ def test_a_bad_room_is_named(change, match) -> None:
     change(room)
     with pytest.raises(DualGFError, match=match):
         dualgf.plan(room, task="room", num_episodes=1, seed=0, horizon=2)
+
+
+def test_shuffled_rooms_are_seeded_feasible_and_plan(rooms) -> None:
+    import dualgf
+    from dualgf.families.rooms.dataset import room_states, shuffle_rooms
+
+    scenes = rooms.scenes(slice(0, 6))
+    a, b = shuffle_rooms(scenes, seed=3), shuffle_rooms(scenes, seed=3)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+    np.testing.assert_array_equal(a["sizes"], scenes["sizes"])
+    np.testing.assert_array_equal(a["labels"], scenes["labels"])
+    moved = np.abs(a["poses"] - scenes["poses"]).max(axis=(1, 2))
+    assert np.all(moved > 0.01), "every room is shuffled"
+    c = shuffle_rooms(scenes, seed=4)
+    assert not np.array_equal(a["poses"], c["poses"])
+    # A room's shuffle is its own: the first three rooms alone shuffle the same.
+    alone = shuffle_rooms({k: v[:3] for k, v in scenes.items()}, seed=3)
+    np.testing.assert_array_equal(alone["poses"], a["poses"][:3])
+    # Feasible: the environment takes them as they are (it refuses overlaps).
+    result = dualgf.plan(a, task="room", num_episodes=6, seed=0, horizon=1)
+    np.testing.assert_allclose(result.states[0], room_states(a), atol=1e-6)
+
+
+def test_room_views_are_the_evaluations_references() -> None:
+    from dualgf import _core
+    from dualgf.families.rooms.dataset import room_states, room_views
+
+    rooms = load_room_set()
+    test = np.flatnonzero(rooms.test)
+    views = room_views(rooms.scenes(test))
+    assert len(views["counts"]) == 8 * len(test)
+    np.testing.assert_array_equal(room_states(views), _core.rooms.test_views())
+    np.testing.assert_array_equal(views["poses"][0], rooms.poses[test[0]])  # view 0: as is
+
+
+def test_the_coverage_score_of_a_room_set_against_its_own_views() -> None:
+    from dualgf.families.rooms import coverage_scores
+    from dualgf.families.rooms.dataset import room_states, room_views, shuffle_rooms
+    from dualgf.tasks import get_task
+
+    info = get_task("room")
+    rooms = load_room_set(seed=1, count=4, test=0)
+    views = room_states(room_views(rooms.scenes()))
+    starts = room_states(shuffle_rooms(room_views(rooms.scenes()), seed=0))
+    assert coverage_scores(info, starts, views, views=views) == (0.0, 0.0)
+    cs, cs_average = coverage_scores(info, starts, starts, views=views)
+    assert cs > 0 and cs_average > 0
+    assert coverage_scores(info, starts, starts) == (None, None), "not test rooms"
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        (lambda r: r["poses"].__setitem__((0, 1, 0), 0.2), "room 0: .*overlap"),
+        (lambda r: r["sizes"].__setitem__((0, 2, 0), -1.0), "size"),
+        (lambda r: r["poses"].__setitem__((0, 0, 2), np.inf), "finite"),
+    ],
+)
+def test_a_bad_room_is_named_before_a_shuffle(change, match) -> None:
+    from dualgf.errors import DualGFError
+    from dualgf.families.rooms.dataset import shuffle_rooms
+
+    room = _user_room()
+    change(room)
+    with pytest.raises(DualGFError, match=match):
+        shuffle_rooms(room, seed=0)
+
+
+@pytest.mark.parametrize("task", ["room", "clustering", "navigation-dynamic"])
+def test_both_readings_of_a_collision(task) -> None:
+    import dualgf
+
+    result = dualgf.plan(task, planner="dualgf-wo-sup", num_episodes=16, seed=0, horizon=30)
+    events, touching = result.contact_events, result.collisions
+    assert events.shape == touching.shape
+    assert np.all(events <= touching), "an event is a touching pair"
+    assert 0 < events.sum() < touching.sum(), "contacts last more than one step"
+    # Nothing touched before the first step, so its contacts are all events.
+    assert np.all(events[0] == touching[0])
+    summary = result.summary()
+    if "sr_events" in summary:
+        assert summary["sr_events"] >= summary["sr"]

@@ -75,7 +75,10 @@ class PlanResult:
         states: ``(T + 1, B, d)`` normalised states, the start first.
         actions: ``(T, B, a)`` velocity commands of the agent part, m/s.
         rewards: ``(T, B)`` task rewards.
-        collisions: ``(T, B)`` bodies touched per step.
+        collisions: ``(T, B)`` bodies touched per step (object pairs in the ball and room
+            families): a lasting contact counts at every step.
+        contact_events: ``(T, B)`` contact events per step: bodies (pairs) that touch in the
+            step and did not in the one before, so a lasting contact counts once.
         lambdas: ``(T, B)`` mixing rate λ_t of DualGF (``None`` for the baselines).
         policy_seconds: ``(T,)`` wall time of the planner per step for the whole batch
             (field callbacks included; re-planning included for PRM).
@@ -92,6 +95,7 @@ class PlanResult:
     actions: np.ndarray
     rewards: np.ndarray
     collisions: np.ndarray
+    contact_events: np.ndarray
     lambdas: np.ndarray | None
     policy_seconds: np.ndarray
     simulation_seconds: np.ndarray
@@ -243,6 +247,7 @@ def plan(
         actions=record["actions"],
         rewards=record["rewards"],
         collisions=record["collisions"],
+        contact_events=record["contact_events"],
         lambdas=record.get("lambdas"),
         policy_seconds=record["policy_seconds"],
         simulation_seconds=record["simulation_seconds"],

@@ -243,7 +243,7 @@ def _run_policy(env: Any, policy: Any, steps: int) -> dict[str, Any]:
     """Steps ``env`` for ``steps`` steps with ``policy.act`` on the whole batch; the record
     of the Rust rollouts (no λ)."""
     states = [env.states()]
-    actions, rewards, collisions, policy_s, sim_s = [], [], [], [], []
+    actions, rewards, collisions, events, policy_s, sim_s = [], [], [], [], [], []
     with field_threads(env.num_envs):
         for _ in range(steps):
             start = time.perf_counter()
@@ -256,11 +256,13 @@ def _run_policy(env: Any, policy: Any, steps: int) -> dict[str, Any]:
             actions.append(command)
             rewards.append(reward)
             collisions.append(touched)
+            events.append(env.contact_events)
     return {
         "states": np.stack(states),
         "actions": np.stack(actions),
         "rewards": np.stack(rewards),
         "collisions": np.stack(collisions),
+        "contact_events": np.stack(events),
         "policy_seconds": np.asarray(policy_s),
         "simulation_seconds": np.asarray(sim_s),
     }

@@ -1,14 +1,16 @@
 //! `_core.rooms`: Room Rearrangement's own bindings: the generated bedroom set.
 
+use dualgf_sim::Family;
 use dualgf_sim::rooms::dataset::{DEFAULT_SEED, ROOMS, TEST_ROOMS};
 use dualgf_sim::rooms::generator::OBJECT_COUNTS;
-use dualgf_sim::rooms::{RoomSet, Split, encoding};
+use dualgf_sim::rooms::scene::check_rooms;
+use dualgf_sim::rooms::{Room, RoomConfig, RoomSet, Rooms, Split, dataset, encoding};
 use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use pyo3_stub_gen::derive::*;
 
-use crate::arrays::{ArrayDict, to_numpy};
+use crate::arrays::{ArrayDict, scenes_from_dict, scenes_to_dict, to_numpy};
 use crate::errors::{CoreResult, detach_interruptible};
 
 const _: () = assert!(DEFAULT_SEED == 0 && ROOMS == 839 && TEST_ROOMS == 83);
@@ -17,6 +19,9 @@ const _: () = assert!(DEFAULT_SEED == 0 && ROOMS == 839 && TEST_ROOMS == 83);
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(room_set, m)?)?;
     m.add_function(wrap_pyfunction!(test_views, m)?)?;
+    m.add_function(wrap_pyfunction!(shuffle, m)?)?;
+    m.add_function(wrap_pyfunction!(views, m)?)?;
+    m.add_function(wrap_pyfunction!(encode, m)?)?;
     Ok(())
 }
 
@@ -72,10 +77,68 @@ fn room_set<'py>(
 #[pyfunction]
 fn test_views<'py>(py: Python<'py>) -> CoreResult<Bound<'py, PyArrayDyn<f32>>> {
     let views = RoomSet::shared().augmented(Split::Test);
+    Ok(to_numpy(
+        py,
+        &[views.len(), encoding::dim()],
+        encode_all(&views),
+    )?)
+}
+
+/// Each room of `scenes` (the family's scene arrays: `half_extents`, `counts`, `labels`,
+/// `poses`, `sizes`) shuffled as a test start is: 1000 Brownian sub-steps, then overlaps
+/// removed by simulation; room `i` from its own stream of `seed`. Every room is checked
+/// first (objects inside the walls, positive sizes, no overlaps, finite numbers).
+#[gen_stub_pyfunction(module = "dualgf._core.rooms")]
+#[pyfunction]
+#[pyo3(signature = (scenes, seed = 0))]
+fn shuffle<'py>(py: Python<'py>, scenes: ArrayDict<'py>, seed: u64) -> CoreResult<ArrayDict<'py>> {
+    let rooms = rooms_from_dict(&scenes)?;
+    let config = RoomConfig::default();
+    let shuffled = detach_interruptible(py, || {
+        dualgf_sim::rooms::env::shuffle_rooms(&config, &rooms, seed)
+    })??;
+    Ok(scenes_to_dict(py, Rooms::scenes_to_arrays(&shuffled))?)
+}
+
+/// Every room of `scenes` in its 8 views (mirrored or not × 4 quarter turns), room-major:
+/// view `k` of room `i` at `8 i + k`; the scene arrays of `8 N` rooms.
+#[gen_stub_pyfunction(module = "dualgf._core.rooms")]
+#[pyfunction]
+fn views<'py>(py: Python<'py>, scenes: ArrayDict<'py>) -> CoreResult<ArrayDict<'py>> {
+    let rooms = rooms_from_dict(&scenes)?;
+    Ok(scenes_to_dict(
+        py,
+        Rooms::scenes_to_arrays(&dataset::views(&rooms)),
+    )?)
+}
+
+/// The states `(N, d)` of the rooms of `scenes` (the family's state layout, padded to 8
+/// objects).
+#[gen_stub_pyfunction(module = "dualgf._core.rooms")]
+#[pyfunction]
+fn encode<'py>(py: Python<'py>, scenes: ArrayDict<'py>) -> CoreResult<Bound<'py, PyArrayDyn<f32>>> {
+    let rooms = rooms_from_dict(&scenes)?;
+    Ok(to_numpy(
+        py,
+        &[rooms.len(), encoding::dim()],
+        encode_all(&rooms),
+    )?)
+}
+
+fn encode_all(rooms: &[Room]) -> Vec<f32> {
     let d = encoding::dim();
-    let mut states = vec![0.0f32; views.len() * d];
-    for (room, out) in views.iter().zip(states.chunks_exact_mut(d)) {
+    let mut states = vec![0.0f32; rooms.len() * d];
+    for (room, out) in rooms.iter().zip(states.chunks_exact_mut(d)) {
         encoding::encode(room, out);
     }
-    Ok(to_numpy(py, &[views.len(), d], states)?)
+    states
+}
+
+/// The rooms of the family's scene arrays, each checked.
+fn rooms_from_dict(scenes: &ArrayDict<'_>) -> CoreResult<Vec<Room>> {
+    let arrays = scenes_from_dict(&scenes.0, Rooms::SCENE_ARRAYS)?;
+    let batch = arrays.i64s("counts", &[None])?.1[0];
+    let rooms = Rooms::scenes_from_arrays(&arrays, batch)?;
+    check_rooms(&rooms)?;
+    Ok(rooms)
 }

@@ -44,6 +44,8 @@ pub struct RolloutRecord {
     pub rewards: Vec<f32>,
     /// Collision pairs, `T × B`.
     pub collisions: Vec<u32>,
+    /// Contact events (pairs that touch now and did not the step before), `T × B`.
+    pub contact_events: Vec<u32>,
     /// Mixing rate λ used at each step, `T × B` (empty for baselines).
     pub lambdas: Vec<f32>,
     /// What each step did, `T × B` ([`crate::dualgf_plus::mode`] flags; DualGF+ only).
@@ -71,6 +73,7 @@ impl RolloutRecord {
             actions: Vec::with_capacity(steps * b * a),
             rewards: Vec::with_capacity(steps * b),
             collisions: Vec::with_capacity(steps * b),
+            contact_events: Vec::with_capacity(steps * b),
             lambdas: Vec::new(),
             modes: Vec::new(),
             imagined_rows: Vec::new(),
@@ -92,6 +95,7 @@ impl RolloutRecord {
         self.states.extend(out.states);
         self.rewards.extend(out.rewards);
         self.collisions.extend(out.collisions);
+        self.contact_events.extend(out.contact_events);
         self.steps += 1;
         Ok(())
     }

@@ -139,6 +139,7 @@ impl Environment for RailEnv {
         Transition {
             reward: -distance,
             collisions: 0,
+            contact_events: 0,
             // Episodes run to the planner's horizon (a terminated one would be reset).
             terminated: false,
             truncated: false,

@@ -6,6 +6,11 @@
 //! step's sub-steps: EbOR averages a per-pair contact indicator over its four sub-steps and
 //! binarises it (`> 0`), which is the same thing (reference-environments.md §5).
 //!
+//! A *contact event* is a pair that touches in a step and did not in the one before (the
+//! first step's contacts are all events): a lasting contact counts once, where the count of
+//! touching pairs counts it at every step. App. D.5's "collisions" can be read either way;
+//! [`ContactCounter::count`] and [`ContactCounter::events`] give both.
+//!
 //! Which pairs are watched is the family's choice: the agent against every obstacle and
 //! wall in Navigation, every ball pair (walls excluded) in Ball Rearrangement.
 
@@ -37,6 +42,8 @@ pub struct ContactCounter {
     /// distance query for pairs whose centres are far apart.
     reach: Vec<f32>,
     touched: Vec<bool>,
+    /// The pairs that touched during the previous environment step.
+    previous: Vec<bool>,
     tolerance: f32,
 }
 
@@ -57,6 +64,7 @@ impl ContactCounter {
             .collect();
         ContactCounter {
             touched: vec![false; pairs.len()],
+            previous: vec![false; pairs.len()],
             pairs,
             reach,
             tolerance,
@@ -65,6 +73,7 @@ impl ContactCounter {
 
     /// Forgets the contacts of the previous environment step.
     pub fn begin_step(&mut self) {
+        std::mem::swap(&mut self.previous, &mut self.touched);
         self.touched.fill(false);
     }
 
@@ -95,5 +104,15 @@ impl ContactCounter {
     /// Number of watched pairs that touched during this environment step.
     pub fn count(&self) -> u32 {
         self.touched.iter().filter(|t| **t).count() as u32
+    }
+
+    /// Contact events of this environment step: watched pairs that touched during it and
+    /// not during the previous one.
+    pub fn events(&self) -> u32 {
+        self.touched
+            .iter()
+            .zip(&self.previous)
+            .filter(|(now, before)| **now && !**before)
+            .count() as u32
     }
 }

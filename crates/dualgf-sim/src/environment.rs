@@ -9,6 +9,9 @@ pub struct Transition {
     pub reward: f32,
     /// Number of collision pairs during the step (each pair counted once, §5.2 ACN).
     pub collisions: u32,
+    /// Contact events during the step: pairs that touch now and did not during the
+    /// previous step (a lasting contact counts once; [`crate::contacts`]).
+    pub contact_events: u32,
     /// The episode ended by the task's own rule.
     pub terminated: bool,
     /// The episode ended because the horizon was reached.

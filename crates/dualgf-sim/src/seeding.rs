@@ -45,6 +45,8 @@ pub mod salt {
     pub const INITIAL: u64 = 0x696e_6974;
     /// The one fixed layout of `navigation-static`.
     pub const STATIC_LAYOUT: u64 = 0x7374_6174;
+    /// Shuffles of given rooms (`rooms::env::shuffle_rooms`).
+    pub const SHUFFLE: u64 = 0x7368_7566;
 }
 
 #[cfg(test)]

@@ -17,6 +17,8 @@ pub struct BatchTransition {
     pub rewards: Vec<f32>,
     /// Collision pairs per environment.
     pub collisions: Vec<u32>,
+    /// Contact events per environment ([`Transition::contact_events`]).
+    pub contact_events: Vec<u32>,
     /// Episode ended by the task's rule.
     pub terminated: Vec<bool>,
     /// Episode ended at the horizon.
@@ -169,6 +171,7 @@ impl<E: Environment> VecEnv<E> {
             states: self.states(),
             rewards: transitions.iter().map(|t| t.reward).collect(),
             collisions: transitions.iter().map(|t| t.collisions).collect(),
+            contact_events: transitions.iter().map(|t| t.contact_events).collect(),
             terminated: transitions.iter().map(|t| t.terminated).collect(),
             truncated: transitions.iter().map(|t| t.truncated).collect(),
         })

@@ -122,3 +122,17 @@ fn a_batch_of_mixed_counts_steps_and_padding_never_moves() {
         "random pushes in furnished rooms collide sometimes"
     );
 }
+
+#[test]
+fn every_shuffled_start_passes_the_check_a_reset_makes() {
+    // Overlap removal stops by the check's own rules, so a start taken back through
+    // `reset_to_scene` (a user's copy of it, a validation shuffle) is accepted. These three
+    // starts failed it when removal measured penetration by another query.
+    let config = Arc::new(config());
+    for seed in [369, 595, 596] {
+        let mut env = Rooms::new_env(config.clone(), RoomTask::Room, seed).unwrap();
+        let room = env.scene();
+        room.check().unwrap();
+        env.reset_to_scene(room, Some(0)).unwrap();
+    }
+}

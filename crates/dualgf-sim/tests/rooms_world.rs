@@ -149,3 +149,36 @@ fn a_brownian_shuffle_then_overlap_removal_gives_a_valid_reproducible_room() {
         assert!(inside, "{a:?} is in a wall");
     }
 }
+
+#[test]
+fn a_lasting_contact_is_one_contact_event_and_a_touching_pair_at_every_step() {
+    let c = RoomConfig::default();
+    // Two cabinets 5 cm apart along x; the left one is pushed into the right one and held
+    // there (the right one, pushed back, stays in contact).
+    let mut world = RoomWorld::new(
+        &c,
+        &room(vec![object(-0.325, 0.0, 0.0), object(0.325, 0.0, 0.0)]),
+    );
+    let (mut touching, mut events) = (vec![], vec![]);
+    for _ in 0..6 {
+        touching.push(world.step(&[1.0, 0.0, 0.0, -1.0, 0.0, 0.0]));
+        events.push(world.contact_events());
+    }
+    assert_eq!(touching, [1; 6], "pressed together at every step");
+    assert_eq!(
+        events,
+        [1, 0, 0, 0, 0, 0],
+        "one event: the pair was apart before"
+    );
+    // Apart again, then back: a second event.
+    for _ in 0..10 {
+        world.step(&[-1.0, 0.0, 0.0, 1.0, 0.0, 0.0]);
+    }
+    assert_eq!(world.step(&[-1.0, 0.0, 0.0, 1.0, 0.0, 0.0]), 0);
+    let mut again = 0;
+    for _ in 0..20 {
+        world.step(&[1.0, 0.0, 0.0, -1.0, 0.0, 0.0]);
+        again += world.contact_events();
+    }
+    assert_eq!(again, 1, "touching again after a gap is a new event");
+}

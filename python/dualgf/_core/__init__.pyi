@@ -100,6 +100,14 @@ class VecEnv:
         r"""
         Steps taken in each environment's current episode, `(B,)`.
         """
+    @property
+    def contact_events(self) -> numpy.typing.NDArray[numpy.uint32]:
+        r"""
+        Contact events of the last step per environment, `(B,)`: pairs that touched during
+        it and not during the step before (a lasting contact counts once; `step`'s
+        `collisions` count every touching pair at every step); 0 before any step and for
+        environments the last step left out.
+        """
     def __new__(cls, task: builtins.str, num_envs: builtins.int, seed: builtins.int) -> VecEnv: ...
     def reset(self, seeds: typing.Optional[typing.Sequence[builtins.int]] = None, mask: typing.Optional[typing.Sequence[builtins.bool]] = None) -> numpy.typing.NDArray[numpy.float32]:
         r"""

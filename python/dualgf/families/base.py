@@ -69,6 +69,11 @@ class TaskFamily(ABC):
     #: The learned baselines' SB3 features extractor, ``"module:class"`` (the family's
     #: ``features.py``; it needs Stable-Baselines3, a layer above the family).
     policy_features: str = ""
+    #: Target and support examples GAIL's discriminators and RCE's classifier read
+    #: (``dualgf.learned.methods``; ours: Navigation's counts, 100 000 and 200 000).
+    learned_example_counts: Mapping[str, int] = MappingProxyType(
+        {"target": 100_000, "support": 200_000}
+    )
     #: The paper's numbers for the evaluation tables, written beside ours by ``dualgf eval
     #: --pages``: ``planner -> (the paper's name, {(task, metric): (mean, std)})``.
     paper_results: Mapping[str, tuple[str, Mapping[tuple[str, str], tuple[float, float]]]] = (

@@ -60,9 +60,10 @@ SAC_SETTINGS: dict[str, Any] = {
 }
 #: Environments stepped together while training (ours).
 NUM_ENVS: int = 16
-#: Target / support examples drawn for GAIL and RCE, with the seeds of the shipped fields'
-#: example sets (docs/concepts/fields.md).
-EXAMPLE_COUNTS: dict[str, tuple[int, int]] = {"target": (100_000, 0), "support": (200_000, 1)}
+#: The seeds of the target / support examples drawn for GAIL and RCE (those of the shipped
+#: fields' example sets, docs/concepts/fields.md); how many, the family says
+#: (``TaskFamily.learned_example_counts``).
+EXAMPLE_SEEDS: dict[str, int] = {"target": 0, "support": 1}
 
 
 class TargetBaseAction:
@@ -121,12 +122,14 @@ class Setup:
     def examples(self, kind: str) -> np.ndarray:
         if kind not in self._examples:
             from dualgf.examples import sample_support_examples, sample_target_examples
+            from dualgf.families import get_family
 
-            count, seed = EXAMPLE_COUNTS[kind]
+            count = get_family(self.info.family).learned_example_counts[kind]
+            seed = EXAMPLE_SEEDS[kind]
             if kind == "target":
                 self._examples[kind] = sample_target_examples(self.info.name, count, seed).states
             else:
-                per_layout = 1000
+                per_layout = self.info.support_group
                 self._examples[kind] = sample_support_examples(
                     self.info.name, count // per_layout, per_layout, seed
                 ).states

@@ -160,6 +160,7 @@ impl Environment for BallEnv {
         Transition {
             reward: self.reward(),
             collisions,
+            contact_events: self.world.contact_events(),
             terminated: false,
             truncated: self.elapsed >= self.config.horizon(self.task),
         }

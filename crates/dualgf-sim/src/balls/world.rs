@@ -186,6 +186,12 @@ impl BallWorld {
         self.contacts.count()
     }
 
+    /// Contact events of the last [`step`](Self::step): ball pairs that touched during it
+    /// and not during the step before.
+    pub fn contact_events(&self) -> u32 {
+        self.contacts.events()
+    }
+
     /// Whether each ball pair `(i, j)`, `i < j` in lexicographic order, touched during the
     /// last [`step`](Self::step).
     pub fn touched_pairs(&self) -> &[bool] {

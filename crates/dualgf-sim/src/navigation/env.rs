@@ -27,6 +27,8 @@ pub struct NavigationEnv {
     world: NavigationWorld,
     /// Tracking's reachability grid of the current layout, built at its first new goal.
     grid: Option<FreeSpaceGrid>,
+    /// The bodies the agent touched during the previous step (bits), for contact events.
+    touched_before: u64,
     elapsed: usize,
 }
 
@@ -45,6 +47,7 @@ impl NavigationEnv {
             scene,
             world,
             grid: None,
+            touched_before: 0,
             elapsed: 0,
         })
     }
@@ -78,6 +81,7 @@ impl NavigationEnv {
         self.world = NavigationWorld::new(&self.config, &scene.obstacles, scene.agent);
         self.scene = scene;
         self.grid = None;
+        self.touched_before = 0;
         self.elapsed = 0;
     }
 
@@ -249,6 +253,8 @@ impl Environment for NavigationEnv {
         Transition {
             reward,
             collisions: touched.count_ones(),
+            contact_events: (touched & !std::mem::replace(&mut self.touched_before, touched))
+                .count_ones(),
             terminated: false,
             truncated: self.elapsed >= self.config.horizon,
         }

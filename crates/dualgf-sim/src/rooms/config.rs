@@ -34,9 +34,6 @@ pub struct RoomConfig {
     /// Two objects *touch* (a collision of §5.2) when their gap after a sub-step is at most
     /// this, m (ours: 1 mm, as Bullet's contact threshold at the rooms' scale).
     pub contact_tolerance: f32,
-    /// Overlap removal stops once no pair overlaps deeper than this and no object reaches
-    /// further into a wall, m (ours: 0.1 mm).
-    pub overlap_tolerance: f32,
     /// Sub-steps overlap removal may take before it gives up. TarGF: 10 000.
     pub max_overlap_substeps: usize,
     /// Sub-steps of the Brownian shuffle that makes an initial state from a test room.
@@ -62,7 +59,6 @@ impl Default for RoomConfig {
             horizon: 100,
             wall_half_thickness: 0.5,
             contact_tolerance: 1e-3,
-            overlap_tolerance: 1e-4,
             max_overlap_substeps: 10_000,
             shuffle_substeps: 1000,
             shuffle_linear_std: 5.0,

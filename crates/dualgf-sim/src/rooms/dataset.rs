@@ -156,11 +156,22 @@ impl RoomSet {
 
     /// Every augmentation of every room of `split`: room-major, [`AUGMENTATIONS`] order.
     pub fn augmented(&self, split: Split) -> Vec<Room> {
-        self.indices(split)
+        let rooms: Vec<Room> = self
+            .indices(split)
             .into_iter()
-            .flat_map(|i| AUGMENTATIONS.map(|a| a.apply(&self.rooms[i])))
-            .collect()
+            .map(|i| self.rooms[i].clone())
+            .collect();
+        views(&rooms)
     }
+}
+
+/// Every room of `rooms` in its 8 views ([`AUGMENTATIONS`]), room-major: view `k` of room
+/// `i` at `8 i + k`.
+pub fn views(rooms: &[Room]) -> Vec<Room> {
+    rooms
+        .iter()
+        .flat_map(|room| AUGMENTATIONS.map(|a| a.apply(room)))
+        .collect()
 }
 
 /// The objects of `room` as `(label, x, y, yaw, width, depth)` rows (for tests and tables).

@@ -70,6 +70,28 @@ pub fn shuffle(config: &RoomConfig, room: &Room, rng: &mut Rng) -> SimResult<Roo
     Ok(world.room().clone())
 }
 
+/// Each of `rooms` shuffled as a test start is ([`shuffle`]), room `i` from its own stream
+/// of `seed` (so a room's shuffle does not depend on the others or on the thread count);
+/// every room is checked first. Rooms that are not in the shipped set (a validation set
+/// generated from another seed, a user's own) start episodes this way.
+pub fn shuffle_rooms(config: &RoomConfig, rooms: &[Room], seed: u64) -> SimResult<Vec<Room>> {
+    use rayon::prelude::*;
+    super::scene::check_rooms(rooms)?;
+    let watch = crate::interrupt::Watch::start();
+    rooms
+        .par_iter()
+        .enumerate()
+        .map(|(i, room)| {
+            watch.check()?;
+            shuffle(
+                config,
+                room,
+                &mut seeding::stream(seed, seeding::salt::SHUFFLE, i as u64),
+            )
+        })
+        .collect()
+}
+
 impl RoomEnv {
     /// A new environment, reset with `seed`.
     pub fn new(config: Arc<RoomConfig>, seed: u64) -> SimResult<Self> {
@@ -148,6 +170,7 @@ impl Environment for RoomEnv {
         Transition {
             reward: 0.0,
             collisions,
+            contact_events: self.world.contact_events(),
             terminated: false,
             truncated: self.elapsed >= self.config.horizon,
         }

@@ -13,8 +13,7 @@
 //! - [`RoomWorld`]: the rapier world of boxes that translate and turn;
 //! - [`encoding`]: the padded state (one angle per object, a presence entry per slot);
 //! - [`RoomEnv`]: the episode logic; [`samplers`]: initial, target and support states;
-//! - [`Rooms`]: the family, as a [`crate::Family`] (not yet in the table of families: its
-//!   Python side, fields and planners come with it).
+//! - [`Rooms`]: the family, as a [`crate::Family`] (a line of the table of families).
 
 pub mod config;
 pub mod dataset;

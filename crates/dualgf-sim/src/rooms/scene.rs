@@ -138,3 +138,14 @@ impl Room {
         Ok(())
     }
 }
+
+/// [`Room::check`] on each of `rooms`; the error names the room by its index.
+pub fn check_rooms(rooms: &[Room]) -> SimResult<()> {
+    for (i, room) in rooms.iter().enumerate() {
+        room.check().map_err(|e| match e {
+            SimError::InvalidScene(m) => SimError::InvalidScene(format!("room {i}: {m}")),
+            other => other,
+        })?;
+    }
+    Ok(())
+}

@@ -113,6 +113,12 @@ impl RoomWorld {
         self.contacts.count()
     }
 
+    /// Contact events of the last [`step`](Self::step): object pairs that touched during it
+    /// and not during the step before.
+    pub fn contact_events(&self) -> u32 {
+        self.contacts.events()
+    }
+
     /// Whether each object pair `(i, j)`, `i < j` in lexicographic order, touched during
     /// the last [`step`](Self::step).
     pub fn touched_pairs(&self) -> &[bool] {
@@ -148,8 +154,9 @@ impl RoomWorld {
 
     /// Separates overlapping objects by simulation, as the balls' overlap removal does:
     /// every object is stopped after each sub-step, so the push-out creates no momentum,
-    /// until no pair overlaps deeper than [`RoomConfig::overlap_tolerance`] and no object
-    /// reaches further into a wall. Returns the sub-steps run; after
+    /// until the room passes [`Room::check`]'s own tests (no object past the walls, no pair
+    /// overlapping, each with [`super::scene::TOLERANCE`]), so a room it returns is one that
+    /// every reset accepts. Returns the sub-steps run; after
     /// [`RoomConfig::max_overlap_substeps`] it gives up with [`SimError::SamplingFailed`].
     pub fn remove_overlaps(&mut self) -> SimResult<usize> {
         self.zero_velocities();
@@ -167,19 +174,15 @@ impl RoomWorld {
         Ok(substeps)
     }
 
-    /// What overlaps deeper than the tolerance, if anything.
+    /// The first object past the walls or pair overlapping, by [`Room::check`]'s rules.
     fn deepest_overlap(&self) -> Option<String> {
-        let tol = self.config.overlap_tolerance;
-        let objects = &self.room.objects;
-        for (i, a) in objects.iter().enumerate() {
-            let inside = a.corners().iter().all(|&(x, y)| {
-                x.abs() <= self.room.half_width + tol && y.abs() <= self.room.half_depth + tol
-            });
-            if !inside {
+        let room = &self.room;
+        for (i, a) in room.objects.iter().enumerate() {
+            if !room.contains(a) {
                 return Some(format!("object {i} in a wall"));
             }
-            for (j, b) in objects.iter().enumerate().skip(i + 1) {
-                if penetration(a, b) > tol {
+            for (j, b) in room.objects.iter().enumerate().skip(i + 1) {
+                if a.overlaps(b) {
                     return Some(format!("objects {i} and {j} overlapping"));
                 }
             }

@@ -6,9 +6,18 @@ import numpy
 import numpy.typing
 import typing
 __all__ = [
+    "encode",
     "room_set",
+    "shuffle",
     "test_views",
+    "views",
 ]
+
+def encode(scenes: dict[str, numpy.typing.NDArray[typing.Any]]) -> numpy.typing.NDArray[numpy.float32]:
+    r"""
+    The states `(N, d)` of the rooms of `scenes` (the family's state layout, padded to 8
+    objects).
+    """
 
 def room_set(seed: builtins.int = 0, count: builtins.int = 839, test: builtins.int = 83) -> dict[str, numpy.typing.NDArray[typing.Any]]:
     r"""
@@ -19,11 +28,25 @@ def room_set(seed: builtins.int = 0, count: builtins.int = 839, test: builtins.i
     `test` `(N,)` (1 for a held-out room).
     """
 
+def shuffle(scenes: dict[str, numpy.typing.NDArray[typing.Any]], seed: builtins.int = 0) -> dict[str, numpy.typing.NDArray[typing.Any]]:
+    r"""
+    Each room of `scenes` (the family's scene arrays: `half_extents`, `counts`, `labels`,
+    `poses`, `sizes`) shuffled as a test start is: 1000 Brownian sub-steps, then overlaps
+    removed by simulation; room `i` from its own stream of `seed`. Every room is checked
+    first (objects inside the walls, positive sizes, no overlaps, finite numbers).
+    """
+
 def test_views() -> numpy.typing.NDArray[numpy.float32]:
     r"""
     The states `(664, d)` of the shipped set's test rooms in each of their 8 views, unshuffled,
     in the order of the test starts (start `k`: test room `k / 8`, view `k % 8`; an
     environment reset with seed `s` starts from start `s mod 664`, shuffled): the references
     of the coverage score.
+    """
+
+def views(scenes: dict[str, numpy.typing.NDArray[typing.Any]]) -> dict[str, numpy.typing.NDArray[typing.Any]]:
+    r"""
+    Every room of `scenes` in its 8 views (mirrored or not × 4 quarter turns), room-major:
+    view `k` of room `i` at `8 i + k`; the scene arrays of `8 N` rooms.
     """
 

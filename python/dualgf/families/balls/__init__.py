@@ -161,7 +161,10 @@ class BallFamily(TaskFamily):
     curve_metrics = (("log_pl_final", "log PL (last step)"), ("cs", "CS"), ("acn", "ACN"))
     tables = (
         ("Ball Rearrangement: pseudo-likelihood (Fig. 5)", ("pl_final", "log_pl_final")),
-        ("Ball Rearrangement: coverage and collisions (Fig. 5, Fig. 15)", ("cs", "acn", "sr")),
+        (
+            "Ball Rearrangement: coverage and collisions (Fig. 5, Fig. 15)",
+            ("cs", "acn", "sr", "sr_events"),
+        ),
         ("Ball Rearrangement: start and time", ("log_pl_start", "ms_per_step")),
     )
     metric_titles: ClassVar[Mapping[str, str]] = {
@@ -171,7 +174,8 @@ class BallFamily(TaskFamily):
         "log_pl_final": "log PL (last step)",
         "cs": "CS",
         "acn": "ACN (ball pairs)",
-        "sr": "SR (< 21 collisions)",
+        "sr": "SR (< 21 collisions: touching pairs per step)",
+        "sr_events": "SR (< 21 collisions: contact events)",
         "ms_per_step": "ms per step",
     }
     metric_digits: ClassVar[Mapping[str, int]] = {
@@ -182,6 +186,7 @@ class BallFamily(TaskFamily):
         "cs": 3,
         "acn": 3,
         "sr": 2,
+        "sr_events": 2,
         "ms_per_step": 3,
     }
     #: App. D.2: the support field is trained on 30 balls and used on 21.
@@ -289,8 +294,10 @@ class BallFamily(TaskFamily):
     def summarize(self, result: PlanResult) -> dict[str, float | None]:
         """PL at the first and last step (mean over episodes; App. B.1), the coverage score
         of the final states (App. B.2, lower is better), ACN (colliding ball pairs per
-        step), SR (App. D.5: fewer collisions in an episode than there are balls), and ms
-        per step."""
+        step), SR (App. D.5: fewer collisions in an episode than there are balls) in two
+        readings of a collision (``sr``: a touching pair at a step, each step counted;
+        ``sr_events``: a contact event, a pair that touches and did not the step before), and
+        ms per step."""
         pl = self.likelihoods(result)
         per_episode = result.collisions.sum(axis=0)
         final = np.ascontiguousarray(result.states[-1])
@@ -304,6 +311,9 @@ class BallFamily(TaskFamily):
             "cs": float(_core.balls.coverage(result.task, final, coverage_reference(result.task))),
             "acn": float(result.collisions.mean()),
             "sr": float((per_episode < result.task_info.layout.objects).mean()),
+            "sr_events": float(
+                (result.contact_events.sum(axis=0) < result.task_info.layout.objects).mean()
+            ),
             "episodes": float(result.num_episodes),
             "ms_per_step": result.ms_per_step(),
         }

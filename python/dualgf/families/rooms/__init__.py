@@ -22,7 +22,7 @@ import numpy as np
 from dualgf import _core
 from dualgf.errors import DTypeError, InvalidInputError
 from dualgf.families.base import TaskFamily
-from dualgf.planners import DualGFParams
+from dualgf.planners import LEARNED_PLANNERS, DualGFParams, LearnedParams
 from dualgf.tasks import TaskInfo
 
 if TYPE_CHECKING:
@@ -39,6 +39,8 @@ SCENE_ARRAYS = ("half_extents", "counts", "labels", "poses", "sizes")
 #: The Oracle's noise on positions, normalised units (ours, as the balls': 0.01, about
 #: 2.5 cm in a room of 5 m; the paper's "small Gaussian noise" has no size).
 ORACLE_NOISE = 0.01
+#: TarGF's room SAC reward weights (learning-baselines notes §4): r = 5 r_sim + 1 r_col.
+ROOM_LIKELIHOOD_WEIGHT, ROOM_COLLISION_WEIGHT = 5.0, 1.0
 
 
 class RoomFamily(TaskFamily):
@@ -46,13 +48,22 @@ class RoomFamily(TaskFamily):
 
     name = "rooms"
     network = "room-gnn"
-    planners = ("dualgf", "dualgf-wo-sup", "dualgf-fixed")
+    planners = ("dualgf", "dualgf-wo-sup", "dualgf-fixed", "targf-sac", "gail", "rce")
     gym_ids: ClassVar[Mapping[str, str]] = {"room": "dualgf/Room-v0"}
     network_modules = ("dualgf.families.rooms.networks",)
+    figures = "dualgf.families.rooms.figures"
+    policy_features = "dualgf.families.rooms.features:RoomFeatures"
+    curve_metrics = (("cs", "CS (reference code)"), ("acn", "ACN"), ("sr", "SR"))
+    #: GAIL's and RCE's examples: every training view once (6 048), and 20 000 support
+    #: examples (ours: 70 s to draw; the field's 100 000 take 348 s).
+    learned_example_counts: ClassVar[Mapping[str, int]] = {"target": 6048, "support": 20_000}
     #: The Oracle (§5.3): the test rooms' unshuffled views with small noise on every pose.
     references = ("oracle",)
     tables = (
-        ("Room Rearrangement: coverage and collisions", ("cs", "cs_average", "acn", "sr")),
+        (
+            "Room Rearrangement: coverage and collisions",
+            ("cs", "cs_average", "acn", "sr", "sr_events"),
+        ),
         ("Room Rearrangement: the shuffled starts", ("cs_start", "cs_average_start")),
         ("Room Rearrangement: time", ("ms_per_step",)),
     )
@@ -62,7 +73,8 @@ class RoomFamily(TaskFamily):
         "cs_start": "CS of the starts (reference code)",
         "cs_average_start": "CS of the starts (B.2)",
         "acn": "ACN (object pairs)",
-        "sr": "SR (< objects collisions)",
+        "sr": "SR (< objects collisions: touching pairs per step)",
+        "sr_events": "SR (< objects collisions: contact events)",
         "ms_per_step": "ms per step",
     }
     metric_digits: ClassVar[Mapping[str, int]] = {
@@ -72,6 +84,7 @@ class RoomFamily(TaskFamily):
         "cs_average_start": 3,
         "acn": 3,
         "sr": 2,
+        "sr_events": 2,
         "ms_per_step": 3,
     }
 
@@ -121,10 +134,19 @@ class RoomFamily(TaskFamily):
             )
         return arrays
 
+    def collision_penalty(self, task: str) -> float:
+        """TarGF's room SAC weighs its terms λ_sim = 5, λ_col = 1 (learning-baselines notes
+        §4), with ``r_col`` the collisions per object: a colliding pair gives each of its
+        two objects one, so ``2 λ_col / (λ_sim N)`` per pair on our normalised increment,
+        with ``N`` = 8 slots (one number for every room)."""
+        return 2.0 * ROOM_COLLISION_WEIGHT / (ROOM_LIKELIHOOD_WEIGHT * 8)
+
     def default_params(self, planner: str, task: str) -> Any:
         """The ball tasks' settings (λ_0 = 1, c′ = 8 from App. D.1) until a validation sweep
         chooses the room's."""
         self.check_planner(planner)
+        if planner in LEARNED_PLANNERS:
+            return LearnedParams()
         rule = {"dualgf": "adaptive", "dualgf-fixed": "fixed", "dualgf-wo-sup": "zero"}[planner]
         return replace(DualGFParams(lambda0=1.0, c_prime=8.0), rule=rule)
 
@@ -132,7 +154,9 @@ class RoomFamily(TaskFamily):
         """The coverage score in both readings of the final states and of the starts
         (:func:`coverage_scores`; ``None`` when no episode started from a test room), ACN
         (colliding object pairs per step), SR (App. D.5: fewer collisions in an episode than
-        the room has objects), and ms per step."""
+        the room has objects) in two readings of a collision (``sr``: a touching pair at a
+        step; ``sr_events``: a contact event, a pair that touches and did not the step
+        before), and ms per step."""
         info = result.task_info
         counts = result.states[0][:, _presence_columns(info)].sum(axis=1)
         per_episode = result.collisions.sum(axis=0)
@@ -145,6 +169,7 @@ class RoomFamily(TaskFamily):
             "cs_average_start": cs_average_start,
             "acn": float(result.collisions.mean()),
             "sr": float((per_episode < counts).mean()),
+            "sr_events": float((result.contact_events.sum(axis=0) < counts).mean()),
             "episodes": float(result.num_episodes),
             "ms_per_step": result.ms_per_step(),
         }
@@ -176,19 +201,32 @@ class RoomFamily(TaskFamily):
         return xy
 
     def draw_scene(self, ax: Axes, scene: Mapping[str, np.ndarray], info: TaskInfo) -> None:
+        """One room from above (``scene``: one room's arrays of :data:`SCENE_ARRAYS`): its
+        walls, each object as its box coloured by class (tab10, in
+        :data:`dataset.LABELS` order) with a tick on its front edge."""
+        import matplotlib.pyplot as plt
         from matplotlib.patches import Polygon, Rectangle
 
-        hw, hd = np.asarray(scene["half_extents"]).reshape(2)
-        ax.add_patch(Rectangle((-hw, -hd), 2 * hw, 2 * hd, fill=False, color="k"))
+        colours = plt.get_cmap("tab10").colors
+        hw, hd = np.asarray(scene["half_extents"], dtype=np.float64).reshape(2)
+        ax.add_patch(Rectangle((-hw, -hd), 2 * hw, 2 * hd, fill=False, lw=1.5, color="k"))
         labels = np.asarray(scene["labels"]).reshape(-1)
+        poses = np.asarray(scene["poses"], dtype=np.float64).reshape(-1, 3)
+        sizes = np.asarray(scene["sizes"], dtype=np.float64).reshape(-1, 2)
         for j in range(int(np.asarray(scene["counts"]).reshape(()))):
-            (x, y, yaw) = np.asarray(scene["poses"]).reshape(-1, 3)[j]
-            (w, d) = np.asarray(scene["sizes"]).reshape(-1, 2)[j]
+            (x, y, yaw), (w, d) = poses[j], sizes[j]
             c, s = np.cos(yaw), np.sin(yaw)
             local = np.array([[-w, -d], [w, -d], [w, d], [-w, d]]) / 2
             corners = local @ np.array([[c, s], [-s, c]]) + (x, y)
-            ax.add_patch(Polygon(corners, closed=True, fc=f"C{labels[j]}", ec="k", alpha=0.8))
+            colour = colours[labels[j]]
+            ax.add_patch(Polygon(corners, closed=True, fc=colour, ec="k", lw=0.5, alpha=0.8))
+            front = corners[2:] * 0.8 + np.array([x, y]) * 0.2
+            ax.plot(front[:, 0], front[:, 1], color="k", lw=1)
+        ax.set_xlim(-2.9, 2.9)
+        ax.set_ylim(-2.9, 2.9)
         ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
 
 
 def _presence_columns(info: TaskInfo) -> list[int]:
@@ -211,12 +249,17 @@ def _test_views() -> np.ndarray:
 
 
 def coverage_scores(
-    info: TaskInfo, starts: np.ndarray, finals: np.ndarray
+    info: TaskInfo,
+    starts: np.ndarray,
+    finals: np.ndarray,
+    views: np.ndarray | None = None,
 ) -> tuple[float | None, float | None]:
     """The coverage score of final states ``finals`` ``(B, d)`` of episodes that began at
     ``starts`` ``(B, d)``, in two readings, on the objects' normalised positions. Each
-    episode is matched to its test room by the room's objects (sizes and labels, which a
-    shuffle never changes); the room's references are its 8 unshuffled views.
+    episode is matched to its room by the room's objects (sizes and labels, which a
+    shuffle never changes); the room's references are its 8 unshuffled views: ``views``
+    ``(8 R, d)``, room-major (default: the test rooms', :func:`_core.rooms.test_views`;
+    :func:`dualgf.families.rooms.dataset.room_views` gives another set's).
 
     - ``cs``, as the reference code computes it (``coverage_score_room``): per room the
       minimum over the 8 references of the minimum over the room's end states of the
@@ -226,7 +269,7 @@ def coverage_scores(
 
     Lower is better; ``(None, None)`` when no episode began from a test room.
     """
-    views = _test_views()
+    views = _test_views() if views is None else np.asarray(views)
     shapes, positions = _shape_columns(info), _position_columns(info)
     room_of = {views[k, shapes].tobytes(): k // 8 for k in range(len(views))}
     episodes: dict[int, list[int]] = {}

@@ -11,6 +11,7 @@ Generated from published furniture statistics, not from 3D-FRONT (``docs/familie
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,7 +21,16 @@ from dualgf import _core
 from dualgf._files import atomic_output
 from dualgf._validation import check_count, check_seed
 
-__all__ = ["LABELS", "ROOMS", "TEST_ROOMS", "RoomSet", "load_room_set"]
+__all__ = [
+    "LABELS",
+    "ROOMS",
+    "TEST_ROOMS",
+    "RoomSet",
+    "load_room_set",
+    "room_states",
+    "room_views",
+    "shuffle_rooms",
+]
 
 #: The object classes, by index (the reference code's ``bedroom_type_mapping`` order).
 LABELS = (
@@ -64,6 +74,18 @@ class RoomSet:
     def __len__(self) -> int:
         return len(self.counts)
 
+    def scenes(self, rooms: np.ndarray | slice | None = None) -> dict[str, np.ndarray]:
+        """The rooms (all, or those ``rooms`` indexes) as the family's scene arrays
+        (``half_extents, counts, labels, poses, sizes``), what :func:`dualgf.plan` takes."""
+        index = slice(None) if rooms is None else rooms
+        return {
+            "half_extents": self.half_extents[index],
+            "counts": self.counts[index],
+            "labels": self.labels[index],
+            "poses": self.poses[index],
+            "sizes": self.sizes[index],
+        }
+
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Writes the set to an ``.npz`` file (plain arrays, read without pickle)."""
         path = Path(path)
@@ -89,3 +111,31 @@ def load_room_set(seed: int = 0, count: int = ROOMS, test: int = TEST_ROOMS) -> 
     test = check_count(test, "test", minimum=0)
     arrays = _core.rooms.room_set(seed, count, test)
     return RoomSet(seed=seed, test=arrays.pop("test").astype(bool), **arrays)
+
+
+def shuffle_rooms(scenes: Mapping[str, np.ndarray], seed: int = 0) -> dict[str, np.ndarray]:
+    """Each room of ``scenes`` (scene arrays) shuffled as the evaluation's starts are: 1000
+    Brownian sub-steps, then overlaps removed by simulation; room ``i`` from its own stream
+    of ``seed``. Bad rooms (overlaps, objects outside the walls, sizes ≤ 0, unknown labels,
+    NaN) are refused with the room and object named."""
+    return _core.rooms.shuffle(_arrays(scenes), check_seed(seed))
+
+
+def room_views(scenes: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Every room of ``scenes`` in its 8 views (mirrored or not × 4 quarter turns),
+    room-major: view ``k`` of room ``i`` at ``8 i + k``."""
+    return _core.rooms.views(_arrays(scenes))
+
+
+def room_states(scenes: Mapping[str, np.ndarray]) -> np.ndarray:
+    """The family's states ``(N, 59)`` of the rooms of ``scenes`` (normalised, padded to
+    8 objects)."""
+    return _core.rooms.encode(_arrays(scenes))
+
+
+def _arrays(scenes: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    integer = {"counts", "labels"}
+    return {
+        k: np.ascontiguousarray(v, dtype=np.int64 if k in integer else np.float32)
+        for k, v in scenes.items()
+    }

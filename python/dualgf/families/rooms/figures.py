@@ -1,65 +1,126 @@
-"""Pictures of Room Rearrangement: generated rooms drawn from above."""
+"""Pictures of Room Rearrangement: generated rooms, and rooms before and after planning
+(Fig. 4's room panel), drawn from above."""
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.patches import Polygon, Rectangle
+from matplotlib.patches import Rectangle
 
-from dualgf.families.rooms.dataset import LABELS, RoomSet, load_room_set
-from dualgf.plotting import save_figure
+from dualgf import _core
+from dualgf.families.rooms.dataset import LABELS, load_room_set
+from dualgf.planning import PlanResult, plan
+from dualgf.plotting import draw_figures, save_figure
+from dualgf.registry import get_family
+from dualgf.tasks import get_task
 
-__all__ = ["draw_room", "plot_rooms"]
+__all__ = ["make_figures", "plot_plan", "plot_room_plan", "plot_rooms", "plot_snapshots"]
 
-#: One colour per class (tab10, in :data:`LABELS` order).
+ROOMS = get_family("rooms")
+#: One colour per class (tab10, in :data:`LABELS` order, as ``RoomFamily.draw_scene``).
 _COLOURS = plt.get_cmap("tab10").colors
 
 
-def draw_room(ax: plt.Axes, rooms: RoomSet, index: int) -> None:
-    """Draws room ``index`` of ``rooms``: its walls, each object as its box with a tick on
-    its front edge, coloured by class."""
-    hw, hd = rooms.half_extents[index]
-    ax.add_patch(Rectangle((-hw, -hd), 2 * hw, 2 * hd, fill=False, lw=1.5, color="k"))
-    for j in range(rooms.counts[index]):
-        (x, y, yaw), (w, d) = rooms.poses[index, j], rooms.sizes[index, j]
-        c, s = np.cos(yaw), np.sin(yaw)
-        local = np.array([[-w, -d], [w, -d], [w, d], [-w, d]]) / 2
-        corners = local @ np.array([[c, s], [-s, c]]) + (x, y)
-        colour = _COLOURS[rooms.labels[index, j]]
-        ax.add_patch(Polygon(corners, closed=True, fc=colour, ec="k", lw=0.5, alpha=0.8))
-        front = corners[2:] * 0.8 + np.array([x, y]) * 0.2
-        ax.plot(front[:, 0], front[:, 1], color="k", lw=1)
-    ax.set_xlim(-2.9, 2.9)
-    ax.set_ylim(-2.9, 2.9)
-    ax.set_aspect("equal")
-    ax.set_xticks([])
-    ax.set_yticks([])
-    ax.set_title(f"room {index} ({'test' if rooms.test[index] else 'train'})", fontsize=8)
+def _one(scenes: dict[str, np.ndarray], i: int) -> dict[str, np.ndarray]:
+    return {k: v[i] for k, v in scenes.items()}
 
 
-def plot_rooms(path: str | os.PathLike[str], *, seed: int = 0, rooms: int = 16) -> Path:
-    """The first ``rooms`` rooms of the set of ``seed`` on a grid, with the class legend."""
-    room_set = load_room_set(seed)
-    cols = int(np.ceil(np.sqrt(rooms)))
-    rows = int(np.ceil(rooms / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(2.2 * cols, 2.2 * rows + 0.6))
-    for k, ax in enumerate(np.ravel(axes)):
-        if k < rooms:
-            draw_room(ax, room_set, k)
-        else:
-            ax.axis("off")
-    handles = [Rectangle((0, 0), 1, 1, fc=_COLOURS[i], ec="k") for i in range(len(LABELS))]
-    used = sorted({int(v) for v in room_set.labels[:rooms].ravel() if v >= 0})
+def _legend(fig: plt.Figure, labels: np.ndarray) -> None:
+    used = sorted({int(v) for v in np.ravel(labels) if v >= 0})
+    handles = [Rectangle((0, 0), 1, 1, fc=_COLOURS[i], ec="k") for i in used]
     fig.legend(
-        [handles[i] for i in used],
+        handles,
         [LABELS[i] for i in used],
         loc="lower center",
         ncol=len(used),
         fontsize=8,
         frameon=False,
     )
+
+
+def plot_rooms(path: str | os.PathLike[str], *, seed: int = 0, rooms: int = 16) -> Path:
+    """The first ``rooms`` rooms of the set of ``seed`` on a grid, with the class legend."""
+    room_set = load_room_set(seed)
+    info = get_task("room")
+    scenes = room_set.scenes(slice(0, rooms))
+    cols = int(np.ceil(np.sqrt(rooms)))
+    rows = int(np.ceil(rooms / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(2.2 * cols, 2.2 * rows + 0.6))
+    for k, ax in enumerate(np.ravel(axes)):
+        if k < rooms:
+            ROOMS.draw_scene(ax, _one(scenes, k), info)
+            ax.set_title(f"room {k} ({'test' if room_set.test[k] else 'train'})", fontsize=8)
+        else:
+            ax.axis("off")
+    _legend(fig, scenes["labels"])
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     return save_figure(fig, path)
+
+
+def plot_snapshots(
+    task: str, path: str | os.PathLike[str], *, seed: int = 0, episodes: int = 3
+) -> Path:
+    """Fig. 4's room panel: for ``episodes`` test starts, the shuffled room, the rooms
+    DualGF and DualGF wo Sup leave after an episode (with their collisions: touching pairs
+    per step summed, contact events) and the room as generated (the view it was shuffled
+    from), on the same episodes."""
+    info = get_task(task)
+    shown = ("dualgf", "dualgf-wo-sup")
+    results = {p: plan(task, planner=p, num_episodes=episodes, seed=seed) for p in shown}
+    views = _core.rooms.test_views()
+    truth = _core.decode_states(task, views[[(seed + i) % len(views) for i in range(episodes)]])
+    columns = 2 + len(shown)
+    fig, axes = plt.subplots(
+        episodes, columns, figsize=(2.6 * columns, 2.6 * episodes + 0.5), squeeze=False
+    )
+    first = _core.decode_states(task, np.ascontiguousarray(results["dualgf"].states[0]))
+    for i in range(episodes):
+        ROOMS.draw_scene(axes[i, 0], _one(first, i), info)
+        axes[i, 0].set_title(f"shuffled start (seed {seed + i})", fontsize=8)
+        for ax, planner in zip(axes[i, 1:], shown, strict=True):
+            r = results[planner]
+            final = _core.decode_states(task, np.ascontiguousarray(r.states[-1]))
+            ROOMS.draw_scene(ax, _one(final, i), info)
+            hits, events = int(r.collisions[:, i].sum()), int(r.contact_events[:, i].sum())
+            ax.set_title(f"{planner}: {hits} / {events} collisions", fontsize=8)
+        ROOMS.draw_scene(axes[i, -1], _one(truth, i), info)
+        axes[i, -1].set_title("as generated", fontsize=8)
+    _legend(fig, first["labels"])
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    return save_figure(fig, path)
+
+
+def plot_room_plan(result: PlanResult, path: str | os.PathLike[str], *, episode: int = 0) -> Path:
+    """One episode: the start, the end and λ_t (a PNG at ``path``)."""
+    info = result.task_info
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.8))
+    for ax, t, title in ((axes[0], 0, "start"), (axes[1], -1, f"{result.planner}, end")):
+        scenes = _core.decode_states(result.task, np.ascontiguousarray(result.states[t]))
+        ROOMS.draw_scene(ax, _one(scenes, episode), info)
+        ax.set_title(title)
+    hits = int(result.collisions[:, episode].sum())
+    axes[1].set_title(f"{result.planner}, end ({hits} collisions)")
+    if result.lambdas is not None:
+        axes[2].plot(result.lambdas[:, episode], color="tab:purple")
+    axes[2].set_title("λ_t")
+    axes[2].set_xlabel("step")
+    return save_figure(fig, path)
+
+
+def plot_plan(
+    result: PlanResult, target: Any, support: Any, path: str | os.PathLike[str], **options: Any
+) -> Path:
+    """The family's ``plot_plan``: :func:`plot_room_plan` (the fields, in 59 dimensions, are
+    not drawn)."""
+    return plot_room_plan(result, path, **options)
+
+
+def make_figures(out: str | os.PathLike[str] = "out/figures", *, seed: int = 0) -> list[Path]:
+    """Every room picture into ``out``."""
+    return draw_figures(
+        out, "rooms", seed, [("snapshots", plot_snapshots)], [("rooms-generated", plot_rooms)]
+    )

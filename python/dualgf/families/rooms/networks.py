@@ -31,7 +31,7 @@ from dualgf.fields.registry import register_network
 from dualgf.fields.sde import marginal_std_tensor
 from dualgf.layout import StateLayout
 
-__all__ = ["ROOM_NUM_LABELS", "RoomScoreNet", "room_layout"]
+__all__ = ["ROOM_NUM_LABELS", "ROOM_SLOTS", "MaskedEdgeConv", "RoomScoreNet", "room_layout"]
 
 #: Object slots of a room state (``dualgf_sim::rooms::encoding::MAX_OBJECTS``).
 ROOM_SLOTS: Final[int] = 8
@@ -49,7 +49,7 @@ def room_layout() -> str:
     return f"room:{_ROOM},{slots}"
 
 
-class _MaskedEdgeConv(nn.Module):
+class MaskedEdgeConv(nn.Module):
     """EdgeConv on the complete graph of the present nodes: ``out_i = max_{j ≠ i, j present}
     MLP([h_i, h_j − h_i])`` (0 for a node without a present neighbour)."""
 
@@ -125,8 +125,8 @@ class RoomScoreNet(nn.Module):
         )
         self.label_embed = nn.Embedding(ROOM_NUM_LABELS, embed_dim) if use_labels else None
         condition = embed_dim * (3 if use_labels else 2)
-        self.conv1 = _MaskedEdgeConv(hidden_dim + condition, hidden_dim, hidden_dim)
-        self.conv2 = _MaskedEdgeConv(hidden_dim + condition, hidden_dim, 3)
+        self.conv1 = MaskedEdgeConv(hidden_dim + condition, hidden_dim, hidden_dim)
+        self.conv2 = MaskedEdgeConv(hidden_dim + condition, hidden_dim, 3)
 
     def options(self) -> dict[str, Any]:
         """Every keyword argument of the constructor, resolved (a field file records them)."""
