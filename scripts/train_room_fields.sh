@@ -17,8 +17,9 @@ train() {  # kind steps extra-options...
     --checkpoint "data/ckpt/room-$kind.ckpt" --resume --quiet "$@"
 }
 case "${1:-}" in
-  # t ~ U(ε, 0.2) and U(ε, 0.05) with lr 1e-3 for the support, as the ball fields.
-  target) train target "${2:-4000}" --t-max 0.2 ;;
+  # t ~ U(ε, 0.2) and U(ε, 0.05) with lr 1e-3 for the support, as the ball fields; the target
+  # field ships at 24 000 steps (its held-out loss still fell at 4000), the support at 4000.
+  target) train target "${2:-24000}" --t-max 0.2 ;;
   support) train support "${2:-4000}" --t-max 0.05 --lr 1e-3 ;;
   *) echo "usage: $0 target|support [STEPS]" >&2; exit 2 ;;
 esac

@@ -12,6 +12,7 @@ from pathlib import Path
 from dualgf._validation import FIELD_BACKENDS, check_file_creatable
 from dualgf.errors import DualGFError, InvalidInputError
 from dualgf.examples import SUPPORT_PROCEDURES
+from dualgf.registry import FAMILIES
 from dualgf.tasks import TASKS, tasks_of
 
 
@@ -219,7 +220,7 @@ def _eval(args: argparse.Namespace) -> None:
 def _figures(args: argparse.Namespace) -> None:
     from dualgf.figures import make_figures
 
-    for path in make_figures(args.out, seed=args.seed):
+    for path in make_figures(args.out, seed=args.seed, families=args.family):
         print(f"wrote {path}")
 
 
@@ -383,6 +384,9 @@ def build_parser() -> argparse.ArgumentParser:
     figs = sub.add_parser("figures", help="fields, trajectories of all planners, λ traces")
     figs.add_argument("--seed", type=int, default=0)
     figs.add_argument("--out", default="out/figures")
+    figs.add_argument(
+        "--family", nargs="+", choices=sorted(FAMILIES), help="only these families' pictures"
+    )
     figs.set_defaults(run=_figures)
 
     quality = sub.add_parser(

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from importlib import import_module
 from pathlib import Path
 from types import ModuleType
@@ -29,6 +30,12 @@ def plot_plan(
     return module.plot_plan(result, target, support, path, **options)
 
 
-def make_figures(out: str | os.PathLike[str] = "out/figures", *, seed: int = 0) -> list[Path]:
-    """Every family's pictures into ``out``."""
-    return [p for name in FAMILIES for p in _figures_of(name).make_figures(Path(out), seed=seed)]
+def make_figures(
+    out: str | os.PathLike[str] = "out/figures",
+    *,
+    seed: int = 0,
+    families: Sequence[str] | None = None,
+) -> list[Path]:
+    """Every family's pictures (or those of ``families``) into ``out``."""
+    names = list(FAMILIES) if families is None else [get_family(f).name for f in families]
+    return [p for name in names for p in _figures_of(name).make_figures(Path(out), seed=seed)]

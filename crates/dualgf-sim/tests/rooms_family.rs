@@ -136,3 +136,37 @@ fn every_shuffled_start_passes_the_check_a_reset_makes() {
         env.reset_to_scene(room, Some(0)).unwrap();
     }
 }
+
+#[test]
+fn training_seeds_start_from_training_rooms_and_evaluation_seeds_from_test_rooms() {
+    use dualgf_sim::rooms::env::TRAINING_SEEDS_FROM;
+    use dualgf_sim::rooms::{RoomSet, Split};
+    let set = RoomSet::shared();
+    // A room is told apart by its objects' sizes (a shuffle moves, never resizes).
+    let sizes = |room: &dualgf_sim::rooms::Room| -> Vec<(u32, u32)> {
+        let mut s: Vec<_> = room
+            .objects
+            .iter()
+            .map(|o| (o.width.to_bits(), o.depth.to_bits()))
+            .collect();
+        s.sort();
+        s
+    };
+    let of = |split| -> Vec<Vec<(u32, u32)>> {
+        set.indices(split)
+            .into_iter()
+            .map(|i| sizes(&set.rooms[i]))
+            .collect()
+    };
+    let (train, test) = (of(Split::Train), of(Split::Test));
+    let config = Arc::new(config());
+    for (seed, from_train) in [(0, false), (663, false), (1_000_000, false)]
+        .into_iter()
+        .chain([(TRAINING_SEEDS_FROM, true), (TRAINING_SEEDS_FROM + 6047, true)])
+    {
+        let env = Rooms::new_env(config.clone(), RoomTask::Room, seed).unwrap();
+        let room = sizes(&env.scene());
+        assert_eq!(train.contains(&room), from_train, "seed {seed}");
+        assert_eq!(test.contains(&room), !from_train, "seed {seed}");
+    }
+}

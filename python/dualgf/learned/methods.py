@@ -3,7 +3,8 @@
 Every method is SB3's SAC (or a subclass of it) on a :class:`~dualgf.learned.RustVecEnv`, with
 the task family's features extractor (``TaskFamily.policy_features``) in the actor and the
 critics. A family serves the methods its ``planners`` list (Navigation: the first four;
-Ball Rearrangement: ``targf-sac`` and ``heuristic-sac``):
+Ball Rearrangement: ``targf-sac`` and ``heuristic-sac``; Room Rearrangement: ``targf-sac``,
+``gail``, ``rce``):
 
 ============  ====================  =====================================================
 name          paper                 reward / critic

@@ -55,6 +55,8 @@ from .vec_env import RustVecEnv
 __all__ = ["TRAINING_SEED", "VALIDATION_SEED", "TrainBaselineResult", "train_baseline"]
 
 #: First training episode seed (ours): far above the evaluation and validation seeds.
+#: (Room Rearrangement starts episodes seeded from here on from its training rooms,
+#: ``dualgf_sim::rooms::env::TRAINING_SEEDS_FROM``, so these episodes never see a test room.)
 TRAINING_SEED: int = 10**9
 #: First validation episode seed, as the planners' settings were chosen on (experiments/tune_*.py).
 VALIDATION_SEED: int = 1_000_000

@@ -11,8 +11,9 @@ use crate::{Environment, FamilyEnv, SimError, SimResult, StateLayout, Transition
 
 /// One room environment (App. A.3).
 ///
-/// A reset takes one of the test rooms in one of its 8 views (by the seed, [`start_of`]), shuffles it by Brownian motion and removes overlaps by simulation
-/// ([`shuffled_test_room`]); a step sets every object's velocity from its `(vx, vy, ω)` in
+/// A reset takes one of the test rooms in one of its 8 views (by the seed, [`start_room`];
+/// seeds from [`TRAINING_SEEDS_FROM`] on take a training room), shuffles it by Brownian
+/// motion and removes overlaps by simulation ([`shuffled_test_room`]); a step sets every object's velocity from its `(vx, vy, ω)` in
 /// the padded action (padding slots' entries are ignored) and runs the physics sub-steps,
 /// counting the object pairs that touched. The task has no reward of its own (the paper
 /// scores rooms by coverage and collisions); episodes are truncated at the horizon.
@@ -46,14 +47,42 @@ pub fn shuffled_test_room(
     shuffle(config, &room, rng)
 }
 
-/// The test start of a reset: `seed mod 664` when seeded (so seeds `s .. s + 663` start
-/// from every test room in every view once, the evaluation's 83 × 8 starts), else drawn
-/// from the environment's stream.
-fn start_of(seed: Option<u64>, rng: &mut Rng) -> usize {
-    let n = test_starts(RoomSet::shared());
+/// Seeds from this one on start episodes from the training rooms instead of the test rooms:
+/// the learned baselines' training episodes (`dualgf.learned.training.TRAINING_SEED`, 10⁹)
+/// must not see the test rooms, which the fields never see either.
+pub const TRAINING_SEEDS_FROM: u64 = 1_000_000_000;
+
+/// The training start `start` of `set` (mod the training rooms' views: 756 × 8 = 6048 for the
+/// shipped set; room-major), shuffled as a test start is.
+pub fn shuffled_training_room(
+    config: &RoomConfig,
+    set: &RoomSet,
+    start: usize,
+    rng: &mut Rng,
+) -> SimResult<Room> {
+    let train = set.indices(Split::Train);
+    let views = super::AUGMENTATIONS.len();
+    let k = start % (train.len() * views);
+    let room = super::AUGMENTATIONS[k % views].apply(&set.rooms[train[k / views]]);
+    shuffle(config, &room, rng)
+}
+
+/// The room a reset starts from: seeded `s < TRAINING_SEEDS_FROM`, test start `s mod 664`
+/// (so seeds `s .. s + 663` start from every test room in every view once, the evaluation's
+/// 83 × 8 starts); seeded from [`TRAINING_SEEDS_FROM`] on, training start `s mod 6048`;
+/// unseeded, a test start drawn from the environment's stream.
+pub(crate) fn start_room(config: &RoomConfig, seed: Option<u64>, rng: &mut Rng) -> SimResult<Room> {
+    let set = RoomSet::shared();
     match seed {
-        Some(s) => (s % n as u64) as usize,
-        None => rng.random_range(0..n),
+        Some(s) if s >= TRAINING_SEEDS_FROM => {
+            let n = set.indices(Split::Train).len() * super::AUGMENTATIONS.len();
+            shuffled_training_room(config, set, (s % n as u64) as usize, rng)
+        }
+        Some(s) => shuffled_test_room(config, set, (s % test_starts(set) as u64) as usize, rng),
+        None => {
+            let start = rng.random_range(0..test_starts(set));
+            shuffled_test_room(config, set, start, rng)
+        }
     }
 }
 
@@ -96,8 +125,7 @@ impl RoomEnv {
     /// A new environment, reset with `seed`.
     pub fn new(config: Arc<RoomConfig>, seed: u64) -> SimResult<Self> {
         let mut rng = Rng::seed_from_u64(seed);
-        let start = start_of(Some(seed), &mut rng);
-        let room = shuffled_test_room(&config, RoomSet::shared(), start, &mut rng)?;
+        let room = start_room(&config, Some(seed), &mut rng)?;
         Ok(RoomEnv {
             world: RoomWorld::new(&config, &room),
             layout: encoding::layout(),
@@ -153,8 +181,7 @@ impl Environment for RoomEnv {
 
     fn reset(&mut self, seed: Option<u64>) -> SimResult<()> {
         seeding::reseed(&mut self.rng, seed);
-        let start = start_of(seed, &mut self.rng);
-        let room = shuffled_test_room(&self.config, RoomSet::shared(), start, &mut self.rng)?;
+        let room = start_room(&self.config, seed, &mut self.rng)?;
         self.start(&room);
         Ok(())
     }

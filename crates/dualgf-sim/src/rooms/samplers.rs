@@ -6,7 +6,7 @@ use rand::SeedableRng;
 use rayon::prelude::*;
 
 use super::encoding::{self, dim};
-use super::env::{shuffle, shuffled_test_room, test_starts};
+use super::env::{shuffle, start_room};
 use super::{Room, RoomConfig, RoomSet, RoomWorld, Split};
 use crate::seeding::{self, stream};
 use crate::{ExampleSet, SimResult};
@@ -31,9 +31,9 @@ fn states(rooms: &[Room]) -> ExampleSet {
 }
 
 /// `count` initial states: state `i` is where an environment reset with `seed + i` starts
-/// (a test room in one of its views, shuffled by Brownian motion, overlaps removed).
+/// (a test room in one of its views, or a training room from `TRAINING_SEEDS_FROM` on,
+/// shuffled by Brownian motion, overlaps removed).
 pub fn initial_states(config: &RoomConfig, count: usize, seed: u64) -> SimResult<ExampleSet> {
-    let set = RoomSet::shared();
     let watch = crate::interrupt::Watch::start();
     let rooms = (0..count as u64)
         .into_par_iter()
@@ -41,8 +41,7 @@ pub fn initial_states(config: &RoomConfig, count: usize, seed: u64) -> SimResult
             watch.check()?;
             let seed = seed.wrapping_add(i);
             let mut rng = seeding::Rng::seed_from_u64(seed);
-            let start = (seed % test_starts(set) as u64) as usize;
-            shuffled_test_room(config, set, start, &mut rng)
+            start_room(config, Some(seed), &mut rng)
         })
         .collect::<SimResult<Vec<_>>>()?;
     Ok(states(&rooms))

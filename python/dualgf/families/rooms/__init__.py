@@ -30,7 +30,14 @@ if TYPE_CHECKING:
 
     from dualgf.planning import PlanResult
 
-__all__ = ["ROOMS", "SCENE_ARRAYS", "RoomFamily"]
+__all__ = [
+    "ROOMS",
+    "ROOM_DUALGF",
+    "ROOM_DUALGF_FIXED",
+    "SCENE_ARRAYS",
+    "RoomFamily",
+    "coverage_scores",
+]
 
 #: The arrays of a batch of room scenes (metres, radians), room first, 8 object slots:
 #: ``half_extents (B, 2)``, ``counts (B,)``, ``labels (B, 8)`` (−1 past the count),
@@ -39,6 +46,16 @@ SCENE_ARRAYS = ("half_extents", "counts", "labels", "poses", "sizes")
 #: The Oracle's noise on positions, normalised units (ours, as the balls': 0.01, about
 #: 2.5 cm in a room of 5 m; the paper's "small Gaussian noise" has no size).
 ORACLE_NOISE = 0.01
+#: DualGF's settings for rooms, chosen on 664 validation episodes (83 rooms generated from
+#: seed 1, each in its 8 views, shuffled from seed 1 000 000; ``experiments/tune_rooms.py``,
+#: docs/families/rooms.md): the lowest CS (B.2) among the adaptive settings λ_0 ∈ {0.1, 0.3, 1}
+#: × c′ ∈ {0, 1, 2, 4, 8} whose ACN is at most a third of wo Sup's (0.701): λ_0 = 0.3, c′ = 4
+#: (CS 0.120 / 0.580, ACN 0.230). The ball tasks' λ_0 = 1, c′ = 8 barely moves the objects
+#: (CS 0.205 / 0.643; the starts' reference-code CS is 0.227).
+ROOM_DUALGF = DualGFParams(lambda0=0.3, c_prime=4.0)
+#: DualGF (Fixed)'s λ by the same rule from λ ∈ {0.3, 1, 3}: λ = 1 (CS 0.115 / 0.543, ACN
+#: 0.191), better than the adaptive rule's choice in both.
+ROOM_DUALGF_FIXED = DualGFParams(lambda0=1.0, c_prime=0.0, rule="fixed")
 #: TarGF's room SAC reward weights (learning-baselines notes §4): r = 5 r_sim + 1 r_col.
 ROOM_LIKELIHOOD_WEIGHT, ROOM_COLLISION_WEIGHT = 5.0, 1.0
 
@@ -142,13 +159,13 @@ class RoomFamily(TaskFamily):
         return 2.0 * ROOM_COLLISION_WEIGHT / (ROOM_LIKELIHOOD_WEIGHT * 8)
 
     def default_params(self, planner: str, task: str) -> Any:
-        """The ball tasks' settings (λ_0 = 1, c′ = 8 from App. D.1) until a validation sweep
-        chooses the room's."""
+        """Chosen on validation rooms (:data:`ROOM_DUALGF`, :data:`ROOM_DUALGF_FIXED`)."""
         self.check_planner(planner)
         if planner in LEARNED_PLANNERS:
             return LearnedParams()
-        rule = {"dualgf": "adaptive", "dualgf-fixed": "fixed", "dualgf-wo-sup": "zero"}[planner]
-        return replace(DualGFParams(lambda0=1.0, c_prime=8.0), rule=rule)
+        if planner == "dualgf-fixed":
+            return ROOM_DUALGF_FIXED
+        return replace(ROOM_DUALGF, rule="zero") if planner == "dualgf-wo-sup" else ROOM_DUALGF
 
     def summarize(self, result: PlanResult) -> dict[str, float | None]:
         """The coverage score in both readings of the final states and of the starts

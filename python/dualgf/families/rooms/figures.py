@@ -62,34 +62,37 @@ def plot_rooms(path: str | os.PathLike[str], *, seed: int = 0, rooms: int = 16) 
 
 
 def plot_snapshots(
-    task: str, path: str | os.PathLike[str], *, seed: int = 0, episodes: int = 3
+    task: str, path: str | os.PathLike[str], *, seed: int = 0, episodes: int = 4
 ) -> Path:
-    """Fig. 4's room panel: for ``episodes`` test starts, the shuffled room, the rooms
-    DualGF and DualGF wo Sup leave after an episode (with their collisions: touching pairs
-    per step summed, contact events) and the room as generated (the view it was shuffled
-    from), on the same episodes."""
+    """Fig. 4's room panel: for ``episodes`` test starts of different rooms (episode
+    ``9 i`` of a batch from ``seed``: room ``i`` in view ``i`` when ``seed`` is 0), the
+    shuffled room, the rooms DualGF and DualGF wo Sup leave after an episode (with their
+    collisions in both readings: touching pairs per step summed / contact events) and the room
+    as generated (the view it was shuffled from)."""
     info = get_task(task)
     shown = ("dualgf", "dualgf-wo-sup")
-    results = {p: plan(task, planner=p, num_episodes=episodes, seed=seed) for p in shown}
+    rows = [9 * i for i in range(episodes)]
+    batch = rows[-1] + 1
+    results = {p: plan(task, planner=p, num_episodes=batch, seed=seed) for p in shown}
     views = _core.rooms.test_views()
-    truth = _core.decode_states(task, views[[(seed + i) % len(views) for i in range(episodes)]])
+    truth = _core.decode_states(task, views[[(seed + b) % len(views) for b in rows]])
     columns = 2 + len(shown)
     fig, axes = plt.subplots(
         episodes, columns, figsize=(2.6 * columns, 2.6 * episodes + 0.5), squeeze=False
     )
     first = _core.decode_states(task, np.ascontiguousarray(results["dualgf"].states[0]))
-    for i in range(episodes):
-        ROOMS.draw_scene(axes[i, 0], _one(first, i), info)
-        axes[i, 0].set_title(f"shuffled start (seed {seed + i})", fontsize=8)
-        for ax, planner in zip(axes[i, 1:], shown, strict=True):
+    for i, b in enumerate(rows):
+        ROOMS.draw_scene(axes[i, 0], _one(first, b), info)
+        axes[i, 0].set_title(f"shuffled start (seed {seed + b})", fontsize=8)
+        for ax, planner in zip(axes[i, 1:-1], shown, strict=True):
             r = results[planner]
             final = _core.decode_states(task, np.ascontiguousarray(r.states[-1]))
-            ROOMS.draw_scene(ax, _one(final, i), info)
-            hits, events = int(r.collisions[:, i].sum()), int(r.contact_events[:, i].sum())
+            ROOMS.draw_scene(ax, _one(final, b), info)
+            hits, events = int(r.collisions[:, b].sum()), int(r.contact_events[:, b].sum())
             ax.set_title(f"{planner}: {hits} / {events} collisions", fontsize=8)
         ROOMS.draw_scene(axes[i, -1], _one(truth, i), info)
         axes[i, -1].set_title("as generated", fontsize=8)
-    _legend(fig, first["labels"])
+    _legend(fig, first["labels"][rows])
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     return save_figure(fig, path)
 
