@@ -20,7 +20,7 @@ from dualgf.errors import FieldFileError, InvalidInputError, UnsupportedError
 from dualgf.families import family_of
 from dualgf.fields import load_field
 from dualgf.learned import METHODS, RustVecEnv, TaskReward, load_policy, train_baseline
-from dualgf.learned.methods import Setup
+from dualgf.learned.methods import Setup, get_method
 from dualgf.learned.rce import RCE
 from dualgf.learned.rewards import PseudoLikelihoodReward
 from dualgf.learned.training import VALIDATION_SEED
@@ -296,6 +296,20 @@ def test_a_run_resumes_and_refuses_what_it_cannot_resume(tmp_path) -> None:
         train_baseline("gail", "navigation-static", steps=600, out=tmp_path, resume=True, **kwargs)
     with pytest.raises(FieldFileError, match="missing checkpoint"):
         train_baseline("sac", "navigation-static", out=tmp_path / "new", resume=True, **kwargs)
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_training_episodes_start_at_the_training_seeds_once_a_model_is_built(
+    seed, tmp_path
+) -> None:
+    from dualgf.learned.training import TRAINING_SEED, _Run
+
+    method = get_method("sac")
+    run = _Run(method, "navigation-static", seed, 100, tmp_path, 1000, 2, 1000)
+    method.build(run.env, run.setup, buffer_size=100, settings=QUICK)  # SB3 calls env.seed
+    assert run.env.next_seed == TRAINING_SEED + seed * 10**8
+    run.env.reset()
+    assert run.env.next_seed == TRAINING_SEED + seed * 10**8 + run.env.num_envs
 
 
 def test_the_same_seed_trains_the_same_policy(tmp_path) -> None:

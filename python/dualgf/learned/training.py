@@ -432,7 +432,7 @@ def _restore(run: _Run, spec: Method) -> Any:
         discriminator.optimizer.load_state_dict(state["discriminator_optimizer"])
     if state["reward"] is not None:
         run.env.reward.load_state(state["reward"])
-    run.env.seed(state["next_seed"])
+    run.env.restart_episodes(state["next_seed"])
     run.next_eval, run.next_checkpoint = state["next_eval"], state["next_checkpoint"]
     run.wall_before = float(state["wall_seconds"])
     return model

@@ -120,10 +120,17 @@ class RustVecEnv(VecEnv):
         """The seed the next episode will start from."""
         return self._next_seed
 
+    def restart_episodes(self, next_seed: int) -> None:
+        """Restarts the episode seeds at ``next_seed`` (a resumed run's saved one; applied at
+        the next reset)."""
+        self._next_seed = check_seed(next_seed)
+
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
-        """Restarts the episode seeds at ``seed`` (SB3's hook; applied at the next reset)."""
-        if seed is not None:
-            self._next_seed = check_seed(seed)
+        """SB3's hook, which a model calls with its own seed when it is built: the episode
+        seeds stay where the constructor put them (a run's training seeds,
+        ``dualgf.learned.training.TRAINING_SEED`` on). Taking SB3's seed would start the
+        training episodes at seed 0, the evaluation's first episodes (and, in Room
+        Rearrangement, the test starts themselves)."""
         return [None] * self.num_envs
 
     # -- the SB3 interface ----------------------------------------------------------
