@@ -199,3 +199,17 @@ def test_both_readings_of_a_collision(task) -> None:
     summary = result.summary()
     if "sr_events" in summary:
         assert summary["sr_events"] >= summary["sr"]
+
+
+def test_a_field_of_another_family_is_refused_for_rooms() -> None:
+    import dualgf
+    from dualgf.errors import DualGFError
+    from dualgf.shipped import shipped_field_path
+
+    navigation = shipped_field_path("navigation-static", "target")
+    room_support = shipped_field_path("room", "support")
+    with pytest.raises(DualGFError, match="layout|family|task"):
+        dualgf.plan("room", fields=(navigation, room_support), num_episodes=1, horizon=2)
+    # The support field in the target's place is refused too (its kind is named).
+    with pytest.raises(DualGFError, match="support|target|kind"):
+        dualgf.plan("room", fields=(room_support, room_support), num_episodes=1, horizon=2)
