@@ -208,8 +208,8 @@ def test_a_field_of_another_family_is_refused_for_rooms() -> None:
 
     navigation = shipped_field_path("navigation-static", "target")
     room_support = shipped_field_path("room", "support")
-    with pytest.raises(DualGFError, match="layout|family|task"):
+    with pytest.raises(DualGFError, match="made for layout"):
         dualgf.plan("room", fields=(navigation, room_support), num_episodes=1, horizon=2)
     # The support field in the target's place is refused too (its kind is named).
-    with pytest.raises(DualGFError, match="support|target|kind"):
+    with pytest.raises(DualGFError, match="made for kind 'support'"):
         dualgf.plan("room", fields=(room_support, room_support), num_episodes=1, horizon=2)

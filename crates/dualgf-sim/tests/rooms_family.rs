@@ -162,7 +162,10 @@ fn training_seeds_start_from_training_rooms_and_evaluation_seeds_from_test_rooms
     let config = Arc::new(config());
     for (seed, from_train) in [(0, false), (663, false), (1_000_000, false)]
         .into_iter()
-        .chain([(TRAINING_SEEDS_FROM, true), (TRAINING_SEEDS_FROM + 6047, true)])
+        .chain([
+            (TRAINING_SEEDS_FROM, true),
+            (TRAINING_SEEDS_FROM + 6047, true),
+        ])
     {
         let env = Rooms::new_env(config.clone(), RoomTask::Room, seed).unwrap();
         let room = sizes(&env.scene());

@@ -138,15 +138,12 @@ fn a_brownian_shuffle_then_overlap_removal_gives_a_valid_reproducible_room() {
         moved > 0.3,
         "the shuffle moved objects {moved} m on average"
     );
+    // Feasible by the check every reset makes (no overlap, nothing in a wall).
+    shuffled.check().unwrap();
     for (i, a) in shuffled.objects.iter().enumerate() {
         for b in &shuffled.objects[i + 1..] {
-            assert!(penetration(a, b) <= c.overlap_tolerance + 1e-6);
+            assert!(penetration(a, b) <= 2e-4, "{a:?} and {b:?} overlap");
         }
-        let inside = a.corners().iter().all(|&(x, y)| {
-            x.abs() <= shuffled.half_width + c.overlap_tolerance + 1e-6
-                && y.abs() <= shuffled.half_depth + c.overlap_tolerance + 1e-6
-        });
-        assert!(inside, "{a:?} is in a wall");
     }
 }
 
