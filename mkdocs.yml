@@ -33,7 +33,7 @@ nav:
   - Families:
       - Navigation and Tracking: families/navigation.md
       - Ball Rearrangement: families/balls.md
-      - Room Rearrangement (in progress): families/rooms.md
+      - Room Rearrangement: families/rooms.md
   - Guides:
       - Learned baselines: guides/learned-baselines.md
       - Adding a task family: guides/adding-a-family.md
