@@ -24,11 +24,10 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import time
-from collections.abc import Callable
 
 import numpy as np
 import pybullet as p
+from step_timing import Contender, Timer, interleaved, timed_episode
 
 import dualgf
 import dualgf.planning
@@ -129,34 +128,6 @@ class BulletBalls:
         p.disconnect(physicsClientId=self.cid)
 
 
-# --- timing ---
-
-
-class Timer:
-    """Per-step wall times and contact counts of one contender."""
-
-    def __init__(self) -> None:
-        self.seconds: list[float] = []
-        self.collisions: list[int] = []
-
-    def median_ms(self) -> float:
-        return float(np.median(self.seconds) * 1e3)
-
-    def mean_ms(self) -> float:
-        return float(np.mean(self.seconds) * 1e3)
-
-
-def timed_episode(
-    reset: Callable[[], None], step: Callable[[np.ndarray], int], actions: np.ndarray, t: Timer
-) -> None:
-    reset()
-    for a in actions:
-        start = time.perf_counter()
-        n = step(a)
-        t.seconds.append(time.perf_counter() - start)
-        t.collisions.append(n)
-
-
 def single_env(episodes: int, seed: int) -> tuple[dict[str, Timer], np.ndarray]:
     """Ours and the three PyBullet variants, interleaved episode by episode."""
     env = dualgf._core.VecEnv(TASK, 1, seed)
@@ -170,16 +141,10 @@ def single_env(episodes: int, seed: int) -> tuple[dict[str, Timer], np.ndarray]:
         return int(env.step(a[None])[2][0])
 
     bullets = {c: BulletBalls(positions, classes, c) for c in ("pairs", "all", "none")}
-    timers = {name: Timer() for name in ("ours", "pairs", "all", "none")}
-    contenders = [("ours", lambda: env.reset_to_scenes(scenes), ours_step)]
+    contenders: list[Contender] = [("ours", lambda: env.reset_to_scenes(scenes), ours_step)]
     for name, world in bullets.items():
         contenders.append((name, world.reset, lambda a, w=world: w.step(a.astype(np.float64))[1]))
-    # One untimed episode each to warm up.
-    for _, reset, step in contenders:
-        timed_episode(reset, step, actions[0], Timer())
-    for ep in range(episodes):
-        for name, reset, step in contenders:
-            timed_episode(reset, step, actions[ep], timers[name])
+    timers = interleaved(contenders, actions)
     for world in bullets.values():
         world.close()
     return timers, positions
@@ -216,7 +181,7 @@ def ball_fields() -> tuple[tuple, str]:
     torch.set_num_threads(1)
     for f in fields:
         f.warm_up(256)
-    return fields, "shipped TorchScript fields, torch.set_num_threads(1)"
+    return fields, "shipped fields, torch.set_num_threads(1)"
 
 
 def main() -> None:

@@ -26,11 +26,10 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import time
-from collections.abc import Callable
 
 import numpy as np
 import pybullet as p
+from step_timing import Contender, Timer, interleaved
 
 import dualgf
 from dualgf.planning import plan
@@ -148,31 +147,6 @@ class BulletRoom:
         p.disconnect(physicsClientId=self.cid)
 
 
-class Timer:
-    """Per-step wall times and contact counts of one contender."""
-
-    def __init__(self) -> None:
-        self.seconds: list[float] = []
-        self.collisions: list[int] = []
-
-    def median_ms(self) -> float:
-        return float(np.median(self.seconds) * 1e3)
-
-    def mean_ms(self) -> float:
-        return float(np.mean(self.seconds) * 1e3)
-
-
-def timed_episode(
-    reset: Callable[[], None], step: Callable[[np.ndarray], int], actions: np.ndarray, t: Timer
-) -> None:
-    reset()
-    for a in actions:
-        start = time.perf_counter()
-        n = step(a)
-        t.seconds.append(time.perf_counter() - start)
-        t.collisions.append(n)
-
-
 def eight_object_room(seed: int) -> tuple[object, dict[str, np.ndarray]]:
     """Our env at the first seed from ``seed`` on whose test start holds 8 objects."""
     for s in range(seed, seed + 664):
@@ -194,15 +168,10 @@ def single_env(episodes: int, seed: int) -> dict[str, Timer]:
         return int(env.step(a[None])[2][0])
 
     bullets = {c: BulletRoom(scenes, c) for c in ("pairs", "all", "none")}
-    timers = {name: Timer() for name in ("ours", "pairs", "all", "none")}
-    contenders = [("ours", lambda: env.reset_to_scenes(scenes), ours_step)]
+    contenders: list[Contender] = [("ours", lambda: env.reset_to_scenes(scenes), ours_step)]
     for name, world in bullets.items():
         contenders.append((name, world.reset, lambda a, w=world: w.step(a.astype(np.float64))[1]))
-    for _, reset, step in contenders:  # one untimed episode each to warm up
-        timed_episode(reset, step, actions[0], Timer())
-    for ep in range(episodes):
-        for name, reset, step in contenders:
-            timed_episode(reset, step, actions[ep], timers[name])
+    timers = interleaved(contenders, actions)
     for world in bullets.values():
         world.close()
     return timers

@@ -13,7 +13,7 @@ use crate::{Environment, FamilyEnv, SimError, SimResult, StateLayout, Transition
 ///
 /// A reset takes one of the test rooms in one of its 8 views (by the seed, [`start_room`];
 /// seeds from [`TRAINING_SEEDS_FROM`] on take a training room), shuffles it by Brownian
-/// motion and removes overlaps by simulation ([`shuffled_test_room`]); a step sets every object's velocity from its `(vx, vy, ω)` in
+/// motion and removes overlaps by simulation ([`shuffled_start`]); a step sets every object's velocity from its `(vx, vy, ω)` in
 /// the padded action (padding slots' entries are ignored) and runs the physics sub-steps,
 /// counting the object pairs that touched. The task has no reward of its own (the paper
 /// scores rooms by coverage and collisions); episodes are truncated at the horizon.
@@ -31,19 +31,20 @@ pub fn test_starts(set: &RoomSet) -> usize {
     set.indices(Split::Test).len() * super::AUGMENTATIONS.len()
 }
 
-/// Test start `start` of `set` (mod [`test_starts`]; room `start / 8`, view `start % 8`),
-/// shuffled by [`RoomConfig::shuffle_substeps`] Brownian sub-steps drawn from `rng`, then
-/// with overlaps removed.
-pub fn shuffled_test_room(
+/// Start `start` of `split` in `set` (mod the split's rooms × 8 views; room `start / 8`,
+/// view `start % 8`), shuffled by [`RoomConfig::shuffle_substeps`] Brownian sub-steps drawn
+/// from `rng`, then with overlaps removed.
+pub fn shuffled_start(
     config: &RoomConfig,
     set: &RoomSet,
+    split: Split,
     start: usize,
     rng: &mut Rng,
 ) -> SimResult<Room> {
-    let test = set.indices(Split::Test);
-    let k = start % test_starts(set);
+    let rooms = set.indices(split);
     let views = super::AUGMENTATIONS.len();
-    let room = super::AUGMENTATIONS[k % views].apply(&set.rooms[test[k / views]]);
+    let k = start % (rooms.len() * views);
+    let room = super::AUGMENTATIONS[k % views].apply(&set.rooms[rooms[k / views]]);
     shuffle(config, &room, rng)
 }
 
@@ -52,38 +53,19 @@ pub fn shuffled_test_room(
 /// must not see the test rooms, which the fields never see either.
 pub const TRAINING_SEEDS_FROM: u64 = 1_000_000_000;
 
-/// The training start `start` of `set` (mod the training rooms' views: 756 × 8 = 6048 for the
-/// shipped set; room-major), shuffled as a test start is.
-pub fn shuffled_training_room(
-    config: &RoomConfig,
-    set: &RoomSet,
-    start: usize,
-    rng: &mut Rng,
-) -> SimResult<Room> {
-    let train = set.indices(Split::Train);
-    let views = super::AUGMENTATIONS.len();
-    let k = start % (train.len() * views);
-    let room = super::AUGMENTATIONS[k % views].apply(&set.rooms[train[k / views]]);
-    shuffle(config, &room, rng)
-}
-
 /// The room a reset starts from: seeded `s < TRAINING_SEEDS_FROM`, test start `s mod 664`
 /// (so seeds `s .. s + 663` start from every test room in every view once, the evaluation's
 /// 83 × 8 starts); seeded from [`TRAINING_SEEDS_FROM`] on, training start `s mod 6048`;
 /// unseeded, a test start drawn from the environment's stream.
 pub(crate) fn start_room(config: &RoomConfig, seed: Option<u64>, rng: &mut Rng) -> SimResult<Room> {
     let set = RoomSet::shared();
-    match seed {
-        Some(s) if s >= TRAINING_SEEDS_FROM => {
-            let n = set.indices(Split::Train).len() * super::AUGMENTATIONS.len();
-            shuffled_training_room(config, set, (s % n as u64) as usize, rng)
-        }
-        Some(s) => shuffled_test_room(config, set, (s % test_starts(set) as u64) as usize, rng),
-        None => {
-            let start = rng.random_range(0..test_starts(set));
-            shuffled_test_room(config, set, start, rng)
-        }
-    }
+    let (split, start) = match seed {
+        Some(s) if s >= TRAINING_SEEDS_FROM => (Split::Train, s),
+        Some(s) => (Split::Test, s),
+        None => (Split::Test, rng.random_range(0..test_starts(set)) as u64),
+    };
+    let starts = set.indices(split).len() * super::AUGMENTATIONS.len();
+    shuffled_start(config, set, split, (start % starts as u64) as usize, rng)
 }
 
 /// `room` shuffled by Brownian motion from `rng`, then with overlaps removed.
