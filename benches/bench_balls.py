@@ -27,7 +27,7 @@ import platform
 
 import numpy as np
 import pybullet as p
-from step_timing import Contender, Timer, interleaved, timed_episode
+from step_timing import Contender, Timer, interleaved, record_bullet_contacts, timed_episode
 
 import dualgf
 import dualgf.planning
@@ -109,16 +109,7 @@ class BulletBalls:
         touched: set[tuple[int, int]] = set()
         for _ in range(SUBSTEPS):
             p.stepSimulation(physicsClientId=cid)
-            if self.contacts == "pairs":
-                for a, b in self.pairs:
-                    if p.getContactPoints(a, b, physicsClientId=cid):
-                        touched.add((a, b))
-            elif self.contacts == "all":
-                balls = self.ball_set
-                for c in p.getContactPoints(physicsClientId=cid):
-                    a, b = c[1], c[2]
-                    if a in balls and b in balls:
-                        touched.add((min(a, b), max(a, b)))
+            record_bullet_contacts(p, cid, self.contacts, self.pairs, self.ball_set, touched)
         positions = np.array(
             [p.getBasePositionAndOrientation(b, physicsClientId=cid)[0][:2] for b in self.balls]
         )

@@ -29,7 +29,7 @@ import platform
 
 import numpy as np
 import pybullet as p
-from step_timing import Contender, Timer, interleaved
+from step_timing import Contender, Timer, interleaved, record_bullet_contacts
 
 import dualgf
 from dualgf.planning import plan
@@ -127,16 +127,7 @@ class BulletRoom:
         for _ in range(SUBSTEPS):
             p.stepSimulation(physicsClientId=cid)
             self._regularize()
-            if self.contacts == "pairs":
-                for u, v in self.pairs:
-                    if p.getContactPoints(u, v, physicsClientId=cid):
-                        touched.add((u, v))
-            elif self.contacts == "all":
-                objects = self.object_set
-                for c in p.getContactPoints(physicsClientId=cid):
-                    u, v = c[1], c[2]
-                    if u in objects and v in objects:
-                        touched.add((min(u, v), max(u, v)))
+            record_bullet_contacts(p, cid, self.contacts, self.pairs, self.object_set, touched)
         poses = []
         for body in self.objects:
             (x, y, _), q = p.getBasePositionAndOrientation(body, physicsClientId=cid)
