@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import replace
 from functools import cache
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -73,7 +74,9 @@ class RoomFamily(TaskFamily):
     curve_metrics = (("cs", "CS (reference code)"), ("acn", "ACN"), ("sr", "SR"))
     #: GAIL's and RCE's examples: every training view once (6 048), and 20 000 support
     #: examples (ours: 70 s to draw; the field's 100 000 take 348 s).
-    learned_example_counts: ClassVar[Mapping[str, int]] = {"target": 6048, "support": 20_000}
+    learned_example_counts: ClassVar[Mapping[str, int]] = MappingProxyType(
+        {"target": 6048, "support": 20_000}
+    )
     #: The Oracle (§5.3): the test rooms' unshuffled views with small noise on every pose.
     references = ("oracle",)
     tables = (
