@@ -9,7 +9,9 @@ use std::sync::Arc;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use dualgf_sim::VecEnv;
 use dualgf_sim::balls::{BallConfig, BallWorld, env::draw_initial_scene};
-use dualgf_sim::navigation::{NavigationConfig, NavigationEnv, NavigationTask, samplers};
+use dualgf_sim::navigation::{
+    NavigationConfig, NavigationEnv, NavigationTask, Picture, Renderer, render, samplers,
+};
 use dualgf_sim::rooms::env::shuffle;
 use dualgf_sim::rooms::{RoomConfig, RoomSet, RoomWorld, Split};
 use dualgf_sim::seeding;
@@ -186,8 +188,31 @@ fn room_step(c: &mut Criterion) {
     group.finish();
 }
 
+/// Pictures of Navigation scenes per second (App. D.4's 64 × 64 × 3 images, with the goal),
+/// on one core: 1000 scenes of 4 boxes drawn from their normalised states.
+fn render_images(c: &mut Criterion) {
+    let cfg = NavigationConfig::default();
+    let examples = samplers::support_examples(&cfg, 1000, 1, 0).unwrap();
+    let renderer = Renderer::new(&cfg);
+    let dim = render::state_dim(&cfg);
+    let count = examples.states.len() / dim;
+    let mut images = vec![0u8; count * render::IMAGE_BYTES];
+    let mut group = c.benchmark_group("render");
+    group.throughput(Throughput::Elements(count as u64));
+    group.bench_function("navigation_64x64", |bench| {
+        bench.iter(|| {
+            renderer
+                .render_states(&examples.states, Picture::WithGoal, &mut images)
+                .unwrap();
+            black_box(&images);
+        })
+    });
+    group.finish();
+}
+
 criterion_group!(
     benches,
+    render_images,
     support_examples,
     env_steps,
     fast_path,

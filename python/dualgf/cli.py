@@ -108,6 +108,7 @@ def _train(args: argparse.Namespace) -> None:
         t_min=args.t_min,
         score_target=args.score_target,
         ema_rate=args.ema_rate,
+        noise_draws=args.noise_draws,
         network=args.network,
         checkpoint_path=args.checkpoint,
         resume=args.resume,
@@ -163,7 +164,9 @@ def _plan(args: argparse.Namespace) -> None:
         from dualgf.figures import plot_plan
 
         if fields is None:
-            target, support = load_shipped_fields(args.task)
+            from dualgf.planners import PLANNERS
+
+            target, support = load_shipped_fields(args.task, PLANNERS[args.planner].field_set)
         else:
             from dualgf.fields import load_field
 
@@ -435,6 +438,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=0.0,
         help="keep an exponential moving average of the weights at this rate and export it "
         "(score_sde's evaluation weights; 0: off, the last iterate)",
+    )
+    train.add_argument(
+        "--noise-draws",
+        type=int,
+        default=1,
+        help="noise draws (t, z) per example and step (ours; 1: Eq. 16's; the image networks "
+        "encode each distinct scene once a batch, so more draws cost little)",
     )
     train.add_argument(
         "--network",

@@ -45,7 +45,9 @@ class DualGFEnv(gym.Env[np.ndarray, np.ndarray]):
 
     Args:
         task: the task name.
-        render_mode: ``None`` or ``"rgb_array"``.
+        render_mode: ``None`` or ``"rgb_array"`` (Navigation: the core's ``64 × 64 × 3``
+            picture of App. D.4 with the agent, :mod:`dualgf.families.navigation.images`;
+            the other families: a matplotlib drawing).
 
     ``reset(options={"scene": ...})`` starts from a given scene of the task's family
     (Navigation: ``agent``, ``goal``, ``obstacles`` rows ``[x, y, yaw, side]``, metres).
@@ -100,9 +102,13 @@ class DualGFEnv(gym.Env[np.ndarray, np.ndarray]):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
+        scene = self.scene()
+        picture = self.family.picture(scene, self.task_info)
+        if picture is not None:
+            return picture
         from dualgf.plotting import render_scene_rgb
 
-        return render_scene_rgb(self.scene(), self.task_info)
+        return render_scene_rgb(scene, self.task_info)
 
 
 class DualGFVectorEnv(VectorEnv):

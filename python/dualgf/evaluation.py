@@ -299,11 +299,13 @@ def evaluate(
     ]
     loaded: dict[tuple[str, ...], Any] = {}
 
-    def fields_of(task: str) -> Any:
-        family = family_of(task)
-        key = tuple(family.shipped_field(task, kind) for kind in ("target", "support"))
+    def fields_of(task: str, planner: str) -> Any:
+        # Reference rows (the exact-field ones) are no planners: the state fields.
+        spec = PLANNERS.get(planner)
+        family, field_set = family_of(task), "state" if spec is None else spec.field_set
+        key = tuple(family.shipped_field(task, kind, field_set) for kind in ("target", "support"))
         if key not in loaded:
-            loaded[key] = load_shipped_fields(task)
+            loaded[key] = load_shipped_fields(task, field_set)
         return loaded[key]
 
     runs: list[RunMetrics] = []
@@ -316,7 +318,7 @@ def evaluate(
         steps = get_task(task).horizon if horizon is None else horizon
         path = out / "runs" / f"{run_key(task, planner, seed)}.json"
         uses_fields = planner.startswith("dualgf") or planner in ("targf-orca", "targf-sac")
-        fields = fields_of(task) if uses_fields else None
+        fields = fields_of(task, planner) if uses_fields else None
         settings = _settings(planner, task, fields, step_norm, field_backend)
         run = _load_run(path, episodes, steps, settings) if resume and path.exists() else None
         if run is None and planner in family_of(task).references:

@@ -31,6 +31,7 @@ MAX_PRM_NEIGHBOURS = 100
 MAX_ORCA_NEIGHBOURS = 1000
 
 __all__ = [
+    "IMAGE_PLANNERS",
     "LEARNED_PLANNERS",
     "PLANNERS",
     "DualGFParams",
@@ -48,6 +49,10 @@ __all__ = [
 LEARNED_PLANNERS: tuple[str, ...] = ("sac", "targf-sac", "gail", "rce", "heuristic-sac")
 
 LambdaRule = Literal["adaptive", "fixed", "zero"]
+
+#: DualGF and its ablations with fields that read a picture of the scene (App. D.4, Table 3):
+#: the same planner, the image fields that ship by default.
+IMAGE_PLANNERS: tuple[str, ...] = ("dualgf-image", "dualgf-image-wo-sup", "dualgf-image-fixed")
 
 
 #: The λ settings DualGF and DualGF+ share.
@@ -392,6 +397,8 @@ class PlannerSpec:
 
     params: type
     runner: str
+    #: The shipped fields it plans with by default (``TaskFamily.field_sets``).
+    field_set: str = "state"
 
 
 def _specs(names: tuple[str, ...], params: type, runner: str) -> dict[str, PlannerSpec]:
@@ -400,12 +407,15 @@ def _specs(names: tuple[str, ...], params: type, runner: str) -> dict[str, Plann
 
 #: Every planner ``dualgf.plan`` runs, by name. The first three are DualGF and its
 #: ablations (§6.2); ``dualgf-settle`` is DualGF with our settling step
-#: (:class:`DualGFParams`); ``dualgf-plus`` is our field-only planner, with one ablation per
+#: (:class:`DualGFParams`); the ``dualgf-image`` three are DualGF and two ablations with
+#: image fields (App. D.4); ``dualgf-plus`` is our field-only planner, with one ablation per
 #: part (:class:`DualGFPlusParams`); then the baselines.
 PLANNERS: Mapping[str, PlannerSpec] = MappingProxyType(
     {
         **_specs(("dualgf", "dualgf-wo-sup", "dualgf-fixed", "dualgf-settle"), DualGFParams,
                  "run_dualgf"),
+        **{name: PlannerSpec(DualGFParams, "dualgf.runners:run_dualgf", "image")
+           for name in IMAGE_PLANNERS},
         **_specs(tuple(PLUS_ABLATIONS), DualGFPlusParams, "run_dualgf_plus"),
         "prm": PlannerSpec(PRMParams, "dualgf.runners:run_prm"),
         "potential-field": PlannerSpec(PotentialFieldParams, "dualgf.runners:run_potential_field"),

@@ -16,11 +16,13 @@ import numpy as np
 from dualgf import _core
 from dualgf.errors import DTypeError, FieldFileError, InvalidInputError
 from dualgf.planners import (
+    IMAGE_PLANNERS,
     DualGFParams,
     DualGFPlusParams,
     LearnedParams,
     check_plus_ablation,
 )
+from dualgf.registry import get_family
 from dualgf.shipped import shipped_policy_path
 from dualgf.tasks import TaskInfo
 from dualgf.threads import field_threads
@@ -70,7 +72,46 @@ _DUALGF_RULES = {
     "dualgf-fixed": "fixed",
     "dualgf-wo-sup": "zero",
     "dualgf-settle": "adaptive",
+    "dualgf-image": "adaptive",
+    "dualgf-image-fixed": "fixed",
+    "dualgf-image-wo-sup": "zero",
 }
+
+
+def _fields_of_planner(run: PlannerRun) -> Any:
+    """The fields of a DualGF planner as ``plan`` takes them, checked for its field set: an
+    image planner (App. D.4) gets the shipped image fields unless given, and given field
+    files must hold image networks; the others refuse image fields."""
+    from dualgf.fields import ScoreField, load_field
+    from dualgf.shipped import load_shipped_fields
+
+    image = run.planner in IMAGE_PLANNERS
+    if image and run.fields is None:
+        return load_shipped_fields(run.info.name, "image")
+    if run.fields is None or isinstance(run.fields, str | bytes | os.PathLike):
+        return run.fields  # the shipped state fields, "exact", or an error in prepare_fields
+    if not isinstance(run.fields, Sequence) or len(run.fields) != 2:
+        return run.fields
+    networks = get_family(run.info.family).field_set_networks.get("image", ())
+    pair = []
+    for kind, value in zip(("target", "support"), run.fields, strict=True):
+        if isinstance(value, str | os.PathLike):
+            value = load_field(value, kind=kind)
+        if isinstance(value, ScoreField):
+            name = value.metadata.get("network", {}).get("name")
+            if image and name not in networks:
+                raise FieldFileError(
+                    f"planner {run.planner!r} plans with image fields (networks "
+                    f"{', '.join(networks) or 'none in this family'}); the {kind} field is a "
+                    f"{name!r} network over states (use planner 'dualgf')"
+                )
+            if not image and name in networks:
+                raise FieldFileError(
+                    f"planner {run.planner!r} plans with fields over states; the {kind} field "
+                    f"is the image network {name!r} (use planner 'dualgf-image')"
+                )
+        pair.append(value)
+    return tuple(pair)
 
 
 def run_dualgf(run: PlannerRun) -> dict[str, Any]:
@@ -85,8 +126,9 @@ def run_dualgf(run: PlannerRun) -> dict[str, Any]:
         )
     if run.planner == "dualgf-settle" and not params.settle:
         raise InvalidInputError("planner 'dualgf-settle' needs params with settle=True")
+    fields = _fields_of_planner(run)
     target, support, fused = prepare_fields(
-        run.fields,
+        fields,
         info,
         env.num_envs,
         run.details,

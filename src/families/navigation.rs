@@ -1,12 +1,15 @@
 //! `_core.navigation`: Navigation's own bindings: collision checks against a layout, the
 //! exact fields (App. D.8) and the clearance of states.
 
-use std::sync::Mutex;
+use std::sync::{LazyLock, Mutex};
 
+use dualgf_sim::error::check_finite;
+use dualgf_sim::navigation::render::{CHANNELS, IMAGE_BYTES, IMAGE_SIZE, Picture, Renderer};
 use dualgf_sim::navigation::{
-    BOX_ROW, ExactKind, ExactScores, NavigationConfig, NavigationTask, encoding, samplers,
+    BOX_ROW, BoxObstacle, ExactKind, ExactScores, NavigationConfig, NavigationTask, Scene,
+    encoding, samplers,
 };
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyUntypedArrayMethods};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3_stub_gen::derive::*;
 
@@ -19,6 +22,9 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(clearance, m)?)?;
     m.add_function(wrap_pyfunction!(collision_free, m)?)?;
     m.add_function(wrap_pyfunction!(straight_line_free, m)?)?;
+    m.add_function(wrap_pyfunction!(render_states, m)?)?;
+    m.add_function(wrap_pyfunction!(render_scene, m)?)?;
+    m.add_function(wrap_pyfunction!(image_view, m)?)?;
     Ok(())
 }
 
@@ -121,4 +127,92 @@ fn clearance<'py>(py: Python<'py>, states: F32Input<'py>) -> CoreResult<Bound<'p
     let slice = states.as_slice()?;
     let clearances = py.detach(|| dualgf_sim::navigation::state_clearances(&config, slice))?;
     Ok(clearances.into_pyarray(py))
+}
+
+/// The pictures' geometry: `(side in pixels, half the side they cover in metres)`; the
+/// picture's centre is the arena's, row 0 its top (`+y`).
+#[gen_stub_pyfunction(module = "dualgf._core.navigation")]
+#[pyfunction]
+fn image_view() -> (usize, f32) {
+    (
+        IMAGE_SIZE,
+        dualgf_sim::navigation::render::view_half_extent(&NavigationConfig::default()),
+    )
+}
+
+/// The renderer of the default configuration (its walls drawn once).
+static RENDERER: LazyLock<Renderer> = LazyLock::new(|| Renderer::new(&NavigationConfig::default()));
+
+/// The `64 × 64 × 3` uint8 pictures (App. D.4) of the scenes of Navigation states `(B, 24)`:
+/// walls, boxes and, if `goal`, the goal; never the agent (the image fields' input;
+/// `dualgf_sim::navigation::render` names every colour). Shape `(B, 64, 64, 3)`.
+#[gen_stub_pyfunction(module = "dualgf._core.navigation")]
+#[pyfunction]
+#[gen_stub(override_return_type(type_repr = "numpy.typing.NDArray[numpy.uint8]", imports = ("numpy", "numpy.typing")))]
+fn render_states<'py>(
+    py: Python<'py>,
+    states: F32Input<'py>,
+    goal: bool,
+) -> CoreResult<Bound<'py, PyArray4<u8>>> {
+    let config = NavigationConfig::default();
+    let d = encoding::layout(&config).dim();
+    let states = f32_array("states", &states, &[None, Some(d)])?;
+    let rows = states.shape()[0];
+    let slice = states.as_slice()?;
+    let mut out = vec![0u8; rows * IMAGE_BYTES];
+    py.detach(|| RENDERER.render_states(slice, Picture::with_goal(goal), &mut out))?;
+    let array =
+        numpy::ndarray::Array4::from_shape_vec((rows, IMAGE_SIZE, IMAGE_SIZE, CHANNELS), out)
+            .expect("rows pictures");
+    Ok(array.into_pyarray(py))
+}
+
+/// The `64 × 64 × 3` uint8 picture of one scene in metres: boxes `obstacles` `(n, 4)` (rows
+/// `[x, y, yaw, side]`), the goal `(2,)` drawn if `draw_goal`, the agent `(2,)` if given.
+#[gen_stub_pyfunction(module = "dualgf._core.navigation")]
+#[pyfunction]
+#[pyo3(signature = (obstacles, goal, agent = None, draw_goal = true))]
+#[gen_stub(override_return_type(type_repr = "numpy.typing.NDArray[numpy.uint8]", imports = ("numpy", "numpy.typing")))]
+fn render_scene<'py>(
+    py: Python<'py>,
+    obstacles: F32Input<'py>,
+    goal: F32Input<'py>,
+    agent: Option<F32Input<'py>>,
+    draw_goal: bool,
+) -> CoreResult<Bound<'py, PyArray3<u8>>> {
+    let boxes = f32_array("obstacles", &obstacles, &[None, Some(BOX_ROW)])?;
+    let goal = f32_array("goal", &goal, &[Some(2)])?;
+    let agent = match &agent {
+        Some(a) => Some(f32_array("agent", a, &[Some(2)])?),
+        None => None,
+    };
+    let boxes = boxes.as_slice()?;
+    check_finite("obstacles", boxes)?;
+    let goal = goal.as_slice()?;
+    check_finite("goal", goal)?;
+    let agent = match &agent {
+        Some(a) => {
+            let a = a.as_slice()?;
+            check_finite("agent", a)?;
+            Some([a[0], a[1]])
+        }
+        None => None,
+    };
+    let scene = Scene {
+        obstacles: boxes
+            .chunks_exact(BOX_ROW)
+            .map(|r| BoxObstacle {
+                center: [r[0], r[1]],
+                yaw: r[2],
+                side: r[3],
+            })
+            .collect(),
+        agent: agent.unwrap_or([0.0, 0.0]),
+        goal: [goal[0], goal[1]],
+    };
+    let mut out = vec![0u8; IMAGE_BYTES];
+    RENDERER.render_scene(&scene, Picture::with_goal(draw_goal), agent, &mut out);
+    let array = numpy::ndarray::Array3::from_shape_vec((IMAGE_SIZE, IMAGE_SIZE, CHANNELS), out)
+        .expect("one picture");
+    Ok(array.into_pyarray(py))
 }

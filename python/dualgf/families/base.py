@@ -52,6 +52,10 @@ class TaskFamily(ABC):
     planners: tuple[str, ...]
     gym_ids: Mapping[str, str]
     support_any_count: bool = False
+    #: The sets of fields that ship (``"state"``; Navigation also ``"image"``, App. D.4).
+    field_sets: tuple[str, ...] = ("state",)
+    #: The networks of each field set but ``"state"`` (a planner of that set refuses others).
+    field_set_networks: Mapping[str, tuple[str, ...]] = MappingProxyType({})
     #: Reference rows of the evaluation that are not planners (Ball Rearrangement's Oracle).
     references: tuple[str, ...] = ()
     #: ``(title, metrics)`` of the evaluation tables.
@@ -101,9 +105,27 @@ class TaskFamily(ABC):
             return self.support_network
         return self.network
 
-    def shipped_field(self, task: str, kind: str) -> str:
-        """File name of the field of ``kind`` that ships for ``task``."""
-        return f"{self.name}-{kind}.safetensors"
+    def shipped_field(self, task: str, kind: str, field_set: str = "state") -> str:
+        """File name of the field of ``kind`` that ships for ``task`` in ``field_set`` (one
+        of :attr:`field_sets`: ``"state"``, the fields over states; ``"image"``, the fields
+        over pictures of the scene, App. D.4)."""
+        self.check_field_set(field_set)
+        middle = "" if field_set == "state" else f"{field_set}-"
+        return f"{self.name}-{middle}{kind}.safetensors"
+
+    def picture(self, scene: Mapping[str, np.ndarray], info: TaskInfo) -> np.ndarray | None:
+        """The scene (as :meth:`one_scene` gives it) as an RGB uint8 image drawn by the core,
+        where the family has one (the Gymnasium envs' ``render``); ``None``: matplotlib draws
+        :meth:`draw_scene` instead."""
+        return None
+
+    def check_field_set(self, field_set: str) -> None:
+        """Refuses a field set the family does not ship."""
+        if field_set not in self.field_sets:
+            raise UnsupportedError(
+                f"the {self.name!r} family ships no {field_set!r} fields; its field sets: "
+                f"{', '.join(self.field_sets)}"
+            )
 
     def observation_bounds(self, info: TaskInfo) -> tuple[np.ndarray, np.ndarray]:
         """Per-entry bounds of a state: ``[-1, 1]`` (normalised units) by default."""

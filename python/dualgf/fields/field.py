@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 from dualgf._validation import check_noise_level
-from dualgf.errors import DTypeError, InvalidInputError, ShapeError
+from dualgf.errors import DTypeError, InvalidInputError, ShapeError, UnsupportedError
 
 __all__ = ["ScoreField"]
 
@@ -64,6 +64,24 @@ class ScoreField:
         with torch.inference_mode():
             out = self._module(torch.from_numpy(states), t_vec)
         return out.numpy()
+
+    def evaluate_images(
+        self, images: np.ndarray, agents: np.ndarray, t: float | None = None
+    ) -> np.ndarray:
+        """An image field's score at ``agents`` (B, 2) (normalised, float32) in the scenes of
+        ``images`` (B, 64, 64, 3) (uint8, or float32 in [0, 1]), at the recorded t or
+        ``t`` (App. D.4; :mod:`dualgf.families.navigation.images`). A field over states
+        raises ``UnsupportedError``."""
+        score_images = getattr(self._module, "score_images", None)
+        if score_images is None:
+            raise UnsupportedError(
+                f"this {self.kind} field reads states, not images (network "
+                f"{self._metadata.get('network', {}).get('name', '?')!r}); image fields are "
+                "the 'navigation-image' networks"
+            )
+        if t is not None and not 0.0 < t <= 1.0:
+            raise InvalidInputError(f"t must be in (0, 1], got {t}")
+        return score_images(images, agents, self._t if t is None else float(t))
 
     def _check_states(self, states: np.ndarray) -> None:
         """Cheap checks of a batch of states (no finiteness check: see the class doc)."""

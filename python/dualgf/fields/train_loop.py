@@ -227,6 +227,8 @@ def run_training(
     )
     batches = _Batches(train_states.shape[0], config["batch_size"], _generator(seeds["data"]))
     noise_gen = _generator(seeds["noise"])
+    # Noise draws per example and step (``train_field``'s ``noise_draws``).
+    draws = int(config.get("noise_draws", 1))
     train_losses: list[float] = []
     held_losses: list[tuple[int, float]] = []
     step = 0
@@ -286,6 +288,8 @@ def run_training(
         model.train()
         while step < steps:
             rows = batches.next()
+            if draws > 1:
+                rows = rows.repeat_interleave(draws)
             loss = dsm_loss(
                 model,
                 train_states[rows],

@@ -72,6 +72,7 @@ def train_field(
     network: str | None = None,
     score_target: str = "sample",
     ema_rate: float = 0.0,
+    noise_draws: int = 1,
 ) -> TrainResult:
     """Train a score network on examples ``states`` with the DSM loss of Eq. 16.
 
@@ -115,6 +116,10 @@ def train_field(
             ``θ̄ ← r θ̄ + (1 − r) θ`` after every step, is what the held-out loss is measured
             on and what is returned (score_sde evaluates its EMA weights; 0: the last
             iterate).
+        noise_draws: noise draws ``(t, z)`` per example and step (ours; default 1, Eq.
+            16's one): the batch holds ``batch_size × noise_draws`` rows. For networks that
+            encode each distinct condition once a batch (the image networks), more draws per
+            example make a step's score-matching signal larger at a fixed encoding cost.
 
     Raises:
         DTypeError, ShapeError, NonFiniteError, InvalidInputError: on invalid arguments.
@@ -165,6 +170,7 @@ def train_field(
     ema_rate = v.check_float(
         "ema_rate", ema_rate, low=0.0, high=1.0, low_open=False, high_open=True
     )
+    noise_draws = v.check_int("noise_draws", noise_draws, minimum=1)
     if score_target not in SCORE_TARGETS:
         raise InvalidInputError(
             f"score_target must be one of {', '.join(SCORE_TARGETS)}, got {score_target!r}"
@@ -201,6 +207,8 @@ def train_field(
         config["score_target"] = score_target
     if ema_rate > 0.0:
         config["ema_rate"] = ema_rate
+    if noise_draws > 1:
+        config["noise_draws"] = noise_draws
 
     prev_threads = torch.get_num_threads()
     if num_threads is not None:

@@ -13,6 +13,7 @@
 //! - [`samplers`]: initial states, target examples, support examples;
 //! - [`ExactScores`]: the exact smoothed target and support scores of a scene (App. D.8);
 //! - [`FreeSpaceGrid`]: proves a goal reachable from a start;
+//! - [`Renderer`]: the `64 × 64` RGB picture of a scene that image fields read (App. D.4);
 //! - [`Navigation`]: the family, as a [`crate::Family`].
 
 pub mod collision;
@@ -22,6 +23,7 @@ pub mod encoding;
 pub mod env;
 pub mod exact_score;
 pub mod family;
+pub mod render;
 pub mod samplers;
 pub mod scene;
 pub mod task;
@@ -33,6 +35,7 @@ pub use connectivity::FreeSpaceGrid;
 pub use env::NavigationEnv;
 pub use exact_score::{ExactKind, ExactScores, FreeSpaceQuadrature};
 pub use family::{BOX_ROW, Navigation};
+pub use render::{Picture, Renderer};
 pub use scene::{BoxObstacle, Scene};
 pub use task::NavigationTask;
 pub use world::NavigationWorld;

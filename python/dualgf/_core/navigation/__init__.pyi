@@ -9,6 +9,9 @@ __all__ = [
     "ExactScore",
     "clearance",
     "collision_free",
+    "image_view",
+    "render_scene",
+    "render_states",
     "straight_line_free",
 ]
 
@@ -32,6 +35,25 @@ def collision_free(obstacles: numpy.typing.NDArray[numpy.float32], points: numpy
     r"""
     Whether the Navigation agent disc at each of `points` `(N, 2)` touches none of the
     boxes `obstacles` `(n, 4)` (rows `[x, y, yaw, side]`) nor a wall; metres.
+    """
+
+def image_view() -> tuple[builtins.int, builtins.float]:
+    r"""
+    The pictures' geometry: `(side in pixels, half the side they cover in metres)`; the
+    picture's centre is the arena's, row 0 its top (`+y`).
+    """
+
+def render_scene(obstacles: numpy.typing.NDArray[numpy.float32], goal: numpy.typing.NDArray[numpy.float32], agent: typing.Optional[numpy.typing.NDArray[numpy.float32]] = None, draw_goal: builtins.bool = True) -> numpy.typing.NDArray[numpy.uint8]:
+    r"""
+    The `64 × 64 × 3` uint8 picture of one scene in metres: boxes `obstacles` `(n, 4)` (rows
+    `[x, y, yaw, side]`), the goal `(2,)` drawn if `draw_goal`, the agent `(2,)` if given.
+    """
+
+def render_states(states: numpy.typing.NDArray[numpy.float32], goal: builtins.bool) -> numpy.typing.NDArray[numpy.uint8]:
+    r"""
+    The `64 × 64 × 3` uint8 pictures (App. D.4) of the scenes of Navigation states `(B, 24)`:
+    walls, boxes and, if `goal`, the goal; never the agent (the image fields' input;
+    `dualgf_sim::navigation::render` names every colour). Shape `(B, 64, 64, 3)`.
     """
 
 def straight_line_free(task: builtins.str, count: builtins.int, seed: builtins.int) -> numpy.typing.NDArray[numpy.bool_]:

@@ -192,8 +192,9 @@ class BallFamily(TaskFamily):
     #: App. D.2: the support field is trained on 30 balls and used on 21.
     support_any_count = True
 
-    def shipped_field(self, task: str, kind: str) -> str:
+    def shipped_field(self, task: str, kind: str, field_set: str = "state") -> str:
         """A target field per task; one support field for the family."""
+        self.check_field_set(field_set)
         return f"{task}-target.safetensors" if kind == "target" else "balls-support.safetensors"
 
     def observation_bounds(self, info: TaskInfo) -> tuple[np.ndarray, np.ndarray]:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -18,6 +19,7 @@ from dualgf.errors import DTypeError, InvalidInputError
 from dualgf.families.base import ReferencePlan, TaskFamily
 from dualgf.families.navigation.paper import PAPER_RESULTS
 from dualgf.planners import (
+    IMAGE_PLANNERS,
     LEARNED_PLANNERS,
     PLANNERS,
     PLUS_ABLATIONS,
@@ -35,7 +37,10 @@ if TYPE_CHECKING:
 
     from dualgf.planning import PlanResult
 
-__all__ = ["NAVIGATION", "Box", "NavigationFamily", "Scene"]
+#: The image networks' registry names (App. D.4; ``image_networks.py``).
+IMAGE_NETWORKS: tuple[str, ...] = ("navigation-image", "navigation-image-d4")
+
+__all__ = ["IMAGE_NETWORKS", "NAVIGATION", "Box", "NavigationFamily", "Scene"]
 
 
 @dataclass(frozen=True)
@@ -130,6 +135,18 @@ _DUALGF: dict[str, DualGFParams] = {
     "navigation-static": DualGFParams(lambda0=16.0, c_prime=0.0),
     "navigation-dynamic": DualGFParams(lambda0=16.0, c_prime=0.0),
     "tracking": DualGFParams(lambda0=16.0, c_prime=0.0),
+}
+
+
+#: DualGF with the image fields (App. D.4), per task and planner (ours): the state-based
+#: fields' settings (``_DUALGF``), not chosen again for the image fields.
+_DUALGF_IMAGE: dict[str, dict[str, DualGFParams]] = {
+    task: {
+        "dualgf-image": params,
+        "dualgf-image-fixed": replace(params, rule="fixed"),
+        "dualgf-image-wo-sup": replace(params, rule="zero"),
+    }
+    for task, params in _DUALGF.items()
 }
 
 
@@ -281,6 +298,8 @@ class NavigationFamily(TaskFamily):
     support_network = "navigation-gated-mlp"
     #: Every planner but Ball Rearrangement's TarGF(ORCA) and Heuristic(SAC).
     planners = tuple(p for p in PLANNERS if p not in ("targf-orca", "heuristic-sac"))
+    field_sets = ("state", "image")
+    field_set_networks = MappingProxyType({"image": IMAGE_NETWORKS})
     gym_ids: ClassVar[Mapping[str, str]] = {
         "navigation-static": "dualgf/NavigationStatic-v0",
         "navigation-dynamic": "dualgf/NavigationDynamic-v0",
@@ -290,7 +309,10 @@ class NavigationFamily(TaskFamily):
     policy_features = "dualgf.families.navigation.features:NavigationFeatures"
     curve_metrics = (("trs", "TRS"), ("sr", "SR"), ("sr_reached", "SR ∧ reached"))
     figures = "dualgf.families.navigation.figures"
-    network_modules = ("dualgf.families.navigation.networks",)
+    network_modules = (
+        "dualgf.families.navigation.networks",
+        "dualgf.families.navigation.image_networks",
+    )
     #: DualGF, DualGF-settle and DualGF+ with the exact fields of App. D.8
     #: (:mod:`dualgf.families.navigation.exact`), same settings and episodes: what each
     #: planner achieves when the fields are perfect; and DualGF+ with the exact fields at
@@ -390,6 +412,8 @@ class NavigationFamily(TaskFamily):
             return replace(_DUALGF[task], rule="fixed")
         if planner == "dualgf-wo-sup":
             return replace(_DUALGF[task], rule="zero")
+        if planner in IMAGE_PLANNERS:
+            return _DUALGF_IMAGE[task][planner]
         if planner in PLUS_ABLATIONS:
             return plus_ablation(_DUALGF_PLUS[task], planner)
         if planner == "prm":
@@ -397,6 +421,13 @@ class NavigationFamily(TaskFamily):
         if planner in LEARNED_PLANNERS:
             return LearnedParams()
         return PotentialFieldParams()
+
+    def picture(self, scene: Mapping[str, np.ndarray], info: TaskInfo) -> np.ndarray:
+        """App. D.4's ``64 × 64 × 3`` picture of the scene with the goal and the agent (the
+        image fields read it without the agent; :mod:`dualgf.families.navigation.images`)."""
+        from .images import scene_image
+
+        return scene_image(scene, goal=True, agent=True)
 
     def collision_penalty(self, task: str) -> float:
         """Ours: 1 per body touched. Navigation's reward is at most 1 per step (a Gaussian of

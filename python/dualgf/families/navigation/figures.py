@@ -99,6 +99,7 @@ PLANNER_COLORS = {
     "dualgf-fixed": "tab:pink",
     "dualgf-settle": "tab:red",
     "dualgf-plus": "black",
+    "dualgf-image": "tab:brown",
     "prm": "tab:blue",
     "potential-field": "tab:green",
 }
@@ -148,6 +149,47 @@ def plot_fields(
     return save_figure(fig, path)
 
 
+def plot_image_fields(
+    task: str, path: str | os.PathLike[str], *, seed: int = 0, resolution: int = 25
+) -> Path:
+    """App. D.4's picture of one scene as the image networks see it (the target network's,
+    with the goal), and the shipped image fields' target, support and dual gradients drawn
+    over it (free space only, arrow length proportional to the norm, as Fig. 3)."""
+    from dualgf import _core
+    from dualgf.examples import sample_initial_states
+    from dualgf.planners import default_params
+    from dualgf.shipped import load_shipped_fields
+
+    from .images import VIEW_HALF_EXTENT, state_images
+
+    info = get_task(task)
+    target, support = load_shipped_fields(task, "image")
+    state = sample_initial_states(task, 1, seed=seed).states[0]
+    obstacles = _core.decode_states(task, state[None])["obstacles"][0]
+    picture = state_images(state[None], goal=True)[0]
+    states, points = field_grid(state, info, resolution)
+    free = _free_mask(obstacles, points)
+    lam = default_params("dualgf-image", task).lambda0
+    g_tar, g_sup = target(states), support(states)
+    panels = (
+        (None, "the picture the target network reads (64 × 64)", None),
+        (g_tar, "target gradient field", "tab:orange"),
+        (g_sup, "support gradient field", "tab:green"),
+        (g_tar + lam * g_sup, f"dual gradient field (λ = {lam:g})", "tab:purple"),
+    )
+    extent = (-VIEW_HALF_EXTENT, VIEW_HALF_EXTENT, -VIEW_HALF_EXTENT, VIEW_HALF_EXTENT)
+    fig, axes = plt.subplots(1, 4, figsize=(20, 5))
+    for ax, (g, title, color) in zip(axes, panels, strict=True):
+        ax.imshow(picture, extent=extent, interpolation="nearest")
+        if g is not None:
+            draw_field(ax, points[free], g[free], color=color)
+        ax.set_title(title)
+        ax.set_xlim(extent[:2])
+        ax.set_ylim(extent[2:])
+        ax.set_aspect("equal")
+    return save_figure(fig, path)
+
+
 def plot_trajectories(
     task: str, path: str | os.PathLike[str], *, seed: int = 0, episodes: int = 3
 ) -> Path:
@@ -161,7 +203,7 @@ def plot_trajectories(
     planners = [
         p
         for p in family_of(task).planners
-        if not p.startswith("dualgf-plus-no") and p not in LEARNED_PLANNERS
+        if not p.startswith(("dualgf-plus-no", "dualgf-image-")) and p not in LEARNED_PLANNERS
     ]
     results = {p: plan(task, planner=p, num_episodes=episodes, seed=seed) for p in planners}
     fig, axes = plt.subplots(1, episodes, figsize=(5 * episodes, 5.4), squeeze=False)
@@ -256,6 +298,10 @@ def plot_stall_escape(
 def make_figures(out: str | os.PathLike[str] = "out/figures", *, seed: int = 0) -> list[Path]:
     """Fields and trajectories for every Navigation task, the λ traces, and a stalled
     episode under DualGF+."""
-    per_task = [("fields", plot_fields), ("trajectories", plot_trajectories)]
+    per_task = [
+        ("fields", plot_fields),
+        ("image-fields", plot_image_fields),
+        ("trajectories", plot_trajectories),
+    ]
     once = [("lambda", plot_lambda), ("stall-escape", plot_stall_escape)]
     return draw_figures(out, "navigation", seed, per_task, once)

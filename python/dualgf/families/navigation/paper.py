@@ -1,4 +1,5 @@
-"""The paper's Navigation and Tracking results (Table 1: TRS and SR; Table 4: TR and SR),
+"""The paper's Navigation and Tracking results (Table 1: TRS and SR; Table 4: TR and SR;
+Table 3: DualGF (Image), TRS and SR, App. D.4),
 as ``(mean, std)`` over its 5 seeds, by our planner name. ``dualgf eval --pages`` writes
 them beside ours; they are the paper's numbers, not ours.
 """
@@ -58,6 +59,14 @@ _TABLES: dict[str, tuple[str, dict[str, tuple[tuple[float, float], ...]]]] = {
             "trs": ((30.0, 1.5), (26.2, 6.5), (3.4, 0.1)),
             "sr": ((0.37, 0.02), (0.39, 0.05), (0.56, 0.03)),
             "tr": ((81.3, 0.4), (66.9, 7.3), (6.0, 0.5)),
+        },
+    ),
+    # Table 3 (App. D.4); the paper gives no TR for it.
+    "dualgf-image": (
+        "DualGF (Image)",
+        {
+            "trs": ((16.4, 1.0), (15.7, 2.7), (0.4, 0.0)),
+            "sr": ((0.24, 0.02), (0.26, 0.02), (0.27, 0.01)),
         },
     ),
     "prm": (

@@ -108,7 +108,8 @@ class RoomFamily(TaskFamily):
         "ms_per_step": 3,
     }
 
-    def shipped_field(self, task: str, kind: str) -> str:
+    def shipped_field(self, task: str, kind: str, field_set: str = "state") -> str:
+        self.check_field_set(field_set)
         return f"room-{kind}.safetensors"
 
     def observation_bounds(self, info: TaskInfo) -> tuple[np.ndarray, np.ndarray]:

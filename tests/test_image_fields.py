@@ -1,0 +1,242 @@
+"""Image-based DualGF (App. D.4): the pictures, the image networks, their fields and planners."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+import dualgf
+from dualgf import _core, errors
+from dualgf.envs import DualGFEnv
+from dualgf.families.navigation.images import (
+    IMAGE_SIZE,
+    check_images,
+    scene_image,
+    state_images,
+)
+from dualgf.fields import build_network, load_field, train_field
+from dualgf.planning import plan
+from dualgf.shipped import shipped_field_path
+
+LAYOUT = "*agent:2,goal:2,obstacle0:5,obstacle1:5,obstacle2:5,obstacle3:5"
+FLOOR, BOX, GOAL, AGENT = (255, 255, 255), (31, 119, 180), (44, 160, 44), (255, 127, 14)
+
+
+def _states(count: int = 8, seed: int = 0) -> np.ndarray:
+    return dualgf.sample_initial_states("navigation-dynamic", count, seed=seed).states
+
+
+def _pixel_of(xy: tuple[float, float]) -> tuple[int, int]:
+    _, half = _core.navigation.image_view()
+    pixel = 2 * half / IMAGE_SIZE
+    return int((half - xy[1]) / pixel), int((xy[0] + half) / pixel)
+
+
+@pytest.fixture(scope="module")
+def image_fields(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """A target and a support image field after a few training steps (small but real)."""
+    folder = tmp_path_factory.mktemp("image-fields")
+    paths = []
+    for kind, examples in (
+        ("target", dualgf.sample_target_examples("navigation-dynamic", 256, seed=0)),
+        ("support", dualgf.sample_support_examples("navigation-dynamic", 4, 64, seed=0)),
+    ):
+        result = train_field(
+            examples.states,
+            agent_dim=2,
+            task="navigation",
+            kind=kind,
+            layout=LAYOUT,
+            seed=0,
+            steps=3,
+            batch_size=16,
+            noise_draws=4,
+            network="navigation-image",
+            progress=False,
+        )
+        paths.append(result.export(folder / f"{kind}.safetensors"))
+    return paths[0], paths[1]
+
+
+# -- pictures -------------------------------------------------------------------------------
+
+
+def test_pictures_show_the_scene_as_documented() -> None:
+    scene = {
+        "obstacles": np.array([[0.06, -0.05, 0.3, 0.05]], dtype=np.float32),
+        "goal": np.array([-0.07, 0.08], dtype=np.float32),
+        "agent": np.array([0.0, 0.07], dtype=np.float32),
+    }
+    image = scene_image(scene)
+    assert image.shape == (64, 64, 3) and image.dtype == np.uint8
+    assert tuple(image[_pixel_of((0.06, -0.05))]) == BOX
+    assert tuple(image[_pixel_of((-0.07, 0.08))]) == GOAL
+    assert tuple(image[_pixel_of((0.0, 0.07))]) == AGENT
+    assert tuple(image[_pixel_of((-0.05, -0.05))]) == FLOOR
+    bare = scene_image(scene, goal=False, agent=False)
+    assert tuple(bare[_pixel_of((-0.07, 0.08))]) == FLOOR
+    assert tuple(bare[_pixel_of((0.0, 0.07))]) == FLOOR
+    assert np.array_equal(scene_image(scene), image), "deterministic"
+
+
+def test_state_pictures_leave_the_agent_out_and_the_goal_to_the_target() -> None:
+    states = _states(4)
+    moved = states.copy()
+    moved[:, :2] = -moved[:, :2]
+    assert np.array_equal(state_images(states, goal=True), state_images(moved, goal=True))
+    with_goal, without = state_images(states, goal=True), state_images(states, goal=False)
+    assert with_goal.shape == (4, 64, 64, 3)
+    assert (with_goal != without).any(axis=(1, 2, 3)).all()
+
+
+def test_env_render_is_the_core_picture_with_the_agent() -> None:
+    env = DualGFEnv("tracking", render_mode="rgb_array")
+    env.reset(seed=3)
+    assert np.array_equal(env.render(), scene_image(env.scene()))
+
+
+@pytest.mark.parametrize(
+    ("states", "error"),
+    [
+        (np.full((2, 24), np.nan, dtype=np.float32), errors.NonFiniteError),
+        (np.zeros((2, 23), dtype=np.float32), errors.ShapeError),
+        (np.zeros((2, 24), dtype=np.float64), errors.DTypeError),
+    ],
+)
+def test_bad_states_to_render_are_named(states: np.ndarray, error: type[Exception]) -> None:
+    with pytest.raises(error, match="states"):
+        state_images(states, goal=True)
+
+
+def test_bad_scene_to_render_is_named() -> None:
+    scene = {"obstacles": np.zeros((1, 4)), "goal": [np.nan, 0.0], "agent": [0.0, 0.0]}
+    with pytest.raises(errors.DualGFError, match="goal"):
+        scene_image(scene)
+
+
+@pytest.mark.parametrize(
+    ("images", "error", "match"),
+    [
+        (np.zeros((2, 32, 32, 3), np.uint8), errors.ShapeError, "64, 64, 3"),
+        (np.zeros((2, 64, 64, 4), np.uint8), errors.ShapeError, "RGB"),
+        (np.zeros((2, 3, 64, 64), np.uint8), errors.ShapeError, "channels last"),
+        (np.zeros((2, 64, 64, 3), np.int32), errors.DTypeError, "uint8 or float32"),
+        (np.full((2, 64, 64, 3), np.nan, np.float32), errors.NonFiniteError, "non-finite"),
+        (np.full((2, 64, 64, 3), 2.0, np.float32), errors.DTypeError, r"\[0, 1\]"),
+        ([[0]], errors.DTypeError, "numpy"),
+        (np.zeros((3, 64, 64, 3), np.uint8), errors.ShapeError, "3 images for 2"),
+    ],
+)
+def test_bad_images_are_named(images: object, error: type[Exception], match: str) -> None:
+    with pytest.raises(error, match=match):
+        check_images(images, batch=2)
+
+
+# -- networks and fields ----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("network", ["navigation-image", "navigation-image-d4"])
+@pytest.mark.parametrize("kind", ["target", "support"])
+def test_a_state_is_scored_as_its_picture_is(network: str, kind: str) -> None:
+    torch.manual_seed(0)
+    net = build_network(network, LAYOUT, kind).eval()
+    states = _states(6)
+    with torch.inference_mode():
+        from_states = net(torch.from_numpy(states), torch.full((6,), 0.01)).numpy()
+    pictures = state_images(states, goal=kind == "target")
+    from_pictures = net.score_images(pictures, np.ascontiguousarray(states[:, :2]), 0.01)
+    np.testing.assert_allclose(from_states, from_pictures, rtol=1e-5, atol=1e-5)
+
+
+def test_the_encoding_cache_gives_what_a_fresh_encoding_gives() -> None:
+    torch.manual_seed(1)
+    net = build_network("navigation-image", LAYOUT, "target").eval()
+    states = torch.from_numpy(_states(5))
+    t = torch.full((5,), 0.01)
+    with torch.inference_mode():
+        net(states, t)
+        changed = states.clone()
+        changed[2, 2:4] = torch.tensor([0.3, -0.2])  # Tracking re-draws one goal
+        changed[:, :2] += 0.05  # every agent moves
+        cached = net(changed, t)
+    with torch.no_grad():  # no cache outside inference mode: each distinct scene encoded
+        fresh = net(changed, t)
+    torch.testing.assert_close(cached, fresh, rtol=1e-5, atol=1e-5)
+
+
+def test_the_support_picture_ignores_the_goal() -> None:
+    torch.manual_seed(2)
+    net = build_network("navigation-image", LAYOUT, "support").eval()
+    states = torch.from_numpy(_states(3))
+    other = states.clone()
+    other[:, 2:4] = -other[:, 2:4]
+    with torch.no_grad():
+        torch.testing.assert_close(
+            net(states, torch.full((3,), 0.01)), net(other, torch.full((3,), 0.01))
+        )
+
+
+def test_image_fields_round_trip_and_train_with_noise_draws(
+    image_fields: tuple[Path, Path],
+) -> None:
+    target = load_field(image_fields[0], kind="target")
+    meta = target.metadata
+    assert meta["network"]["name"] == "navigation-image"
+    assert meta["extra"]["training"]["noise_draws"] == 4
+    states = _states(4)
+    out = target(states)
+    assert out.shape == (4, 2) and np.isfinite(out).all()
+    agents = np.ascontiguousarray(states[:, :2])
+    np.testing.assert_allclose(
+        target.evaluate_images(state_images(states, goal=True), agents), out, rtol=1e-5, atol=1e-5
+    )
+
+
+def test_a_state_field_refuses_images() -> None:
+    field = load_field(shipped_field_path("navigation-static", "target"), kind="target")
+    with pytest.raises(errors.UnsupportedError, match="reads states, not images"):
+        field.evaluate_images(np.zeros((1, 64, 64, 3), np.uint8), np.zeros((1, 2), np.float32))
+
+
+def test_noise_draws_are_checked() -> None:
+    with pytest.raises(errors.InvalidInputError, match="noise_draws"):
+        train_field(
+            _states(8), agent_dim=2, task="navigation", kind="target", layout=LAYOUT, seed=0,
+            steps=1, noise_draws=0, progress=False,
+        )  # fmt: skip
+
+
+# -- planners ---------------------------------------------------------------------------------
+
+
+def test_dualgf_image_plans_with_image_fields(image_fields: tuple[Path, Path]) -> None:
+    result = plan(
+        "tracking", planner="dualgf-image", fields=image_fields, num_episodes=3, horizon=10
+    )
+    assert result.states.shape == (11, 3, 24)
+    assert np.isfinite(result.states).all()
+    assert result.info["fields"]["target"]["network"]["name"] == "navigation-image"
+
+
+def test_planners_refuse_fields_of_the_other_kind(image_fields: tuple[Path, Path]) -> None:
+    state_fields = tuple(shipped_field_path("navigation-static", k) for k in ("target", "support"))
+    with pytest.raises(errors.FieldFileError, match="image fields"):
+        plan("navigation-static", planner="dualgf-image", fields=state_fields, horizon=2)
+    with pytest.raises(errors.FieldFileError, match="image network"):
+        plan("navigation-static", planner="dualgf", fields=image_fields, horizon=2)
+
+
+def test_other_families_have_no_image_fields() -> None:
+    with pytest.raises(errors.UnsupportedError, match="image"):
+        plan("clustering", planner="dualgf-image", horizon=2)
+    with pytest.raises(errors.UnsupportedError, match="image"):
+        dualgf.families.get_family("balls").shipped_field("clustering", "target", "image")
+
+
+def test_the_shipped_image_fields_plan() -> None:
+    result = plan("navigation-dynamic", planner="dualgf-image", num_episodes=2, horizon=5)
+    assert result.info["fields"]["support"]["network"]["name"] == "navigation-image"
+    assert np.isfinite(result.states).all()
