@@ -240,3 +240,65 @@ def test_the_shipped_image_fields_plan() -> None:
     result = plan("navigation-dynamic", planner="dualgf-image", num_episodes=2, horizon=5)
     assert result.info["fields"]["support"]["network"]["name"] == "navigation-image"
     assert np.isfinite(result.states).all()
+
+
+# -- native evaluation ------------------------------------------------------------------------
+
+
+def test_the_core_evaluates_image_fields_as_pytorch_does(image_fields: tuple[Path, Path]) -> None:
+    from dualgf.fields.native import max_relative_difference, native_fields
+
+    target, support = (load_field(p, kind=k) for p, k in zip(image_fields, ("target", "support")))
+    native = native_fields(target, support)
+    assert native is not None, "the core implements the image networks"
+    states = _states(40, seed=5)
+    assert max_relative_difference(native, target, support, states=states) < 1e-4
+    moved = states.copy()
+    moved[:, :2] *= 0.5  # the same scenes, from the cache
+    assert max_relative_difference(native, target, support, states=moved) < 1e-4
+    bad = states[:2].copy()
+    bad[0, 7] = np.nan
+    with pytest.raises(errors.DualGFError, match="non-finite"):
+        native(bad)
+
+
+@pytest.mark.parametrize("network", ["navigation-image-d4"])
+def test_the_core_evaluates_the_literal_d4_network(network: str, tmp_path: Path) -> None:
+    from dualgf.fields import export_field
+    from dualgf.fields.native import max_relative_difference, native_fields
+
+    torch.manual_seed(3)
+    paths = []
+    for kind in ("target", "support"):
+        net = build_network(network, LAYOUT, kind)
+        paths.append(
+            export_field(
+                net,
+                tmp_path / f"{kind}.safetensors",
+                task="navigation",
+                kind=kind,
+                layout=LAYOUT,
+                agent_dim=2,
+                dim=24,
+            )  # fmt: skip
+        )
+    target, support = (load_field(p, kind=k) for p, k in zip(paths, ("target", "support")))
+    native = native_fields(target, support)
+    assert native is not None
+    assert max_relative_difference(native, target, support, states=_states(20)) < 1e-4
+
+
+def test_native_and_python_image_planning_agree(image_fields: tuple[Path, Path]) -> None:
+    runs = [
+        plan(
+            "tracking",
+            planner="dualgf-image",
+            fields=image_fields,
+            num_episodes=3,
+            horizon=20,
+            field_backend=backend,
+        )  # fmt: skip
+        for backend in ("native", "python")
+    ]
+    assert runs[0].info["field_backend"] == "native"
+    np.testing.assert_allclose(runs[0].states, runs[1].states, atol=1e-4)

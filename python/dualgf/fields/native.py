@@ -4,7 +4,9 @@
 their metadata (the network's registry name and options) and their weights -- to the Rust
 core (``dualgf._core.NativeFields``), which evaluates both inside the planner loop with no
 Python callback per step. The core implements the networks that ship: ``NavigationScoreNet``
-(every ``navigation-*`` name), ``BallScoreNet`` (``ball-gnn``) and ``BallPairNet``
+(every ``navigation-*-mlp`` name), ``ImageScoreNet`` (``navigation-image``,
+``navigation-image-d4``: the core draws each scene's picture, encodes it once and keeps the
+encoding by the scene's condition), ``BallScoreNet`` (``ball-gnn``) and ``BallPairNet``
 (``ball-pair``). ``native_fields`` returns ``None`` for any other network, and the planner
 calls the PyTorch modules back instead; it also returns ``None`` when the native evaluation
 disagrees with PyTorch on a seeded probe batch, so a module edited after loading falls back

@@ -2,7 +2,7 @@
 //!
 //! Networks are trained in PyTorch and saved as field files (safetensors weights with a JSON
 //! description, [`file`]); for every network this module implements (`NavigationScoreNet`,
-//! `BallScoreNet`, `BallPairNet`: every field that ships) the planner evaluates it here,
+//! `ImageScoreNet`, `BallScoreNet`, `BallPairNet`: every field that ships) the planner evaluates it here,
 //! without a Python callback per step. Agreement with PyTorch is tested on the shipped
 //! fields; any other network stays a Python callback.
 
@@ -13,6 +13,7 @@ mod fields;
 pub mod file;
 mod native;
 mod navigation;
+mod navigation_image;
 mod parameters;
 
 pub use ball_gnn::{BallActivation, BallGnn, BallGnnSpec, BallScratch};
@@ -22,6 +23,7 @@ pub use fields::NativeFields;
 pub use file::{FieldFile, FieldMetadata};
 pub use native::{NativeNetwork, NetworkScratch, STD_EPS};
 pub use navigation::{NavigationMlp, NavigationMlpSpec, Scratch};
+pub use navigation_image::{ImageNet, ImageNetSpec, ImageScratch};
 pub use parameters::{Parameters, Tensor};
 
 use thiserror::Error;

@@ -9,6 +9,7 @@ use super::ball_gnn::{BallActivation, BallGnn, BallGnnSpec, BallScratch};
 use super::ball_pair::{BallPair, BallPairSpec};
 use super::file::{FieldFile, FieldMetadata};
 use super::navigation::{NavigationMlp, NavigationMlpSpec, Scratch};
+use super::navigation_image::{ImageNet, ImageNetSpec, ImageScratch};
 use super::{NetworkError, Parameters};
 
 /// Added to σ(t) before dividing a network's output by it (`STD_EPS` of
@@ -26,6 +27,9 @@ pub const NAVIGATION_NETWORKS: [&str; 7] = [
     "navigation-posterior-gated-mlp",
     "navigation-posterior-mlp",
 ];
+/// The registry names of `ImageScoreNet` (python/dualgf/families/navigation/image_networks.py;
+/// App. D.4): ours and D.4's literal one, which differ only in their options.
+pub const IMAGE_NETWORKS: [&str; 2] = ["navigation-image", "navigation-image-d4"];
 /// The registry name of `BallScoreNet` (python/dualgf/fields/ball_network.py).
 pub const BALL_GNN: &str = "ball-gnn";
 /// The registry name of `BallPairNet` (python/dualgf/fields/ball_pair_network.py).
@@ -38,6 +42,7 @@ const BALL_WIDTH: usize = 3;
 pub struct NetworkScratch {
     navigation: Scratch,
     balls: BallScratch,
+    images: ImageScratch,
 }
 
 /// A score network evaluated natively.
@@ -46,6 +51,8 @@ pub enum NativeNetwork {
     /// `NavigationScoreNet`: Navigation and Tracking. Every variant is boxed: their layers
     /// differ in size by hundreds of bytes, and a network is built once and shared.
     Navigation(Box<NavigationMlp>),
+    /// `ImageScoreNet`: Navigation and Tracking from pictures of the scene (App. D.4).
+    NavigationImage(Box<ImageNet>),
     /// `BallScoreNet` (`ball-gnn`): the ball target fields.
     BallGnn(Box<BallGnn>),
     /// `BallPairNet` (`ball-pair`): the ball support field.
@@ -74,6 +81,37 @@ impl NativeNetwork {
             return Ok(Self::Navigation(Box::new(NavigationMlp::new(
                 navigation_spec(meta, t, sigma)?,
                 params,
+            )?)));
+        }
+        if IMAGE_NETWORKS.contains(&name) {
+            let expected = dualgf_sim::navigation::encoding::layout(
+                &dualgf_sim::navigation::NavigationConfig::default(),
+            );
+            if meta.dim != expected.dim() || meta.agent_dim != 2 {
+                return Err(NetworkError::File(format!(
+                    "an image network reads Navigation states of width {}, the file says {}",
+                    expected.dim(),
+                    meta.dim
+                )));
+            }
+            let fusion = meta.option_str("fusion")?;
+            if fusion != "mlp" && fusion != "linear" {
+                return Err(NetworkError::File(format!(
+                    "image network fusion must be mlp or linear, got {fusion:?}"
+                )));
+            }
+            let spec = ImageNetSpec {
+                target: meta.kind == "target",
+                position_scale: meta.option_f64("position_scale")? as f32,
+                local_features: meta.option_bool("local_features")?,
+                mlp_head: fusion == "mlp",
+                coordinates: meta.option_bool("coordinates")?,
+                t,
+                sigma,
+                std_eps: STD_EPS,
+            };
+            return Ok(Self::NavigationImage(Box::new(ImageNet::new(
+                spec, params,
             )?)));
         }
         if name == BALL_GNN || name == BALL_PAIR {
@@ -122,6 +160,7 @@ impl NativeNetwork {
     pub fn dim(&self) -> Option<usize> {
         match self {
             Self::Navigation(net) => Some(net.dim()),
+            Self::NavigationImage(net) => Some(net.dim()),
             Self::BallGnn(_) | Self::BallPair(_) => None,
         }
     }
@@ -131,6 +170,8 @@ impl NativeNetwork {
     pub fn rows_per_task(&self) -> usize {
         match self {
             Self::Navigation(_) => 64,
+            // A row whose scene is new encodes its picture (a millisecond or so).
+            Self::NavigationImage(_) => 16,
             Self::BallGnn(_) | Self::BallPair(_) => 1,
         }
     }
@@ -147,6 +188,7 @@ impl NativeNetwork {
     pub fn output_dim(&self, dim: usize) -> usize {
         match self {
             Self::Navigation(net) => net.agent_dim(),
+            Self::NavigationImage(_) => 2,
             Self::BallGnn(_) | Self::BallPair(_) => 2 * (dim / BALL_WIDTH),
         }
     }
@@ -171,6 +213,7 @@ impl NativeNetwork {
                 net.evaluate(states, batch, out, &mut scratch.navigation);
                 Ok(())
             }
+            Self::NavigationImage(net) => net.evaluate(states, batch, out, &mut scratch.images),
             // One row runs on one thread: spreading a row's nodes over rayon's threads was
             // slower at B = 1 (waking the pool for each layer costs more than it saves).
             Self::BallGnn(net) => {
