@@ -248,7 +248,9 @@ def test_the_shipped_image_fields_plan() -> None:
 def test_the_core_evaluates_image_fields_as_pytorch_does(image_fields: tuple[Path, Path]) -> None:
     from dualgf.fields.native import max_relative_difference, native_fields
 
-    target, support = (load_field(p, kind=k) for p, k in zip(image_fields, ("target", "support")))
+    target, support = (
+        load_field(p, kind=k) for p, k in zip(image_fields, ("target", "support"), strict=True)
+    )
     native = native_fields(target, support)
     assert native is not None, "the core implements the image networks"
     states = _states(40, seed=5)
@@ -280,9 +282,11 @@ def test_the_core_evaluates_the_literal_d4_network(network: str, tmp_path: Path)
                 layout=LAYOUT,
                 agent_dim=2,
                 dim=24,
-            )  # fmt: skip
+            )
         )
-    target, support = (load_field(p, kind=k) for p, k in zip(paths, ("target", "support")))
+    target, support = (
+        load_field(p, kind=k) for p, k in zip(paths, ("target", "support"), strict=True)
+    )
     native = native_fields(target, support)
     assert native is not None
     assert max_relative_difference(native, target, support, states=_states(20)) < 1e-4
