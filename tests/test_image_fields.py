@@ -301,7 +301,7 @@ def test_native_and_python_image_planning_agree(image_fields: tuple[Path, Path])
             num_episodes=3,
             horizon=20,
             field_backend=backend,
-        )  # fmt: skip
+        )
         for backend in ("native", "python")
     ]
     assert runs[0].info["field_backend"] == "native"
