@@ -65,6 +65,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "dualgf.families.*.figures",
             "dualgf.field_quality",
             "dualgf.figures",
+            # Sweeps train and evaluate.
+            "dualgf.sweeps",
         ),
     ),
     ("interface", ("dualgf", "dualgf.__main__", "dualgf.cli")),

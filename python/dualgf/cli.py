@@ -213,11 +213,50 @@ def _eval(args: argparse.Namespace) -> None:
         references=not args.no_references,
         field_backend=args.field_backend,
         pages=args.pages,
+        workers=args.workers,
+        address=args.address,
     )
     print(report.markdown_path.read_text())
     print(f"wrote {report.markdown_path} and {report.csv_path}")
     for page in report.pages:
         print(f"wrote the tables of {page}")
+
+
+def _sweep(args: argparse.Namespace) -> None:
+    from dualgf.sweeps import shipped_specs
+    from dualgf.sweeps.runner import run_sweep
+    from dualgf.sweeps.spec import load_spec
+
+    if args.list or args.spec is None:
+        for name in shipped_specs():
+            spec = load_spec(name)
+            print(f"{name}: {len(spec.trials())} trials; {spec.description}")
+        return
+    spec = load_spec(args.spec)
+    out = args.out or f"out/sweeps/{spec.name}"
+    report = run_sweep(
+        spec,
+        out,
+        workers=args.workers,
+        address=args.address,
+        serial=args.serial,
+        progress=not args.quiet,
+    )
+    print((report.folder / "results.md").read_text())
+    start = (
+        ""
+        if report.ray_start_seconds is None
+        else f", Ray started in {report.ray_start_seconds:.1f} s"
+    )
+    print(
+        f"{report.ran} trials run, {len(report.records) - len(report.failed)} finished, "
+        f"{len(report.failed)} failed, {report.wall_seconds:.0f} s{start}; "
+        f"results in {report.folder}"
+    )
+    for record in report.failed:
+        print(f"failed {record.settings}: {record.error.splitlines()[0] if record.error else '?'}")
+    if report.failed:
+        raise SystemExit(1)
 
 
 def _figures(args: argparse.Namespace) -> None:
@@ -382,7 +421,29 @@ def build_parser() -> argparse.ArgumentParser:
         help="leave out the reference rows (exact fields, Oracle)",
     )
     ev.add_argument(*_BACKEND_FLAG, **_BACKEND_OPTIONS)
+    ev.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="shard the runs over a local Ray cluster of this many cores (needs ray: "
+        "pip install 'dualgf[distributed]')",
+    )
+    ev.add_argument("--address", default=None, help="shard the runs over the Ray cluster here")
     ev.set_defaults(run=_eval)
+
+    sw = sub.add_parser(
+        "sweep", help="a grid of trainings and evaluations on Ray (App. D.1-D.3), resumable"
+    )
+    sw.add_argument("spec", nargs="?", help="a spec file (TOML) or a shipped spec's name")
+    sw.add_argument("--out", default=None, help="results folder (default out/sweeps/<name>)")
+    sw.add_argument("--workers", type=int, default=None, help="cores of the local Ray cluster")
+    sw.add_argument("--address", default=None, help="a Ray cluster's host:port")
+    sw.add_argument(
+        "--serial", action="store_true", help="run the trials one after another here, no Ray"
+    )
+    sw.add_argument("--list", action="store_true", help="list the shipped specs")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.set_defaults(run=_sweep)
 
     figs = sub.add_parser("figures", help="fields, trajectories of all planners, λ traces")
     figs.add_argument("--seed", type=int, default=0)

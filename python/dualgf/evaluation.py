@@ -216,6 +216,107 @@ def _load_run(
     return run if (run.episodes, run.horizon) == (episodes, horizon) else None
 
 
+@dataclass(frozen=True)
+class _Job:
+    """One run of :func:`evaluate`: a planner (or reference row) on a task for one seed."""
+
+    task: str
+    planner: str
+    seed: int
+    episodes: int
+    steps: int
+    step_norm: str | None
+    field_backend: str
+    settings: dict[str, Any]
+
+
+def _uses_fields(planner: str) -> bool:
+    return planner.startswith("dualgf") or planner in ("targf-orca", "targf-sac")
+
+
+#: The shipped fields loaded in this process, by file names (each worker loads its own).
+_LOADED_FIELDS: dict[tuple[str, ...], Any] = {}
+
+
+def _shipped_fields(task: str, planner: str) -> Any:
+    """The shipped fields a planner (or reference row: the state fields) plans with."""
+    spec = PLANNERS.get(planner)
+    family, field_set = family_of(task), "state" if spec is None else spec.field_set
+    key = tuple(family.shipped_field(task, kind, field_set) for kind in ("target", "support"))
+    if key not in _LOADED_FIELDS:
+        _LOADED_FIELDS[key] = load_shipped_fields(task, field_set)
+    return _LOADED_FIELDS[key]
+
+
+def _run_job(job: _Job, out: Path) -> RunMetrics:
+    """Runs one job and writes its run file (in this process or a Ray worker)."""
+    task, planner, seed, episodes, steps = job.task, job.planner, job.seed, job.episodes, job.steps
+    start = time.perf_counter()
+    if planner in family_of(task).references:
+        metrics = _reference_metrics(task, planner, episodes, seed, steps)
+    else:
+        result = plan(
+            task,
+            planner=planner,
+            fields=None if planner in LEARNED_PLANNERS or not _uses_fields(planner)
+            else _shipped_fields(task, planner),
+            params=_params(planner, task, job.step_norm),
+            num_episodes=episodes,
+            seed=seed,
+            horizon=steps,
+            field_backend=job.field_backend,
+        )  # fmt: skip
+        summary = result.summary()
+        summary.pop("episodes", None)
+        metrics = {k: (None if v is None else float(v)) for k, v in summary.items()}
+    run = RunMetrics(task, planner, seed, episodes, steps, metrics, time.perf_counter() - start)
+    path = out / "runs" / f"{run_key(task, planner, seed)}.json"
+    _write_json(
+        path, {"format_version": _FORMAT_VERSION, "settings": job.settings, "run": asdict(run)}
+    )
+    return run
+
+
+def _run_jobs_on_ray(
+    todo: list[tuple[int, _Job]],
+    out: Path,
+    finished: Any,
+    workers: int | None,
+    address: str | None,
+) -> None:
+    """The jobs as Ray tasks, one core each (a local cluster of ``workers`` cores, or the
+    cluster at ``address``); every run file is written by its worker, as in one process."""
+    try:
+        import ray
+    except ImportError:
+        raise UnsupportedError(
+            "a sharded evaluation runs on Ray: pip install 'dualgf[distributed]'"
+        ) from None
+    from dualgf.sweeps.runner import check_address, start_ray
+
+    if address is not None:
+        check_address(address)
+    owned = start_ray(ray, workers, address)
+    try:
+        task = ray.remote(num_cpus=1, max_retries=0)(_run_job_in_worker)
+        refs = {task.remote(job, str(out)): index for index, job in todo}
+        while refs:
+            done, _ = ray.wait(list(refs), num_returns=1)
+            for ref in done:
+                finished(refs.pop(ref), ray.get(ref))
+    finally:
+        if owned:
+            ray.shutdown()
+
+
+def _run_job_in_worker(job: _Job, out: str) -> RunMetrics:
+    """:func:`_run_job` in a Ray worker: one torch thread (the workers share the cores)."""
+    import torch
+
+    torch.set_num_threads(1)
+    return _run_job(job, Path(out))
+
+
 def evaluate(
     tasks: Sequence[str] = TASKS,
     planners: Sequence[str] = tuple(PLANNERS),
@@ -230,6 +331,8 @@ def evaluate(
     references: bool = True,
     field_backend: str = "auto",
     pages: str | os.PathLike[str] | None = None,
+    workers: int | None = None,
+    address: str | None = None,
 ) -> EvalReport:
     """Runs every planner on every task for every seed and writes the tables.
 
@@ -241,8 +344,14 @@ def evaluate(
     Ball Rearrangement: the Oracle). ``field_backend`` is :func:`dualgf.plan`'s. With
     ``pages`` (a folder of results pages, ``docs/reproduction``), each family whose every
     task ran has its tables, and the paper's beside them, written into ``<family>.md``
-    there (:func:`write_pages`).
+    there (:func:`write_pages`). With ``workers`` (cores of a local Ray cluster) or
+    ``address`` (a Ray cluster's ``host:port``) the runs are sharded over Ray workers, one
+    core each; every run is the one a single process makes for the same seeds.
     """
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
+        raise InvalidInputError(f"workers must be an int >= 1, got {workers!r}")
     if step_norm not in (None, "l2", "inf"):
         raise InvalidInputError(f"step_norm must be 'l2' or 'inf', got {step_norm!r}")
     field_backend = check_field_backend(field_backend)
@@ -297,72 +406,46 @@ def evaluate(
         if (p in family_of(t).planners or p in family_of(t).references) and (t, p) not in missing
         for s in seeds
     ]
-    loaded: dict[tuple[str, ...], Any] = {}
-
-    def fields_of(task: str, planner: str) -> Any:
-        # Reference rows (the exact-field ones) are no planners: the state fields.
-        spec = PLANNERS.get(planner)
-        family, field_set = family_of(task), "state" if spec is None else spec.field_set
-        key = tuple(family.shipped_field(task, kind, field_set) for kind in ("target", "support"))
-        if key not in loaded:
-            loaded[key] = load_shipped_fields(task, field_set)
-        return loaded[key]
-
-    runs: list[RunMetrics] = []
+    _LOADED_FIELDS.clear()  # the files may have changed since the last call
+    todo: list[tuple[int, _Job]] = []
+    kept: dict[int, RunMetrics] = {}
+    for index, (task, planner, seed) in enumerate(jobs):
+        steps = get_task(task).horizon if horizon is None else horizon
+        path = out / "runs" / f"{run_key(task, planner, seed)}.json"
+        fields = _shipped_fields(task, planner) if _uses_fields(planner) else None
+        settings = _settings(planner, task, fields, step_norm, field_backend)
+        run = _load_run(path, episodes, steps, settings) if resume and path.exists() else None
+        if run is not None:
+            kept[index] = run
+        else:
+            job = _Job(task, planner, seed, episodes, steps, step_norm, field_backend, settings)
+            todo.append((index, job))
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(jobs), desc="eval", unit="run")
-    for task, planner, seed in jobs:
-        steps = get_task(task).horizon if horizon is None else horizon
-        path = out / "runs" / f"{run_key(task, planner, seed)}.json"
-        uses_fields = planner.startswith("dualgf") or planner in ("targf-orca", "targf-sac")
-        fields = fields_of(task, planner) if uses_fields else None
-        settings = _settings(planner, task, fields, step_norm, field_backend)
-        run = _load_run(path, episodes, steps, settings) if resume and path.exists() else None
-        if run is None and planner in family_of(task).references:
-            start = time.perf_counter()
-            metrics = _reference_metrics(task, planner, episodes, seed, steps)
-            run = RunMetrics(
-                task, planner, seed, episodes, steps, metrics, time.perf_counter() - start
-            )
-            _write_json(
-                path, {"format_version": _FORMAT_VERSION, "settings": settings, "run": asdict(run)}
-            )
-        if run is None:
-            start = time.perf_counter()
-            result = plan(
-                task,
-                planner=planner,
-                fields=None if planner in LEARNED_PLANNERS else fields,
-                params=_params(planner, task, step_norm),
-                num_episodes=episodes,
-                seed=seed,
-                horizon=steps,
-                field_backend=field_backend,
-            )
-            summary = result.summary()
-            summary.pop("episodes", None)
-            run = RunMetrics(
-                task=task,
-                planner=planner,
-                seed=seed,
-                episodes=episodes,
-                horizon=steps,
-                metrics={k: (None if v is None else float(v)) for k, v in summary.items()},
-                wall_seconds=time.perf_counter() - start,
-            )
-            payload = {"format_version": _FORMAT_VERSION, "settings": settings, "run": asdict(run)}
-            _write_json(path, payload)
-        runs.append(run)
+        bar = tqdm(total=len(jobs), initial=len(kept), desc="eval", unit="run")
+
+    def finished(index: int, run: RunMetrics) -> None:
+        kept[index] = run
         if bar is not None:
             bar.update(1)
             # A reference row may have no SR (the Oracle plans no episode).
             sr = run.metrics.get("sr")
-            bar.set_postfix_str(f"{task} {planner}" + ("" if sr is None else f" SR {sr:.2f}"))
-    if bar is not None:
-        bar.close()
+            bar.set_postfix_str(
+                f"{run.task} {run.planner}" + ("" if sr is None else f" SR {sr:.2f}")
+            )
+
+    try:
+        if workers is None and address is None:
+            for index, job in todo:
+                finished(index, _run_job(job, out))
+        else:
+            _run_jobs_on_ray(todo, out, finished, workers, address)
+    finally:
+        if bar is not None:
+            bar.close()
+    runs = [kept[i] for i in range(len(jobs))]
     md, csv_path = _write_tables(runs, tasks, planners, out)
     written = [] if pages is None else write_pages(runs, tasks, planners, pages)
     return EvalReport(runs=runs, markdown_path=md, csv_path=csv_path, pages=written)
