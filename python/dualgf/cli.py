@@ -243,6 +243,10 @@ def _sweep(args: argparse.Namespace) -> None:
         progress=not args.quiet,
     )
     print((report.folder / "results.md").read_text())
+    if any(r.status == "ok" for r in report.records):
+        from dualgf.sweeps.figures import plot_sweep
+
+        print(f"wrote {plot_sweep(report, report.folder / 'results.png')}")
     start = (
         ""
         if report.ray_start_seconds is None

@@ -78,7 +78,13 @@ SETTINGS: Mapping[str, tuple[tuple[type, ...], str]] = {
 #: Settings that make a ``train-evaluate`` trial train a field.
 TRAINING_SETTINGS = ("target_examples", "support_examples", "train_steps", "train_seed")
 #: Keys of the ``[sweep]`` table.
-_SWEEP_KEYS = {"name": str, "task": str, "trial": str, "description": str}
+_SWEEP_KEYS: dict[str, type] = {
+    "name": str,
+    "task": str,
+    "trial": str,
+    "description": str,
+    "metrics": list,
+}
 
 
 @dataclass(frozen=True)
@@ -91,6 +97,8 @@ class SweepSpec:
     description: str
     fixed: Mapping[str, Any]
     grid: Mapping[str, tuple[Any, ...]]
+    #: The metrics its figure draws (the family's summary keys); empty: none chosen.
+    metrics: tuple[str, ...] = ()
 
     def trials(self) -> list[dict[str, Any]]:
         """Every trial's settings: ``fixed`` with one combination of the grid each."""
@@ -148,8 +156,12 @@ def parse_spec(data: Mapping[str, Any], source: str = "spec") -> SweepSpec:
     for key, value in sweep.items():
         if key not in _SWEEP_KEYS:
             raise SweepSpecError(f"{source}: [sweep] has an unknown key {key!r}")
-        if not isinstance(value, _SWEEP_KEYS[key]):
-            raise SweepSpecError(f"{source}: [sweep] {key} must be a string, got {value!r}")
+        wanted = _SWEEP_KEYS[key]
+        if not isinstance(value, wanted) or (
+            wanted is list and not (value and all(isinstance(m, str) for m in value))
+        ):
+            what = "a non-empty list of strings" if wanted is list else "a string"
+            raise SweepSpecError(f"{source}: [sweep] {key} must be {what}, got {value!r}")
     for key in ("name", "task", "trial"):
         if key not in sweep:
             raise SweepSpecError(f"{source}: [sweep] needs {key!r}")
@@ -198,6 +210,7 @@ def parse_spec(data: Mapping[str, Any], source: str = "spec") -> SweepSpec:
         description=sweep.get("description", ""),
         fixed=checked_fixed,
         grid=checked_grid,
+        metrics=tuple(sweep.get("metrics", ())),
     )
 
 
