@@ -8,7 +8,7 @@ steps=${2:-16000}
 case $kind in
   target)
     # The weights' moving average (score_sde's evaluation weights).
-    extra=(--ema-rate 0.999)
+    extra=(--ema-rate 0.999 --network navigation-image)
     examples=data/nav8-target.npz
     [ -f $examples ] || python3 -m dualgf sample target --count 100000 --seed 0 --out $examples ;;
   support)
@@ -16,7 +16,10 @@ case $kind in
     # sampling noise can be averaged out (dualgf.fields.loss.posterior_noise). No moving
     # average: at this learning rate the support network's averaged weights scored worse
     # than predicting zero after 3500 steps (held-out 2.16 against 2.01; the last iterate 1.86).
-    extra=(--score-target posterior)
+    # The boundary gate read off the picture (navigation-image-gated): the ungated network's
+    # field kept 10.7 % of its wall magnitude in the open (the exact field 0.25 %), a drift
+    # that λ multiplies (docs/concepts/image-fields.md).
+    extra=(--score-target posterior --network navigation-image-gated)
     examples=data/nav8-support.npz
     [ -f $examples ] || python3 -m dualgf sample support --layouts 200 --per-layout 1000 --seed 1 --out $examples ;;
   *) echo "kind must be target or support" >&2; exit 2 ;;
@@ -26,5 +29,5 @@ resume=()
 [ -f $ckpt ] && resume=(--resume)
 python3 -m dualgf train --examples $examples \
   --out python/dualgf/data/fields/navigation-image-$kind.safetensors \
-  --network navigation-image --steps "$steps" --batch-size 64 --noise-draws 32 --hidden 128 \
+  --steps "$steps" --batch-size 64 --noise-draws 32 --hidden 128 \
   --t-max 0.02 --lr 1e-3 --seed 0 --threads 1 --checkpoint $ckpt "${extra[@]}" "${resume[@]}"

@@ -138,7 +138,9 @@ def test_bad_images_are_named(images: object, error: type[Exception], match: str
 # -- networks and fields ----------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("network", ["navigation-image", "navigation-image-d4"])
+@pytest.mark.parametrize(
+    "network", ["navigation-image", "navigation-image-gated", "navigation-image-d4"]
+)
 @pytest.mark.parametrize("kind", ["target", "support"])
 def test_a_state_is_scored_as_its_picture_is(network: str, kind: str) -> None:
     torch.manual_seed(0)
@@ -165,6 +167,30 @@ def test_the_encoding_cache_gives_what_a_fresh_encoding_gives() -> None:
     with torch.no_grad():  # no cache outside inference mode: each distinct scene encoded
         fresh = net(changed, t)
     torch.testing.assert_close(cached, fresh, rtol=1e-5, atol=1e-5)
+
+
+def test_the_picture_clearance_is_the_scene_clearance() -> None:
+    from dualgf.families.navigation.images import VIEW_HALF_EXTENT, picture_clearances
+
+    states = _states(3, seed=4)
+    maps = picture_clearances(state_images(states, goal=False))
+    assert maps.shape == (3, 64, 64) and maps.dtype == np.float32
+    # Pixel centres of the arena's floor: the clearance to the walls and boxes, as the core's
+    # exact geometry gives it (the disc of radius 0 touching nothing), within a pixel.
+    pixel = 2 * VIEW_HALF_EXTENT / IMAGE_SIZE
+    rows, cols = np.meshgrid(np.arange(8, 56, 4), np.arange(8, 56, 4), indexing="ij")
+    xy = np.stack(
+        [-VIEW_HALF_EXTENT + (cols + 0.5) * pixel, VIEW_HALF_EXTENT - (rows + 0.5) * pixel], -1
+    ).reshape(-1, 2)
+    scale = dualgf.get_task("navigation-static").position_scale
+    radius = dualgf.get_task("navigation-static").config["agent_radius"]
+    for i in range(3):
+        probe = np.repeat(states[i : i + 1], len(xy), axis=0)
+        probe[:, :2] = xy / scale
+        exact = _core.navigation.clearance(np.ascontiguousarray(probe)) + radius
+        got = maps[i][rows.ravel(), cols.ravel()]
+        free = exact > 0
+        assert np.abs(got[free] - exact[free]).max() < 1.01 * pixel
 
 
 def test_the_support_picture_ignores_the_goal() -> None:
@@ -264,8 +290,8 @@ def test_the_core_evaluates_image_fields_as_pytorch_does(image_fields: tuple[Pat
         native(bad)
 
 
-@pytest.mark.parametrize("network", ["navigation-image-d4"])
-def test_the_core_evaluates_the_literal_d4_network(network: str, tmp_path: Path) -> None:
+@pytest.mark.parametrize("network", ["navigation-image-d4", "navigation-image-gated"])
+def test_the_core_evaluates_the_other_image_networks(network: str, tmp_path: Path) -> None:
     from dualgf.fields import export_field
     from dualgf.fields.native import max_relative_difference, native_fields
 

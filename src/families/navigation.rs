@@ -9,7 +9,9 @@ use dualgf_sim::navigation::{
     BOX_ROW, BoxObstacle, ExactKind, ExactScores, NavigationConfig, NavigationTask, Scene,
     encoding, samplers,
 };
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyUntypedArrayMethods};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 use pyo3_stub_gen::derive::*;
 
@@ -25,6 +27,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render_states, m)?)?;
     m.add_function(wrap_pyfunction!(render_scene, m)?)?;
     m.add_function(wrap_pyfunction!(image_view, m)?)?;
+    m.add_function(wrap_pyfunction!(picture_clearances, m)?)?;
     Ok(())
 }
 
@@ -214,5 +217,48 @@ fn render_scene<'py>(
     RENDERER.render_scene(&scene, Picture::with_goal(draw_goal), agent, &mut out);
     let array = numpy::ndarray::Array3::from_shape_vec((IMAGE_SIZE, IMAGE_SIZE, CHANNELS), out)
         .expect("one picture");
+    Ok(array.into_pyarray(py))
+}
+
+/// The clearance maps of pictures `(U, 64, 64, 3)` uint8: per pixel, the distance in metres
+/// to the nearest pixel that is not floor (a wall, a box; the goal where drawn), less half a
+/// pixel, at least 0 (`dualgf_sim::navigation::render::clearance_map`). Shape `(U, 64, 64)`.
+#[gen_stub_pyfunction(module = "dualgf._core.navigation")]
+#[pyfunction]
+#[gen_stub(override_return_type(type_repr = "numpy.typing.NDArray[numpy.float32]", imports = ("numpy", "numpy.typing")))]
+fn picture_clearances<'py>(
+    py: Python<'py>,
+    #[gen_stub(override_type(type_repr = "numpy.typing.NDArray[numpy.uint8]", imports = ("numpy", "numpy.typing")))]
+    pictures: Bound<'py, PyAny>,
+) -> CoreResult<Bound<'py, PyArray3<f32>>> {
+    let array = pictures.cast::<numpy::PyArrayDyn<u8>>().map_err(|_| {
+        crate::errors::DTypeError::new_err(format!(
+            "pictures: expected a uint8 numpy array of shape (U, {IMAGE_SIZE}, {IMAGE_SIZE}, {CHANNELS})"
+        ))
+    })?;
+    let shape = array.shape().to_vec();
+    if shape.len() != 4 || shape[1..] != [IMAGE_SIZE, IMAGE_SIZE, CHANNELS] {
+        return Err(crate::errors::ShapeError::new_err(format!(
+            "pictures: expected shape (U, {IMAGE_SIZE}, {IMAGE_SIZE}, {CHANNELS}), got {shape:?}"
+        ))
+        .into());
+    }
+    let readonly = array.readonly();
+    let pixels = readonly.as_slice().map_err(|_| {
+        crate::errors::InvalidInputError::new_err("pictures: the array must be C-contiguous")
+    })?;
+    let count = shape[0];
+    let mut out = vec![0.0f32; count * IMAGE_SIZE * IMAGE_SIZE];
+    let config = NavigationConfig::default();
+    py.detach(|| {
+        for (image, map) in pixels
+            .chunks_exact(IMAGE_BYTES)
+            .zip(out.chunks_exact_mut(IMAGE_SIZE * IMAGE_SIZE))
+        {
+            dualgf_sim::navigation::render::clearance_map(&config, image, map);
+        }
+    });
+    let array = numpy::ndarray::Array3::from_shape_vec((count, IMAGE_SIZE, IMAGE_SIZE), out)
+        .expect("count maps");
     Ok(array.into_pyarray(py))
 }

@@ -7,6 +7,7 @@ import os
 from pathlib import Path
 
 import matplotlib.pyplot as plt
+from matplotlib.ticker import NullFormatter
 
 from dualgf.plotting import save_figure  # selects matplotlib's Agg backend
 
@@ -45,6 +46,8 @@ def plot_sweep(report: SweepReport, path: str | os.PathLike[str]) -> Path:
             ax.plot(xs if numeric else [str(x) for x in xs], ys, "o-", label=label)
         if numeric and min(values) > 0 and max(values) / min(values) > 10:
             ax.set_xscale("log")
+            ax.xaxis.set_minor_formatter(NullFormatter())
+            ax.set_xticks(values, [f"{v:g}" for v in values])
         ax.set_xlabel(x_key)
         ax.set_title(metric)
         if series_key is not None:

@@ -29,7 +29,11 @@ pub const NAVIGATION_NETWORKS: [&str; 7] = [
 ];
 /// The registry names of `ImageScoreNet` (python/dualgf/families/navigation/image_networks.py;
 /// App. D.4): ours and D.4's literal one, which differ only in their options.
-pub const IMAGE_NETWORKS: [&str; 2] = ["navigation-image", "navigation-image-d4"];
+pub const IMAGE_NETWORKS: [&str; 3] = [
+    "navigation-image",
+    "navigation-image-gated",
+    "navigation-image-d4",
+];
 /// The registry name of `BallScoreNet` (python/dualgf/fields/ball_network.py).
 pub const BALL_GNN: &str = "ball-gnn";
 /// The registry name of `BallPairNet` (python/dualgf/fields/ball_pair_network.py).
@@ -106,6 +110,13 @@ impl NativeNetwork {
                 local_features: meta.option_bool("local_features")?,
                 mlp_head: fusion == "mlp",
                 coordinates: meta.option_bool("coordinates")?,
+                // Absent in files written before the option: off, as in the module.
+                boundary_gate: if meta.network.options.contains_key("boundary_gate") {
+                    meta.option_floats::<2>("boundary_gate")?
+                        .map(|[r, c]| [r as f32, c as f32])
+                } else {
+                    None
+                },
                 t,
                 sigma,
                 std_eps: STD_EPS,

@@ -22,7 +22,7 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
 use dualgf_sim::navigation::render::{
-    IMAGE_BYTES, IMAGE_SIZE, Picture, Renderer, view_half_extent,
+    IMAGE_BYTES, IMAGE_SIZE, Picture, Renderer, clearance_map, view_half_extent,
 };
 use dualgf_sim::navigation::{NavigationConfig, encoding};
 
@@ -42,6 +42,9 @@ pub struct ImageNetSpec {
     pub mlp_head: bool,
     /// Whether the input has the two coordinate channels.
     pub coordinates: bool,
+    /// `[r, c]`: multiply the output by `exp(−(u/c)²/2)`, `u = max(d − r, 0)/σ(t)`, `d` the
+    /// picture's clearance at the agent (metres; [`clearance_map`]), σ(t) in metres.
+    pub boundary_gate: Option<[f32; 2]>,
     /// The noise level the field is read at.
     pub t: f32,
     /// σ of the VE-SDE.
@@ -125,6 +128,8 @@ impl Conv {
 struct SceneEncoding {
     bias: Vec<f32>,
     maps: [Vec<f32>; 3],
+    /// The picture's clearance map (metres), for the gate; empty without one.
+    clearance: Vec<f32>,
 }
 
 /// Scenes kept at most (ours: a planner's batch holds one scene per episode; the cache is
@@ -150,6 +155,8 @@ pub struct ImageNet {
     /// The head's later layers (none for D.4's linear head).
     rest: Vec<Dense>,
     to_grid: f32,
+    /// σ(t) in normalised units.
+    std: f32,
     divisor: f32,
     cache: Mutex<HashMap<Vec<u32>, Arc<SceneEncoding>>>,
 }
@@ -169,6 +176,7 @@ impl Clone for ImageNet {
             agent_embed: self.agent_embed.clone(),
             rest: self.rest.clone(),
             to_grid: self.to_grid,
+            std: self.std,
             divisor: self.divisor,
             cache: Mutex::new(HashMap::new()),
         }
@@ -214,6 +222,13 @@ impl ImageNet {
                 "position_scale must be positive, got {}",
                 spec.position_scale
             )));
+        }
+        if let Some([radius, width]) = spec.boundary_gate {
+            if !(radius.is_finite() && radius >= 0.0 && width.is_finite() && width > 0.0) {
+                return Err(NetworkError::Invalid(format!(
+                    "boundary_gate must be [radius >= 0, width > 0], got [{radius}, {width}]"
+                )));
+            }
         }
         let config = NavigationConfig::default();
         let dim = encoding::layout(&config).dim();
@@ -274,6 +289,7 @@ impl ImageNet {
         Ok(ImageNet {
             condition_start: if spec.target { 2 } else { 4 },
             divisor: std as f32 + spec.std_eps,
+            std: std as f32,
             to_grid: (f64::from(spec.position_scale) / f64::from(view_half_extent(&config))) as f32,
             spec,
             dim,
@@ -355,7 +371,16 @@ impl ImageNet {
         self.image_vector.forward(&maps[2], 1, &mut vector);
         let mut bias = vec![0.0; self.scene_part.outputs()];
         self.scene_part.forward(&vector, 1, &mut bias);
-        Ok(SceneEncoding { bias, maps })
+        let mut clearance = Vec::new();
+        if self.spec.boundary_gate.is_some() {
+            clearance.resize(IMAGE_SIZE * IMAGE_SIZE, 0.0);
+            clearance_map(&NavigationConfig::default(), &pixels, &mut clearance);
+        }
+        Ok(SceneEncoding {
+            bias,
+            maps,
+            clearance,
+        })
     }
 
     /// `maps` read bilinearly at the agent `agent` (normalised) into `out`, as
@@ -387,6 +412,29 @@ impl ImageNet {
             start += channels;
             side /= 2;
         }
+    }
+
+    /// The boundary gate at the agent (1 without one), as `ImageScoreNet._gate`.
+    fn gate(&self, clearance: &[f32], agent: [f32; 2]) -> f32 {
+        let Some([radius, width]) = self.spec.boundary_gate else {
+            return 1.0;
+        };
+        let n = IMAGE_SIZE;
+        let s = n as f32;
+        let read = |g: f32| (((g + 1.0) * s - 1.0) * 0.5).clamp(0.0, s - 1.0);
+        let (x, y) = (
+            read(agent[0] * self.to_grid),
+            read(-agent[1] * self.to_grid),
+        );
+        let (x0, y0) = (x.floor().min(s - 2.0), y.floor().min(s - 2.0));
+        let (wx, wy) = (x - x0, y - y0);
+        let (x0, y0) = (x0 as usize, y0 as usize);
+        let at = |r: usize, c: usize| clearance[r * n + c];
+        let top = at(y0, x0) * (1.0 - wx) + at(y0, x0 + 1) * wx;
+        let bottom = at(y0 + 1, x0) * (1.0 - wx) + at(y0 + 1, x0 + 1) * wx;
+        let d = top * (1.0 - wy) + bottom * wy;
+        let u = (d - radius).max(0.0) / (self.std * self.spec.position_scale * width);
+        (-0.5 * u * u).exp()
     }
 
     /// `∇ log p_t` of `batch` states (rows of [`Self::dim`]) into `out` (`batch × 2`).
@@ -439,8 +487,9 @@ impl ImageNet {
                 );
                 std::mem::swap(&mut scratch.a, &mut scratch.b);
             }
+            let gate = self.gate(&scene.clearance, agent);
             for (s, v) in score.iter_mut().zip(&scratch.a[..2]) {
-                *s = v / self.divisor;
+                *s = v * gate / self.divisor;
             }
         }
         Ok(())

@@ -240,6 +240,82 @@ impl Renderer {
     }
 }
 
+/// A floor pixel's smallest channel at least this (ours: a pixel less than about half covered
+/// by a wall or a box, whose colours' smallest channels are 64 and 31, stays floor).
+pub const FLOOR_THRESHOLD: u8 = 160;
+
+/// The clearance map of a picture ([`IMAGE_BYTES`]): for each pixel, the distance in
+/// metres from its centre to the nearest pixel that is not floor (smallest channel below
+/// [`FLOOR_THRESHOLD`]: a wall or a box, or the goal in a picture with one), less half a
+/// pixel (the edge between the two), at least 0; written into `out` (`IMAGE_SIZE²`,
+/// row-major). Read from the pixels alone: the exact Euclidean distance transform
+/// (Felzenszwalb and Huttenlocher, 2012), by columns then rows.
+pub fn clearance_map(config: &NavigationConfig, image: &[u8], out: &mut [f32]) {
+    const FAR: f32 = 1e20;
+    let n = IMAGE_SIZE;
+    let pixel = 2.0 * config.arena_half_extent / ARENA_PIXELS as f32;
+    let mut squared: Vec<f32> = image
+        .chunks_exact(CHANNELS)
+        .map(|p| {
+            let darkest = p.iter().copied().min().unwrap_or(0);
+            if darkest < FLOOR_THRESHOLD { 0.0 } else { FAR }
+        })
+        .collect();
+    let mut line = vec![0.0f32; n];
+    let mut result = vec![0.0f32; n];
+    let mut hull = vec![0usize; n];
+    let mut bounds = vec![0.0f32; n + 1];
+    for col in 0..n {
+        for row in 0..n {
+            line[row] = squared[row * n + col];
+        }
+        distance_1d(&line, &mut result, &mut hull, &mut bounds);
+        for row in 0..n {
+            squared[row * n + col] = result[row];
+        }
+    }
+    for row in 0..n {
+        line.copy_from_slice(&squared[row * n..(row + 1) * n]);
+        distance_1d(&line, &mut result, &mut hull, &mut bounds);
+        for (o, d) in out[row * n..(row + 1) * n].iter_mut().zip(&result) {
+            *o = ((d.sqrt() - 0.5) * pixel).max(0.0);
+        }
+    }
+}
+
+/// The squared distance transform of the sampled function `f` in one dimension (the lower
+/// envelope of parabolas; Felzenszwalb and Huttenlocher, Algorithm 1).
+fn distance_1d(f: &[f32], out: &mut [f32], hull: &mut [usize], bounds: &mut [f32]) {
+    let n = f.len();
+    let intersection = |q: usize, p: usize| {
+        let (q2, p2) = ((q * q) as f32, (p * p) as f32);
+        ((f[q] + q2) - (f[p] + p2)) / (2.0 * q as f32 - 2.0 * p as f32)
+    };
+    let mut k = 0;
+    hull[0] = 0;
+    bounds[0] = f32::NEG_INFINITY;
+    bounds[1] = f32::INFINITY;
+    for q in 1..n {
+        let mut s = intersection(q, hull[k]);
+        while s <= bounds[k] {
+            k -= 1;
+            s = intersection(q, hull[k]);
+        }
+        k += 1;
+        hull[k] = q;
+        bounds[k] = s;
+        bounds[k + 1] = f32::INFINITY;
+    }
+    k = 0;
+    for (q, o) in out.iter_mut().enumerate().take(n) {
+        while bounds[k + 1] < q as f32 {
+            k += 1;
+        }
+        let d = q as f32 - hull[k] as f32;
+        *o = d * d + f[hull[k]];
+    }
+}
+
 /// Half the side of the square a picture covers, in metres (the arena and its walls' band).
 pub fn view_half_extent(config: &NavigationConfig) -> f32 {
     View::new(config).half
@@ -362,6 +438,44 @@ mod tests {
                 .render_states(&state[1..], Picture::WithGoal, &mut from_state)
                 .is_err()
         );
+    }
+
+    #[test]
+    fn the_clearance_map_measures_to_the_nearest_wall_or_box() {
+        let config = NavigationConfig::default();
+        let renderer = Renderer::new(&config);
+        let b = BoxObstacle {
+            center: [0.04, 0.0],
+            yaw: 0.0,
+            side: 0.04,
+        };
+        let mut image = vec![0u8; IMAGE_BYTES];
+        renderer.render_scene(
+            &scene(vec![b], [0.0, 0.0]),
+            Picture::WithoutGoal,
+            None,
+            &mut image,
+        );
+        let mut map = vec![0.0f32; IMAGE_SIZE * IMAGE_SIZE];
+        clearance_map(&config, &image, &mut map);
+        let pixel = 2.0 * config.arena_half_extent / ARENA_PIXELS as f32;
+        let at = |p: [f32; 2]| {
+            let (r, c) = index_of(&config, p);
+            map[r * IMAGE_SIZE + c]
+        };
+        assert_eq!(at(b.center), 0.0, "inside the box");
+        // The box's left face is at x = 0.02; the left wall at x = -0.125.
+        for (p, exact) in [
+            ([-0.01, 0.0], 0.03),
+            ([-0.10, 0.0], 0.025),
+            ([0.0, 0.1], 0.025),
+        ] {
+            let got = at(p);
+            assert!(
+                (got - exact).abs() < 1.01 * pixel,
+                "{p:?}: {got} vs {exact}"
+            );
+        }
     }
 
     #[test]

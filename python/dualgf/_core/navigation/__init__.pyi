@@ -10,6 +10,7 @@ __all__ = [
     "clearance",
     "collision_free",
     "image_view",
+    "picture_clearances",
     "render_scene",
     "render_states",
     "straight_line_free",
@@ -41,6 +42,13 @@ def image_view() -> tuple[builtins.int, builtins.float]:
     r"""
     The pictures' geometry: `(side in pixels, half the side they cover in metres)`; the
     picture's centre is the arena's, row 0 its top (`+y`).
+    """
+
+def picture_clearances(pictures: numpy.typing.NDArray[numpy.uint8]) -> numpy.typing.NDArray[numpy.float32]:
+    r"""
+    The clearance maps of pictures `(U, 64, 64, 3)` uint8: per pixel, the distance in metres
+    to the nearest pixel that is not floor (a wall, a box; the goal where drawn), less half a
+    pixel, at least 0 (`dualgf_sim::navigation::render::clearance_map`). Shape `(U, 64, 64)`.
     """
 
 def render_scene(obstacles: numpy.typing.NDArray[numpy.float32], goal: numpy.typing.NDArray[numpy.float32], agent: typing.Optional[numpy.typing.NDArray[numpy.float32]] = None, draw_goal: builtins.bool = True) -> numpy.typing.NDArray[numpy.uint8]:

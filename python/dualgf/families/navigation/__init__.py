@@ -38,7 +38,11 @@ if TYPE_CHECKING:
     from dualgf.planning import PlanResult
 
 #: The image networks' registry names (App. D.4; ``image_networks.py``).
-IMAGE_NETWORKS: tuple[str, ...] = ("navigation-image", "navigation-image-d4")
+IMAGE_NETWORKS: tuple[str, ...] = (
+    "navigation-image",
+    "navigation-image-gated",
+    "navigation-image-d4",
+)
 
 __all__ = ["IMAGE_NETWORKS", "NAVIGATION", "Box", "NavigationFamily", "Scene"]
 

@@ -32,6 +32,7 @@ As everywhere, Gaussian Fourier time features, SiLU, and the output divided by �
 
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar, Final
 
 import numpy as np
@@ -46,7 +47,14 @@ from dualgf.fields.registry import register_network
 from dualgf.fields.sde import marginal_std_tensor
 from dualgf.layout import StateLayout
 
-from .images import IMAGE_CHANNELS, IMAGE_SIZE, VIEW_HALF_EXTENT, check_images, state_images
+from .images import (
+    IMAGE_CHANNELS,
+    IMAGE_SIZE,
+    VIEW_HALF_EXTENT,
+    check_images,
+    picture_clearances,
+    state_images,
+)
 
 __all__ = ["ImageScoreNet"]
 #: Hidden width of the image networks (ours).
@@ -104,6 +112,7 @@ class ImageScoreNet(nn.Module):
         local_features: bool = True,
         fusion: str = "mlp",
         coordinates: bool = True,
+        boundary_gate: tuple[float, float] | None = None,
     ) -> None:
         super().__init__()
         if kind not in KINDS:
@@ -123,6 +132,15 @@ class ImageScoreNet(nn.Module):
         self.local_features = bool(local_features)
         self.fusion = fusion
         self.coordinates = bool(coordinates)
+        self.boundary_gate: tuple[float, float] | None = None
+        if boundary_gate is not None:
+            radius, width = (float(v) for v in boundary_gate)
+            if not (math.isfinite(radius) and radius >= 0 and math.isfinite(width) and width > 0):
+                raise InvalidInputError(
+                    f"boundary_gate must be (radius >= 0, width > 0) in metres and units of "
+                    f"σ(t), got {boundary_gate!r}"
+                )
+            self.boundary_gate = (radius, width)
         # The picture shows the goal to the target network only, so the support network's
         # picture is a function of the boxes alone: cached and deduplicated on them.
         self._condition_start = 2 if kind == "target" else 4
@@ -183,14 +201,16 @@ class ImageScoreNet(nn.Module):
             "local_features": self.local_features,
             "fusion": self.fusion,
             "coordinates": self.coordinates,
+            "boundary_gate": None if self.boundary_gate is None else list(self.boundary_gate),
         }
 
     # -- the picture's encoding ------------------------------------------------------
     def encode(self, images: Tensor) -> tuple[Tensor, ...]:
-        """Pictures ``[U, 64, 64, 3]`` float in [0, 1] -> ``(image vector [U, H], maps)``:
-        what the head reads, per scene; ``maps`` [U, R, C] holds the three convolution maps'
-        pixels as rows (channels last, padded to the widest), so that reading them at an
-        agent is a row lookup."""
+        """Pictures ``[U, 64, 64, 3]`` float in [0, 1] -> ``(image vector [U, H], maps,
+        clearance)``: what the head reads, per scene; ``maps`` [U, R, C] holds the three
+        convolution maps' pixels as rows (channels last, padded to the widest), so that
+        reading them at an agent is a row lookup; ``clearance`` [U, 64²] the picture's
+        clearance map in metres (:func:`picture_clearances`), for the gate (empty without)."""
         x = images.permute(0, 3, 1, 2)
         if self.coordinates:
             x = torch.cat([x, self.coordinate_channels.expand(x.shape[0], -1, -1, -1)], dim=1)
@@ -198,18 +218,22 @@ class ImageScoreNet(nn.Module):
         m2 = F.silu(self.conv2(m1))
         m3 = F.silu(self.conv3(m2))
         vector = self.image_vector(m3.flatten(1))
-        if not self.local_features:
-            return (vector,)
-        # One table of the three maps, channels last and padded to the widest: [U, R, C].
-        width = max(CONV_CHANNELS)
-        table = torch.cat(
-            [
-                F.pad(m.permute(0, 2, 3, 1), (0, width - m.shape[1])).flatten(1, 2)
-                for m in (m1, m2, m3)
-            ],
-            dim=1,
-        )
-        return (vector, table)
+        table = images.new_zeros(images.shape[0], 0, 1)
+        if self.local_features:
+            # One table of the three maps, channels last and padded to the widest: [U, R, C].
+            width = max(CONV_CHANNELS)
+            table = torch.cat(
+                [
+                    F.pad(m.permute(0, 2, 3, 1), (0, width - m.shape[1])).flatten(1, 2)
+                    for m in (m1, m2, m3)
+                ],
+                dim=1,
+            )
+        clearance = images.new_zeros(images.shape[0], 0)
+        if self.boundary_gate is not None:
+            pixels = (images.detach() * 255.0).round().to(torch.uint8).numpy()
+            clearance = torch.from_numpy(picture_clearances(pixels)).flatten(1)
+        return (vector, table, clearance)
 
     def _encode_states(self, conditions: Tensor) -> tuple[Tensor, ...]:
         """Encodings of the scenes of ``conditions`` [U, d − c] (the state after the agent
@@ -290,7 +314,31 @@ class ImageScoreNet(nn.Module):
             parts.append(self._local(encodings[1], scene, agent))
         out = self.head(torch.cat(parts, dim=1))
         std = marginal_std_tensor(t, self.sigma)[:, None]
+        if self.boundary_gate is not None:
+            out = out * self._gate(encodings[2], scene, agent, std)
         return out / (std + STD_EPS)
+
+    def _gate(self, clearance: Tensor, scene: Tensor, agent: Tensor, std: Tensor) -> Tensor:
+        """``exp(−(u/c)²/2)`` [B, 1], ``u = max(d − r, 0) / σ(t)``: ``d`` the picture's
+        clearance at the agent (metres, read bilinearly), ``r`` the agent's radius, ``c`` the
+        width, σ(t) in metres (the gate of ``navigation-gated-mlp``, its distances read off
+        the picture)."""
+        radius, width = self.boundary_gate  # type: ignore[misc]
+        side = float(IMAGE_SIZE)
+        g = self._grid(agent).detach()
+        x = (((g[:, 0] + 1.0) * side - 1.0) * 0.5).clamp(0.0, side - 1.0)
+        y = (((g[:, 1] + 1.0) * side - 1.0) * 0.5).clamp(0.0, side - 1.0)
+        x0 = x.floor().clamp(max=side - 2.0)
+        y0 = y.floor().clamp(max=side - 2.0)
+        wx, wy = x - x0, y - y0
+        n = IMAGE_SIZE
+        base = scene * (n * n) + y0.long() * n + x0.long()
+        table = clearance.reshape(-1)
+        top = table[base] * (1.0 - wx) + table[base + 1] * wx
+        bottom = table[base + n] * (1.0 - wx) + table[base + n + 1] * wx
+        d = top * (1.0 - wy) + bottom * wy
+        u = (d - radius).clamp(min=0.0)[:, None] / (std * self.position_scale * width)
+        return torch.exp(-0.5 * u * u)
 
     def forward(self, states: Tensor, t: Tensor) -> Tensor:
         """``states`` [B, d], ``t`` [B] -> score of the agent part [B, 2]; each state's
@@ -326,6 +374,19 @@ def _build(layout: str | StateLayout, kind: str, options: dict[str, Any]) -> Ima
 
 @register_network("navigation-image")
 def _navigation_image(layout: str | StateLayout, kind: str, **options: Any) -> nn.Module:
+    return _build(layout, kind, options)
+
+
+@register_network("navigation-image-gated")
+def _navigation_image_gated(layout: str | StateLayout, kind: str, **options: Any) -> nn.Module:
+    from dualgf.tasks import get_task
+
+    from .networks import NAVIGATION_GATE_WIDTH
+
+    options.setdefault(
+        "boundary_gate",
+        (get_task("navigation-static").config["agent_radius"], NAVIGATION_GATE_WIDTH),
+    )
     return _build(layout, kind, options)
 
 

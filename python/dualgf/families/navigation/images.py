@@ -27,6 +27,7 @@ __all__ = [
     "IMAGE_SIZE",
     "VIEW_HALF_EXTENT",
     "check_images",
+    "picture_clearances",
     "scene_image",
     "state_images",
 ]
@@ -42,6 +43,14 @@ def state_images(states: np.ndarray, goal: bool) -> np.ndarray:
     (normalised), with the goal if ``goal`` (the target field's picture), without the
     agent."""
     return _core.navigation.render_states(states, bool(goal))
+
+
+def picture_clearances(pictures: np.ndarray) -> np.ndarray:
+    """``(U, 64, 64)`` float32: per pixel of pictures ``(U, 64, 64, 3)`` uint8, the distance
+    in metres to the nearest pixel that is not floor (a wall, a box; the goal where drawn),
+    less half a pixel: the free space's boundary read off the picture (the core's exact
+    distance transform)."""
+    return _core.navigation.picture_clearances(np.ascontiguousarray(pictures))
 
 
 def scene_image(scene: Mapping[str, Any], *, goal: bool = True, agent: bool = True) -> np.ndarray:
