@@ -223,12 +223,12 @@ impl ImageNet {
                 spec.position_scale
             )));
         }
-        if let Some([radius, width]) = spec.boundary_gate {
-            if !(radius.is_finite() && radius >= 0.0 && width.is_finite() && width > 0.0) {
-                return Err(NetworkError::Invalid(format!(
-                    "boundary_gate must be [radius >= 0, width > 0], got [{radius}, {width}]"
-                )));
-            }
+        if let Some([radius, width]) = spec.boundary_gate
+            && !(radius.is_finite() && radius >= 0.0 && width.is_finite() && width > 0.0)
+        {
+            return Err(NetworkError::Invalid(format!(
+                "boundary_gate must be [radius >= 0, width > 0], got [{radius}, {width}]"
+            )));
         }
         let config = NavigationConfig::default();
         let dim = encoding::layout(&config).dim();
