@@ -29,6 +29,7 @@ nav:
   - Concepts:
       - Fields that ship, field files, native networks: concepts/fields.md
       - DualGF+: concepts/dualgf-plus.md
+      - Image-based DualGF: concepts/image-fields.md
       - State layouts and variable object counts: concepts/state-layout.md
   - Families:
       - Navigation and Tracking: families/navigation.md
@@ -37,6 +38,7 @@ nav:
   - Guides:
       - Learned baselines: guides/learned-baselines.md
       - Adding a task family: guides/adding-a-family.md
+      - Sweeps on Ray: guides/sweeps.md
   - Reproduction:
       - Navigation and Tracking: reproduction/navigation.md
       - Field quality: reproduction/field-quality.md
@@ -53,4 +55,5 @@ nav:
       - Planners: api/planners.md
       - Fields: api/fields.md
       - Families: api/families.md
+      - Sweeps: api/sweeps.md
       - The compiled core: api/core.md

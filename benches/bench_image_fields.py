@@ -42,6 +42,7 @@ def pictures_per_second(count: int, repeats: int) -> tuple[float, float]:
 ROWS = (
     ("DualGF, state fields, native", "dualgf", "state", "native"),
     ("DualGF, state fields, Python callbacks", "dualgf", "state", "python"),
+    ("DualGF(Image), image fields, native", "dualgf-image", "image", "native"),
     ("DualGF(Image), image fields, Python callbacks", "dualgf-image", "image", "python"),
 )
 
@@ -87,10 +88,9 @@ def main() -> None:
         rows = step_ms(
             batch, args.episodes if batch == 1 else max(2, args.episodes // 5), args.task
         )
-        base = rows[ROWS[0][0]][0]
-        callbacks = rows[ROWS[1][0]][0]
+        base, callbacks = rows[ROWS[0][0]][0], rows[ROWS[1][0]][0]
         print(f"### B = {batch} ({args.task}, planner ms per step for the whole batch)\n")
-        print("| fields | mean | median | first step | × native | × callbacks |")
+        print("| fields | mean | median | first step | × state native | × state callbacks |")
         print("|---|---|---|---|---|---|")
         for name, (mean, median, first) in rows.items():
             print(f"| {name} | {mean:.3f} | {median:.3f} | {first:.3f} | {mean / base:.1f} | "

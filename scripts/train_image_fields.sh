@@ -16,10 +16,10 @@ case $kind in
     # sampling noise can be averaged out (dualgf.fields.loss.posterior_noise). No moving
     # average: at this learning rate the support network's averaged weights scored worse
     # than predicting zero after 3500 steps (held-out 2.16 against 2.01; the last iterate 1.86).
-    # The boundary gate read off the picture (navigation-image-gated): the ungated network's
-    # field kept 10.7 % of its wall magnitude in the open (the exact field 0.25 %), a drift
-    # that λ multiplies (docs/concepts/image-fields.md).
-    extra=(--score-target posterior --network navigation-image-gated)
+    # (`--network navigation-image-gated` trains the support network with the boundary gate
+    # read off the picture; at this budget it planned worse on validation episodes:
+    # docs/concepts/image-fields.md.)
+    extra=(--score-target posterior --network navigation-image)
     examples=data/nav8-support.npz
     [ -f $examples ] || python3 -m dualgf sample support --layouts 200 --per-layout 1000 --seed 1 --out $examples ;;
   *) echo "kind must be target or support" >&2; exit 2 ;;

@@ -24,7 +24,14 @@ def ray_cluster() -> object:
     the package once); the runners use a running cluster and leave it running."""
     import ray
 
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    from dualgf.sweeps.runner import WORKER_THREADS
+
+    ray.init(
+        num_cpus=2,
+        include_dashboard=False,
+        log_to_driver=False,
+        runtime_env={"env_vars": dict(WORKER_THREADS)},
+    )
     yield ray
     ray.shutdown()
 

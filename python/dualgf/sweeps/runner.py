@@ -276,11 +276,21 @@ def start_ray(ray: Any, workers: int | None, address: str | None) -> bool:
     process already runs it; returns whether it started it (and should shut it down)."""
     if ray.is_initialized():
         return False
-    options: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
+    options: dict[str, Any] = {
+        "include_dashboard": False,
+        "log_to_driver": False,
+        # One core a task: the core's rayon pool and torch's OpenMP in each worker keep to one
+        # thread, or the trials' threads oversubscribe the cores they share.
+        "runtime_env": {"env_vars": dict(WORKER_THREADS)},
+    }
     if address is None:
         options["num_cpus"] = workers or os.cpu_count() or 1
     ray.init(address=address, **options)
     return True
+
+
+#: The thread settings of every Ray worker (one core per task).
+WORKER_THREADS: dict[str, str] = {"RAYON_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
 
 
 def _write_tables(report: SweepReport) -> None:

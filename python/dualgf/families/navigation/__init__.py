@@ -142,15 +142,25 @@ _DUALGF: dict[str, DualGFParams] = {
 }
 
 
-#: DualGF with the image fields (App. D.4), per task and planner (ours): the state-based
-#: fields' settings (``_DUALGF``), not chosen again for the image fields.
+#: DualGF with the image fields (App. D.4), per task (ours): chosen on 200 validation episodes
+#: (seeds from 1,000,000) by the rule of ``experiments/tune_dualgf.py`` (the highest SR / max SR
+#: + TRS / max TRS) over λ_0 ∈ {1, 2, 4, 8, 16, 32} × c′ ∈ {−8, −2, 0, 2, 8}, with the sweep
+#: specs ``tune-image-<task>`` (``dualgf sweep tune-image-navigation-static``, ...). The rule
+#: trades SR for TRS more here than with the state fields: at the state fields' 16 / 0 the
+#: image fields' validation SR / TRS were 0.96 / 12.7, 0.92 / 7.3, 0.98 / 2.0; at the chosen
+#: pairs 0.65 / 32.4, 0.42 / 21.7, 0.81 / 3.6 (docs/concepts/image-fields.md).
+_DUALGF_IMAGE_BASE: dict[str, DualGFParams] = {
+    "navigation-static": DualGFParams(lambda0=8.0, c_prime=-8.0),
+    "navigation-dynamic": DualGFParams(lambda0=8.0, c_prime=-8.0),
+    "tracking": DualGFParams(lambda0=8.0, c_prime=2.0),
+}
 _DUALGF_IMAGE: dict[str, dict[str, DualGFParams]] = {
     task: {
         "dualgf-image": params,
         "dualgf-image-fixed": replace(params, rule="fixed"),
         "dualgf-image-wo-sup": replace(params, rule="zero"),
     }
-    for task, params in _DUALGF.items()
+    for task, params in _DUALGF_IMAGE_BASE.items()
 }
 
 
