@@ -61,7 +61,8 @@ def test_every_shipped_spec_parses() -> None:
     for name in names:
         spec = load_spec(name)
         assert spec.trials(), name
-        assert spec.task == "clustering"
+        # The paper's ablations are on Clustering (App. D.1-D.3).
+        assert spec.task == "clustering" or not name.startswith("d"), name
 
 
 @pytest.mark.parametrize(

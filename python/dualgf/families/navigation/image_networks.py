@@ -85,13 +85,18 @@ class ImageScoreNet(nn.Module):
         layout: the Navigation state layout (the pictures are drawn from its condition).
         kind: ``'target'`` (the picture shows the goal) or ``'support'`` (it does not).
         hidden_dim: width of the image vector and of the fusion.
-        fourier_dim, fourier_scale: the Gaussian Fourier time features.
+        fourier_dim: width of the Gaussian Fourier time features.
+        fourier_scale: std of their fixed frequencies.
         sigma: σ of the VE-SDE (the output is divided by σ(t)).
         position_scale: metres per normalised unit of the agent's position (to place it on
             the picture).
         local_features: read the convolution maps at the agent (ours; see the module doc).
         fusion: ``"mlp"`` (ours) or ``"linear"`` (D.4's output layer).
         coordinates: add the coordinate channels (ours).
+        boundary_gate: ``(r, c)``: multiply the output by ``exp(−(u/c)²/2)``, ``u = max(d −
+            r, 0)/σ(t)``, ``d`` the picture's clearance at the agent (metres, from
+            :func:`picture_clearances`), ``r`` the agent's radius (ours;
+            ``navigation-image-gated``). ``None`` (default): no gate.
     """
 
     dim: Final[int]
