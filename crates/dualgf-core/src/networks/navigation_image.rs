@@ -26,6 +26,7 @@ use dualgf_sim::navigation::render::{
 };
 use dualgf_sim::navigation::{NavigationConfig, encoding};
 
+use super::ball_gnn::{BallActivation, output_divisor, time_features};
 use super::dense::{Dense, silu_in_place};
 use super::{NetworkError, Parameters};
 
@@ -257,7 +258,12 @@ impl ImageNet {
                 "agent_embed.0 must map 2 -> hidden".into(),
             ));
         }
-        let f_t = time_features(&spec, params, hidden)?;
+        let f_t = time_features(params, spec.t, BallActivation::Silu)?;
+        if f_t.len() != hidden {
+            return Err(NetworkError::Invalid(
+                "time_embed must map to the hidden width".into(),
+            ));
+        }
         let local = if spec.local_features { c1 + c2 + c3 } else { 0 };
         let width = 3 * hidden + local;
         let first = if spec.mlp_head { hidden } else { 2 };
@@ -284,12 +290,12 @@ impl ImageNet {
         } else {
             Vec::new()
         };
-        let log_sigma = f64::from(spec.sigma).ln();
-        let std = ((2.0 * log_sigma * f64::from(spec.t)).exp_m1() / (2.0 * log_sigma)).sqrt();
+        let divisor = output_divisor(spec.t, spec.sigma, spec.std_eps)?;
+        let std = divisor - spec.std_eps;
         Ok(ImageNet {
             condition_start: if spec.target { 2 } else { 4 },
-            divisor: std as f32 + spec.std_eps,
-            std: std as f32,
+            divisor,
+            std,
             to_grid: (f64::from(spec.position_scale) / f64::from(view_half_extent(&config))) as f32,
             spec,
             dim,
@@ -502,35 +508,6 @@ pub struct ImageScratch {
     row: Vec<f32>,
     a: Vec<f32>,
     b: Vec<f32>,
-}
-
-/// `f_t = SiLU(Linear([sin(2π t W), cos(2π t W)]))` at the spec's t.
-fn time_features(
-    spec: &ImageNetSpec,
-    params: &Parameters,
-    hidden: usize,
-) -> Result<Vec<f32>, NetworkError> {
-    let half = params.shape("time_embed.0.W")?.iter().product::<usize>();
-    let w = params.get("time_embed.0.W", &[half])?;
-    let angle: Vec<f32> = w
-        .iter()
-        .map(|w| spec.t * w * (2.0 * std::f32::consts::PI))
-        .collect();
-    let features: Vec<f32> = angle
-        .iter()
-        .map(|a| a.sin())
-        .chain(angle.iter().map(|a| a.cos()))
-        .collect();
-    let linear = Dense::from_torch(
-        params.get("time_embed.1.weight", &[hidden, 2 * half])?,
-        params.get("time_embed.1.bias", &[hidden])?,
-        hidden,
-        2 * half,
-    );
-    let mut f_t = vec![0.0; hidden];
-    linear.forward(&features, 1, &mut f_t);
-    silu_in_place(&mut f_t);
-    Ok(f_t)
 }
 
 #[cfg(test)]
