@@ -79,14 +79,33 @@ pub fn f32_array<'py>(
     obj: &Bound<'py, PyAny>,
     shape: &[Option<usize>],
 ) -> PyResult<PyReadonlyArrayDyn<'py, f32>> {
+    typed_array(what, obj, shape, "float32")
+}
+
+/// A read-only view of a C-contiguous `u8` array of shape `shape` (pictures), or an exception
+/// naming `what` and the expected shape and dtype.
+pub fn u8_array<'py>(
+    what: &str,
+    obj: &Bound<'py, PyAny>,
+    shape: &[Option<usize>],
+) -> PyResult<PyReadonlyArrayDyn<'py, u8>> {
+    typed_array(what, obj, shape, "uint8")
+}
+
+fn typed_array<'py, T: numpy::Element>(
+    what: &str,
+    obj: &Bound<'py, PyAny>,
+    shape: &[Option<usize>],
+    dtype: &str,
+) -> PyResult<PyReadonlyArrayDyn<'py, T>> {
     let expected = describe(shape);
-    let array = obj.cast::<PyArrayDyn<f32>>().map_err(|_| {
+    let array = obj.cast::<PyArrayDyn<T>>().map_err(|_| {
         let got = obj
             .getattr("dtype")
             .map(|d| d.to_string())
             .unwrap_or_else(|_| obj.get_type().to_string());
         DTypeError::new_err(format!(
-            "{what}: expected a float32 numpy array of shape {expected}, got {got}"
+            "{what}: expected a {dtype} numpy array of shape {expected}, got {got}"
         ))
     })?;
     check_layout(what, array.shape(), array.is_c_contiguous(), shape)?;

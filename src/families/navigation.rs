@@ -9,13 +9,11 @@ use dualgf_sim::navigation::{
     BOX_ROW, BoxObstacle, ExactKind, ExactScores, NavigationConfig, NavigationTask, Scene,
     encoding, samplers,
 };
-use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods, PyUntypedArrayMethods,
-};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3_stub_gen::derive::*;
 
-use crate::arrays::{F32Input, f32_array};
+use crate::arrays::{F32Input, f32_array, u8_array};
 use crate::errors::{CoreResult, detach_interruptible};
 
 /// Registers the family's classes and functions.
@@ -231,23 +229,10 @@ fn picture_clearances<'py>(
     #[gen_stub(override_type(type_repr = "numpy.typing.NDArray[numpy.uint8]", imports = ("numpy", "numpy.typing")))]
     pictures: Bound<'py, PyAny>,
 ) -> CoreResult<Bound<'py, PyArray3<f32>>> {
-    let array = pictures.cast::<numpy::PyArrayDyn<u8>>().map_err(|_| {
-        crate::errors::DTypeError::new_err(format!(
-            "pictures: expected a uint8 numpy array of shape (U, {IMAGE_SIZE}, {IMAGE_SIZE}, {CHANNELS})"
-        ))
-    })?;
-    let shape = array.shape().to_vec();
-    if shape.len() != 4 || shape[1..] != [IMAGE_SIZE, IMAGE_SIZE, CHANNELS] {
-        return Err(crate::errors::ShapeError::new_err(format!(
-            "pictures: expected shape (U, {IMAGE_SIZE}, {IMAGE_SIZE}, {CHANNELS}), got {shape:?}"
-        ))
-        .into());
-    }
-    let readonly = array.readonly();
-    let pixels = readonly.as_slice().map_err(|_| {
-        crate::errors::InvalidInputError::new_err("pictures: the array must be C-contiguous")
-    })?;
-    let count = shape[0];
+    let side = Some(IMAGE_SIZE);
+    let pictures = u8_array("pictures", &pictures, &[None, side, side, Some(CHANNELS)])?;
+    let count = pictures.shape()[0];
+    let pixels = pictures.as_slice()?;
     let mut out = vec![0.0f32; count * IMAGE_SIZE * IMAGE_SIZE];
     let config = NavigationConfig::default();
     py.detach(|| {

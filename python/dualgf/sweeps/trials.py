@@ -4,6 +4,7 @@ levels (App. D.3), and plan validation episodes with given planner settings (App
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import time
@@ -49,7 +50,7 @@ def trial_key(task: str, trial: str, settings: dict[str, Any]) -> str:
         except (UnsupportedError, FieldFileError):  # no shipped field of that set
             fields.append(None)
             continue
-        fields.append(hashlib.sha256(path.read_bytes()).hexdigest())
+        fields.append(_file_hash(path, path.stat().st_mtime_ns))
     payload = {
         "task": task,
         "trial": trial,
@@ -58,6 +59,12 @@ def trial_key(task: str, trial: str, settings: dict[str, Any]) -> str:
         "fields": fields,
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:20]
+
+
+@functools.lru_cache(maxsize=32)
+def _file_hash(path: Path, mtime_ns: int) -> str:
+    """The sha256 of a file (read once per version: every trial of a sweep keys on it)."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def _train(task: str, kind: str, count: int, settings: dict[str, Any], folder: Path) -> Path:

@@ -291,22 +291,8 @@ class ImageScoreNet(nn.Module):
         ``align_corners=False`` with border padding, for each map), row ``i`` in scene
         ``scene[i]`` of ``table`` (:meth:`encode`): [B, C1 + C2 + C3], without copying a
         map per row and in one gather for the three."""
-        g = self._grid(agent)
-        sizes, offsets = self._map_sizes, self._map_offsets
-        x = torch.minimum(((g[:, :1] + 1.0) * sizes - 1.0).mul(0.5).clamp(min=0.0), sizes - 1.0)
-        y = torch.minimum(((g[:, 1:] + 1.0) * sizes - 1.0).mul(0.5).clamp(min=0.0), sizes - 1.0)
-        x0 = torch.minimum(x.detach().floor(), sizes - 2.0)
-        y0 = torch.minimum(y.detach().floor(), sizes - 2.0)
-        wx, wy = (x - x0)[..., None], (y - y0)[..., None]  # [B, 3, 1]
-        width = sizes.long()
-        base = scene[:, None] * table.shape[1] + offsets + y0.long() * width + x0.long()
-        corners = torch.stack([base, base + 1, base + width, base + width + 1], dim=2)
-        rows = table.reshape(-1, table.shape[2])[corners]  # [B, 3, 4, C]
-        weights = torch.stack(
-            [(1 - wx) * (1 - wy), wx * (1 - wy), (1 - wx) * wy, wx * wy], dim=2
-        )  # [B, 3, 4, 1]
-        sampled = (rows * weights).sum(dim=2).flatten(1)  # [B, 3 C]
-        return sampled[:, self._local_columns]
+        sampled = _bilinear(table, scene, self._grid(agent), self._map_sizes, self._map_offsets)
+        return sampled.flatten(1)[:, self._local_columns]
 
     def head_scores(
         self, encodings: tuple[Tensor, ...], scene: Tensor, agent: Tensor, t: Tensor
@@ -329,19 +315,10 @@ class ImageScoreNet(nn.Module):
         width, σ(t) in metres (the gate of ``navigation-gated-mlp``, its distances read off
         the picture)."""
         radius, width = self.boundary_gate  # type: ignore[misc]
-        side = float(IMAGE_SIZE)
-        g = self._grid(agent).detach()
-        x = (((g[:, 0] + 1.0) * side - 1.0) * 0.5).clamp(0.0, side - 1.0)
-        y = (((g[:, 1] + 1.0) * side - 1.0) * 0.5).clamp(0.0, side - 1.0)
-        x0 = x.floor().clamp(max=side - 2.0)
-        y0 = y.floor().clamp(max=side - 2.0)
-        wx, wy = x - x0, y - y0
-        n = IMAGE_SIZE
-        base = scene * (n * n) + y0.long() * n + x0.long()
-        table = clearance.reshape(-1)
-        top = table[base] * (1.0 - wx) + table[base + 1] * wx
-        bottom = table[base + n] * (1.0 - wx) + table[base + n + 1] * wx
-        d = top * (1.0 - wy) + bottom * wy
+        side = torch.full((1,), float(IMAGE_SIZE))
+        offset = torch.zeros(1, dtype=torch.long)
+        table = clearance.reshape(clearance.shape[0], -1, 1)
+        d = _bilinear(table, scene, self._grid(agent).detach(), side, offset)[:, 0, 0]
         u = (d - radius).clamp(min=0.0)[:, None] / (std * self.position_scale * width)
         return torch.exp(-0.5 * u * u)
 
@@ -368,6 +345,23 @@ class ImageScoreNet(nn.Module):
             t_vec = torch.full((agents.shape[0],), float(t))
             scene = torch.arange(agents.shape[0])
             return self.head_scores(encodings, scene, torch.from_numpy(agents), t_vec).numpy()
+
+
+def _bilinear(table: Tensor, scene: Tensor, grid: Tensor, sizes: Tensor, offsets: Tensor) -> Tensor:
+    """Square maps of sides ``sizes`` [M] stored as rows of ``table`` [U, R, C] (map ``k``
+    from row ``offsets[k]``, row-major) read bilinearly at ``grid`` [B, 2] (``grid_sample``'s
+    ``align_corners=False`` with border padding) in scene ``scene`` [B]: [B, M, C]."""
+    x = torch.minimum(((grid[:, :1] + 1.0) * sizes - 1.0).mul(0.5).clamp(min=0.0), sizes - 1.0)
+    y = torch.minimum(((grid[:, 1:] + 1.0) * sizes - 1.0).mul(0.5).clamp(min=0.0), sizes - 1.0)
+    x0 = torch.minimum(x.detach().floor(), sizes - 2.0)
+    y0 = torch.minimum(y.detach().floor(), sizes - 2.0)
+    wx, wy = (x - x0)[..., None], (y - y0)[..., None]  # [B, M, 1]
+    width = sizes.long()
+    base = scene[:, None] * table.shape[1] + offsets + y0.long() * width + x0.long()
+    corners = torch.stack([base, base + 1, base + width, base + width + 1], dim=2)
+    rows = table.reshape(-1, table.shape[2])[corners]  # [B, M, 4, C]
+    weights = torch.stack([(1 - wx) * (1 - wy), wx * (1 - wy), (1 - wx) * wy, wx * wy], dim=2)
+    return (rows * weights).sum(dim=2)
 
 
 def _build(layout: str | StateLayout, kind: str, options: dict[str, Any]) -> ImageScoreNet:
